@@ -1,0 +1,76 @@
+//! Adaptive cruise control with a time-to-collision barrier and known mass (paper §4.1, "Known Mass").
+//!
+//! States: ego speed `v` (m/s) and distance to the lead vehicle `d` (m); input: wheel force `u` (N);
+//! uncertain parameters θ = (f0, f1, f2, vl): the rolling-resistance coefficients of
+//! F_r(v) = f0 + f1 v + f2 v² and the lead vehicle's speed, which may vary in time.
+//!
+//! Data from Ames et al. (CDC 2014), as reproduced in several public implementations (algorithms.md §3.1):
+//! m = 1650 kg, nominal f0 = 0.1 N, f1 = 5 N·s/m, f2 = 0.25 N·s²/m², desired speed v_d = 24 m/s, input bound
+//! |u| ≤ 0.3·m·9.81 = 4855.95 N.
+//!
+//! Decisions the paper leaves open, made here:
+//! - Θ: each friction coefficient in a box of ±50 % (f0), ±20 % (f1, f2) around its nominal value, wide enough
+//!   that ignoring the uncertainty matters, narrow enough to stay physical. The lead speed vl ∈ [10, 16] m/s
+//!   brackets the 13.89 m/s (50 km/h) of the original ACC example.
+//! - Θ_d: the friction coefficients are constant (rate [0, 0]); the lead vehicle changes speed by at most
+//!   0.5 m/s², a gentle drive: large enough that ignoring v̇_l breaks the adaptive baselines (paper Fig. 1 right).
+//! - T_c = 1.8 s: the time headway of the original ACC example, reused as time to collision.
+//! - α(h) = γ h with γ = 1 s⁻¹: linear (extended class-K, so α is defined for negative bounds of h too,
+//!   algorithms.md §4.6 item 3); γ = 1 lets h decay with a one-second time constant.
+//! - α_V(V) = 5 V, the CLF rate of the reproductions (α3 as a function of V, §4.6 item 8).
+
+rcbf::rcbf_model! {
+    /// Adaptive cruise control with a time-to-collision barrier and known mass.
+    pub model AccKnownMass {
+        state v, d;
+        input u in [-4855.95, 4855.95];
+        param f0 in [0.05, 0.15];
+        param f1 in [4.0, 6.0];
+        param f2 in [0.2, 0.3];
+        param vl in [10.0, 16.0], rate in [-0.5, 0.5];
+        const m = 1650.0;
+        const tc = 1.8;
+        const vd = 24.0;
+        const gamma = 1.0;
+
+        f = [-(f0 + f1*v + f2*v^2)/m, vl - v];
+        g = [[1/m], [0]];
+
+        barrier ttc = d - tc*(v - vl), alpha(h) = gamma*h;
+        lyapunov speed = (v - vd)^2, alpha(V) = 5*V;
+    }
+}
+
+/// The nominal ("legacy") controller k(x) that the safety filter wraps: it tracks the desired speed v_d with a
+/// first-order response, compensating the nominal rolling resistance, and saturates at the input bound.
+///
+/// k(x) = m·(−k_v (v − v_d)) + F_r(v; θ̂) with θ̂ the nominal friction coefficients (0.1, 5, 0.25).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CruiseController {
+    /// Speed-error gain k_v (1/s).
+    pub gain: f64,
+    /// Nominal friction coefficients (f0, f1, f2).
+    pub friction: [f64; 3],
+    /// Input bound (N).
+    pub u_max: f64,
+}
+
+impl Default for CruiseController {
+    fn default() -> Self {
+        CruiseController {
+            gain: 1.0,
+            friction: [0.1, 5.0, 0.25],
+            u_max: 4855.95,
+        }
+    }
+}
+
+impl CruiseController {
+    /// k(x) for the model's constants.
+    pub fn control(&self, model: &AccKnownMass, x: &[f64]) -> f64 {
+        let v = x[0];
+        let [f0, f1, f2] = self.friction;
+        let fr = f0 + f1 * v + f2 * v * v;
+        (model.m * (-self.gain * (v - model.vd)) + fr).clamp(-self.u_max, self.u_max)
+    }
+}

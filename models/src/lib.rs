@@ -1,0 +1,9 @@
+//! The paper's systems, declared with `rcbf_model!`, with the nominal controllers and the true-parameter
+//! trajectories θ*(t) that the examples and tests use.
+#![warn(missing_docs)]
+
+pub mod acc;
+pub mod rng;
+pub mod scenario;
+
+pub use acc::{AccKnownMass, CruiseController};

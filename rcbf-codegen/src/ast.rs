@@ -1,0 +1,159 @@
+//! The spanned parse tree of an `rcbf_model!` declaration.
+
+use proc_macro2::Span;
+use syn::{Attribute, Ident, Visibility};
+
+/// A span range: first and last token of a construct, so that errors underline all of it.
+#[derive(Clone, Copy, Debug)]
+pub struct SpanRange {
+    /// First token.
+    pub start: Span,
+    /// Last token.
+    pub end: Span,
+}
+
+impl SpanRange {
+    /// A range of one token.
+    pub fn single(s: Span) -> Self {
+        SpanRange { start: s, end: s }
+    }
+    /// From the start of `self` to the end of `o`.
+    pub fn to(self, o: SpanRange) -> Self {
+        SpanRange {
+            start: self.start,
+            end: o.end,
+        }
+    }
+    /// A `syn::Error` covering the range.
+    pub fn error(self, msg: impl std::fmt::Display) -> syn::Error {
+        let mut a = proc_macro2::Ident::new("a", self.start);
+        a.set_span(self.start);
+        let b = proc_macro2::Ident::new("b", self.end);
+        let ts: proc_macro2::TokenStream = quote::quote!(#a #b);
+        syn::Error::new_spanned(ts, msg)
+    }
+}
+
+/// A binary operator.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BinOp {
+    /// `+`
+    Add,
+    /// `-`
+    Sub,
+    /// `*`
+    Mul,
+    /// `/`
+    Div,
+    /// `^`
+    Pow,
+}
+
+/// An expression as written.
+#[derive(Clone, Debug)]
+pub enum ExprKind {
+    /// A number.
+    Num(f64),
+    /// A name.
+    Name(Ident),
+    /// Unary minus.
+    Neg(Box<Expr>),
+    /// A binary operation.
+    Bin(BinOp, Box<Expr>, Box<Expr>),
+    /// A function call.
+    Call(Ident, Vec<Expr>),
+}
+
+/// A spanned expression.
+#[derive(Clone, Debug)]
+pub struct Expr {
+    /// What it is.
+    pub kind: ExprKind,
+    /// Where it was written.
+    pub span: SpanRange,
+}
+
+/// `[lo, hi]` as written.
+#[derive(Clone, Copy, Debug)]
+pub struct Bounds {
+    /// Lower bound.
+    pub lo: f64,
+    /// Upper bound.
+    pub hi: f64,
+    /// Where.
+    pub span: SpanRange,
+}
+
+/// `input u in [lo, hi]`.
+#[derive(Clone, Debug)]
+pub struct InputDecl {
+    /// Name.
+    pub name: Ident,
+    /// Optional default box.
+    pub bounds: Option<Bounds>,
+}
+
+/// `param p in [lo, hi], rate in [lo, hi]`.
+#[derive(Clone, Debug)]
+pub struct ParamDecl {
+    /// Name.
+    pub name: Ident,
+    /// Default interval Θ_i.
+    pub bounds: Bounds,
+    /// Optional interval of the rate (default `[0, 0]`).
+    pub rate: Option<Bounds>,
+}
+
+/// `const c = value`.
+#[derive(Clone, Debug)]
+pub struct ConstDecl {
+    /// Name.
+    pub name: Ident,
+    /// Default value.
+    pub value: f64,
+    /// Where the value was written.
+    pub span: SpanRange,
+}
+
+/// `barrier name = h, alpha(arg) = expr` or `lyapunov name = V, alpha(arg) = expr`.
+#[derive(Clone, Debug)]
+pub struct FnDecl {
+    /// Name.
+    pub name: Ident,
+    /// h or V.
+    pub expr: Expr,
+    /// The argument name of α.
+    pub alpha_arg: Ident,
+    /// α as an expression of its argument.
+    pub alpha: Expr,
+}
+
+/// One row of `g`: its span and entries.
+pub type Row = (SpanRange, Vec<Expr>);
+
+/// One model declaration.
+#[derive(Clone)]
+pub struct ModelDecl {
+    /// Outer attributes (doc comments).
+    pub attrs: Vec<Attribute>,
+    /// Visibility of the generated struct.
+    pub vis: Visibility,
+    /// Name.
+    pub name: Ident,
+    /// States.
+    pub states: Vec<Ident>,
+    /// Inputs.
+    pub inputs: Vec<InputDecl>,
+    /// Parameters.
+    pub params: Vec<ParamDecl>,
+    /// Constants.
+    pub consts: Vec<ConstDecl>,
+    /// `f = [...]`: the keyword's span and the entries.
+    pub f: Option<(SpanRange, Vec<Expr>)>,
+    /// `g = [[...], ...]`: the keyword's span and the rows.
+    pub g: Option<(SpanRange, Vec<Row>)>,
+    /// Barrier functions.
+    pub barriers: Vec<FnDecl>,
+    /// Lyapunov functions (at most one is allowed; more are reported).
+    pub lyapunov: Vec<FnDecl>,
+}

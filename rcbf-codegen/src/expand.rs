@@ -1,0 +1,554 @@
+//! Code generation: from a lowered, derived model to Rust tokens.
+//!
+//! Each generated function is straight-line code over the nodes of the shared expression DAG that its outputs
+//! reach, in node order (a topological order), so every common subexpression is computed once and the output
+//! is deterministic. Point functions use `f64`; enclosures use `Interval` with outward rounding. Generated
+//! code names runtime items only through `::rcbf::__private`.
+
+use crate::ast::ModelDecl;
+use crate::lower::Lowered;
+use proc_macro2::{Literal, TokenStream};
+use quote::{format_ident, quote};
+use rcbf_symbolic::{derive, Derived, Func, Graph, Id, Limits, Node, Var, VarKind};
+
+/// Whether a block evaluates in `f64` or in intervals.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    Point,
+    Interval,
+}
+
+struct Emitter<'a> {
+    g: &'a Graph,
+    decl: &'a ModelDecl,
+}
+
+fn f64_lit(v: f64) -> TokenStream {
+    let lit = Literal::f64_suffixed(v.abs());
+    if v.is_sign_negative() {
+        quote!((-#lit))
+    } else {
+        quote!(#lit)
+    }
+}
+
+fn usize_lit(i: usize) -> Literal {
+    Literal::usize_unsuffixed(i)
+}
+
+impl Emitter<'_> {
+    fn var_name(&self, v: Var) -> syn::Ident {
+        let i = v.index as usize;
+        match v.kind {
+            VarKind::State => self.decl.states[i].clone(),
+            VarKind::Input => self.decl.inputs[i].name.clone(),
+            VarKind::Param => self.decl.params[i].name.clone(),
+            VarKind::Const => self.decl.consts[i].name.clone(),
+            VarKind::Rate => format_ident!("__rcbf_rate_{}", self.decl.params[i].name),
+        }
+    }
+
+    fn load(&self, v: Var, mode: Mode) -> TokenStream {
+        let name = self.var_name(v);
+        let i = usize_lit(v.index as usize);
+        let src = match v.kind {
+            VarKind::State => quote!(__rcbf_x[#i]),
+            VarKind::Input => quote!(__rcbf_u[#i]),
+            VarKind::Param => quote!(__rcbf_theta[#i]),
+            VarKind::Rate => quote!(__rcbf_theta_dot[#i]),
+            VarKind::Const => {
+                let c = &self.decl.consts[v.index as usize].name;
+                quote!(self.#c)
+            }
+        };
+        let interval_src = matches!(v.kind, VarKind::Param | VarKind::Rate);
+        match mode {
+            Mode::Point => quote!(let #name: f64 = #src;),
+            Mode::Interval if interval_src => {
+                quote!(let #name: ::rcbf::__private::Interval = #src;)
+            }
+            Mode::Interval => {
+                quote!(let #name: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(#src);)
+            }
+        }
+    }
+
+    /// The expression for a node whose children are already bound.
+    fn operand(&self, id: Id, mode: Mode) -> TokenStream {
+        match self.g.node(id) {
+            Node::Var(v) => {
+                let n = self.var_name(v);
+                quote!(#n)
+            }
+            Node::Num(b) => {
+                let v = f64::from_bits(b);
+                let lit = f64_lit(v);
+                match mode {
+                    Mode::Point => lit,
+                    Mode::Interval => quote!(::rcbf::__private::Interval::literal(#lit)),
+                }
+            }
+            _ => {
+                let t = format_ident!("__rcbf_t{}", id.0);
+                quote!(#t)
+            }
+        }
+    }
+
+    fn node_expr(&self, id: Id, mode: Mode) -> TokenStream {
+        let o = |i: Id| self.operand(i, mode);
+        let p = quote!(::rcbf::__private::scalar);
+        match (self.g.node(id), mode) {
+            (Node::Neg(a), _) => {
+                let a = o(a);
+                quote!(-#a)
+            }
+            (Node::Add(a, b), _) => {
+                let (a, b) = (o(a), o(b));
+                quote!(#a + #b)
+            }
+            (Node::Sub(a, b), _) => {
+                let (a, b) = (o(a), o(b));
+                quote!(#a - #b)
+            }
+            (Node::Mul(a, b), _) => {
+                let (a, b) = (o(a), o(b));
+                quote!(#a * #b)
+            }
+            (Node::Div(a, b), _) => {
+                let (a, b) = (o(a), o(b));
+                quote!(#a / #b)
+            }
+            (Node::Powi(a, n), Mode::Point) => {
+                let a = o(a);
+                let n = Literal::i32_unsuffixed(n);
+                quote!(#p::powi(#a, #n))
+            }
+            (Node::Powi(a, n), Mode::Interval) => {
+                let a = o(a);
+                let n = Literal::i32_unsuffixed(n);
+                quote!(#a.powi(#n))
+            }
+            (Node::Pow(a, b), Mode::Point) => {
+                let (a, b) = (o(a), o(b));
+                quote!(#p::pow(#a, #b))
+            }
+            (Node::Pow(a, b), Mode::Interval) => {
+                let (a, b) = (o(a), o(b));
+                quote!(#a.pow(#b))
+            }
+            (Node::Min(a, b), Mode::Point) => {
+                let (a, b) = (o(a), o(b));
+                quote!(#p::min(#a, #b))
+            }
+            (Node::Max(a, b), Mode::Point) => {
+                let (a, b) = (o(a), o(b));
+                quote!(#p::max(#a, #b))
+            }
+            (Node::Min(a, b), Mode::Interval) => {
+                let (a, b) = (o(a), o(b));
+                quote!(#a.min(#b))
+            }
+            (Node::Max(a, b), Mode::Interval) => {
+                let (a, b) = (o(a), o(b));
+                quote!(#a.max(#b))
+            }
+            (Node::Func(f, a), Mode::Point) => {
+                let a = o(a);
+                match f {
+                    Func::Sign => quote!(#p::sign(#a)),
+                    _ => {
+                        let name = format_ident!("{}", f.name());
+                        quote!(f64::#name(#a))
+                    }
+                }
+            }
+            (Node::Func(f, a), Mode::Interval) => {
+                let a = o(a);
+                let name = format_ident!("{}", f.name());
+                quote!(#a.#name())
+            }
+            (Node::Num(_) | Node::Var(_), _) => self.operand(id, mode),
+        }
+    }
+
+    /// Statements computing every internal node reachable from `roots`, and the root expressions.
+    fn block(&self, roots: &[Id], mode: Mode) -> (TokenStream, Vec<TokenStream>) {
+        let order = self.g.reachable(roots);
+        let mut loads = Vec::new();
+        let mut stmts = Vec::new();
+        for &id in &order {
+            match self.g.node(id) {
+                Node::Var(v) => loads.push(self.load(v, mode)),
+                Node::Num(_) => {}
+                _ => {
+                    let t = format_ident!("__rcbf_t{}", id.0);
+                    let e = self.node_expr(id, mode);
+                    let ty = match mode {
+                        Mode::Point => quote!(f64),
+                        Mode::Interval => quote!(::rcbf::__private::Interval),
+                    };
+                    stmts.push(quote!(let #t: #ty = #e;));
+                }
+            }
+        }
+        let outs = roots.iter().map(|&r| self.operand(r, mode)).collect();
+        (quote!(#(#loads)* #(#stmts)*), outs)
+    }
+}
+
+fn names_array(names: impl Iterator<Item = String>) -> TokenStream {
+    let v: Vec<String> = names.collect();
+    quote!(&[#(#v),*])
+}
+
+fn box_array(bounds: impl Iterator<Item = (f64, f64)>) -> (usize, TokenStream) {
+    let items: Vec<TokenStream> = bounds
+        .map(|(lo, hi)| {
+            let f = |v: f64| {
+                if v == f64::INFINITY {
+                    quote!(f64::INFINITY)
+                } else if v == f64::NEG_INFINITY {
+                    quote!(f64::NEG_INFINITY)
+                } else {
+                    f64_lit(v)
+                }
+            };
+            let (lo, hi) = (f(lo), f(hi));
+            quote!(::rcbf::__private::Interval::new(#lo, #hi))
+        })
+        .collect();
+    (items.len(), quote!([#(#items),*]))
+}
+
+/// A human-readable account of what was derived, kept on the generated type as `DERIVATION`.
+fn derivation_text(l: &Lowered, d: &Derived) -> String {
+    let decl = &l.decl;
+    let g = &l.sym.graph;
+    let names = |v: Var| -> String {
+        let i = v.index as usize;
+        match v.kind {
+            VarKind::State => decl.states[i].to_string(),
+            VarKind::Input => decl.inputs[i].name.to_string(),
+            VarKind::Param => decl.params[i].name.to_string(),
+            VarKind::Rate => format!("d{}/dt", decl.params[i].name),
+            VarKind::Const => decl.consts[i].name.to_string(),
+        }
+    };
+    let show = |id: Id| g.display(id, &names).to_string();
+    let mut s = String::new();
+    use std::fmt::Write;
+    let _ = writeln!(s, "model {}", decl.name);
+    for (j, &e) in d.f.iter().enumerate() {
+        let _ = writeln!(s, "f[{}] = {}", decl.states[j], show(e));
+    }
+    let m = decl.inputs.len();
+    for (k, &e) in d.g.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "g[{}, {}] = {}",
+            decl.states[k / m],
+            decl.inputs[k % m].name,
+            show(e)
+        );
+    }
+    for (b, bd) in decl.barriers.iter().zip(&d.barriers) {
+        let n = &b.name;
+        let _ = writeln!(s, "barrier {n}:");
+        let _ = writeln!(s, "  h = {}", show(bd.h));
+        let _ = writeln!(s, "  alpha(h) = {}", show(bd.alpha_h));
+        let _ = writeln!(s, "  L_f h = {}", show(bd.lf_h));
+        for (k, &e) in bd.lg_h.iter().enumerate() {
+            let _ = writeln!(s, "  L_g h[{}] = {}", decl.inputs[k].name, show(e));
+        }
+        for (i, &e) in bd.dh_dtheta.iter().enumerate() {
+            let _ = writeln!(s, "  dh/d{} = {}", decl.params[i].name, show(e));
+        }
+        let _ = writeln!(s, "  L_f h + alpha(h) = {}", show(bd.lf_h_alpha));
+    }
+    if let (Some(ld), Some(l)) = (&d.lyapunov, decl.lyapunov.first()) {
+        let _ = writeln!(s, "lyapunov {}:", l.name);
+        let _ = writeln!(s, "  V = {}", show(ld.v));
+        let _ = writeln!(s, "  alpha(V) = {}", show(ld.alpha_v));
+        let _ = writeln!(s, "  L_f V = {}", show(ld.lf_v));
+        for (k, &e) in ld.lg_v.iter().enumerate() {
+            let _ = writeln!(s, "  L_g V[{}] = {}", decl.inputs[k].name, show(e));
+        }
+    }
+    s
+}
+
+/// Generate the struct and trait impl for one model.
+pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
+    let d = derive(&mut l.sym, Limits::default());
+    // A barrier with L_g h ≡ 0 gives a robust row without the input: relative degree above one.
+    let mut errs: Option<syn::Error> = None;
+    for (b, bd) in l.decl.barriers.iter().zip(&d.barriers) {
+        if bd
+            .lg_h
+            .iter()
+            .all(|&e| l.sym.graph.num_value(e) == Some(0.0))
+        {
+            let e = b.expr.span.error(format!(
+                "`{}`: L_g h is identically zero, so no input acts on this barrier (relative degree above one); \
+                 rewrite the barrier so that its gradient meets the input directions, e.g. add a velocity term",
+                b.name
+            ));
+            match &mut errs {
+                Some(x) => x.combine(e),
+                None => errs = Some(e),
+            }
+        }
+    }
+    if let Some(e) = errs {
+        return Err(e);
+    }
+    let decl = &l.decl;
+    let em = Emitter {
+        g: &l.sym.graph,
+        decl,
+    };
+    let name = &decl.name;
+    let vis = &decl.vis;
+    let attrs = &decl.attrs;
+    let (n, m, p) = (decl.states.len(), decl.inputs.len(), decl.params.len());
+    let (n_lit, m_lit, p_lit) = (usize_lit(n), usize_lit(m), usize_lit(p));
+    let nb_lit = usize_lit(decl.barriers.len());
+
+    let const_fields = decl.consts.iter().map(|c| {
+        let cn = &c.name;
+        let doc = format!("Constant `{}` (declared default {:?}).", cn, c.value);
+        quote!(#[doc = #doc] pub #cn: f64,)
+    });
+    let const_defaults = decl.consts.iter().map(|c| {
+        let cn = &c.name;
+        let v = f64_lit(c.value);
+        quote!(#cn: #v,)
+    });
+
+    let state_names = names_array(decl.states.iter().map(|s| s.to_string()));
+    let input_names = names_array(decl.inputs.iter().map(|s| s.name.to_string()));
+    let param_names = names_array(decl.params.iter().map(|s| s.name.to_string()));
+    let barrier_names = names_array(decl.barriers.iter().map(|s| s.name.to_string()));
+    let (_, input_box) = box_array(decl.inputs.iter().map(|u| {
+        u.bounds
+            .map(|b| (b.lo, b.hi))
+            .unwrap_or((f64::NEG_INFINITY, f64::INFINITY))
+    }));
+    let (_, param_box) = box_array(decl.params.iter().map(|q| (q.bounds.lo, q.bounds.hi)));
+    let (_, rate_box) = box_array(
+        decl.params
+            .iter()
+            .map(|q| q.rate.map(|b| (b.lo, b.hi)).unwrap_or((0.0, 0.0))),
+    );
+
+    let writes = |outs: &[TokenStream], target: TokenStream| -> TokenStream {
+        let ws = outs.iter().enumerate().map(|(i, o)| {
+            let i = usize_lit(i);
+            quote!(#target[#i] = #o;)
+        });
+        quote!(#(#ws)*)
+    };
+
+    // f and g
+    let (f_stmts, f_outs) = em.block(&d.f, Mode::Point);
+    let f_writes = writes(&f_outs, quote!(__rcbf_out));
+    let (g_stmts, g_outs) = em.block(&d.g, Mode::Point);
+    let g_writes = writes(&g_outs, quote!(__rcbf_out));
+
+    // barriers
+    let mut h_arms = Vec::new();
+    let mut point_arms = Vec::new();
+    let mut encl_arms = Vec::new();
+    for (i, bd) in d.barriers.iter().enumerate() {
+        let il = usize_lit(i);
+        let (st, outs) = em.block(&[bd.h], Mode::Point);
+        let h = &outs[0];
+        h_arms.push(quote!(#il => { #st #h }));
+
+        let mut roots = vec![bd.h, bd.alpha_h, bd.lf_h, bd.lf_h_alpha, bd.rate_term];
+        roots.extend(&bd.lg_h);
+        roots.extend(&bd.dh_dtheta);
+        let (st, outs) = em.block(&roots, Mode::Point);
+        let (h, a, lf, joint, rt) = (&outs[0], &outs[1], &outs[2], &outs[3], &outs[4]);
+        let lg_w = writes(&outs[5..5 + m], quote!(__rcbf_lg_h));
+        let dh_w = writes(&outs[5 + m..], quote!(__rcbf_dh_dtheta));
+        point_arms.push(quote!(#il => {
+            #st #lg_w #dh_w
+            ::rcbf::__private::BarrierPoint { h: #h, alpha_h: #a, lf_h: #lf, lf_h_alpha: #joint, rate_term: #rt }
+        }));
+
+        let mut roots = vec![bd.h, bd.alpha_h, bd.lf_h, bd.lf_h_alpha, bd.rate_term];
+        roots.extend(&bd.lg_h);
+        roots.extend(&bd.dh_dtheta);
+        let (st, outs) = em.block(&roots, Mode::Interval);
+        let (h, a, lf, joint, rt) = (&outs[0], &outs[1], &outs[2], &outs[3], &outs[4]);
+        let lg_w = writes(&outs[5..5 + m], quote!(__rcbf_lg_h));
+        let dh_w = writes(&outs[5 + m..], quote!(__rcbf_dh_dtheta));
+        encl_arms.push(quote!(#il => {
+            #st #lg_w #dh_w
+            ::rcbf::__private::BarrierEnclosure {
+                h: #h,
+                alpha_h: #a,
+                lf_h: #lf,
+                lf_h_alpha: #joint,
+                rate_term: #rt,
+            }
+        }));
+    }
+
+    // Lyapunov
+    let has_lyap = d.lyapunov.is_some();
+    let (lyap_v, lyap_point, lyap_encl) = match &d.lyapunov {
+        None => (quote!(None), quote!(None), quote!(None)),
+        Some(ld) => {
+            let (st, outs) = em.block(&[ld.v], Mode::Point);
+            let v = &outs[0];
+            let lv = quote!({ #st Some(#v) });
+            let mut roots = vec![ld.v, ld.alpha_v, ld.lf_v, ld.lf_v_alpha];
+            roots.extend(&ld.lg_v);
+            let (st, outs) = em.block(&roots, Mode::Point);
+            let (v, a, lf, joint) = (&outs[0], &outs[1], &outs[2], &outs[3]);
+            let lg_w = writes(&outs[4..], quote!(__rcbf_lg_v));
+            let lp = quote!({ #st #lg_w Some(::rcbf::__private::LyapunovPoint { v: #v, alpha_v: #a, lf_v: #lf, lf_v_alpha: #joint }) });
+            let mut roots = vec![ld.v, ld.alpha_v, ld.lf_v, ld.lf_v_alpha];
+            roots.extend(&ld.lg_v);
+            let (st, outs) = em.block(&roots, Mode::Interval);
+            let (v, a, lf, joint) = (&outs[0], &outs[1], &outs[2], &outs[3]);
+            let lg_w = writes(&outs[4..], quote!(__rcbf_lg_v));
+            let le = quote!({ #st #lg_w Some(::rcbf::__private::LyapunovEnclosure {
+                v: #v, alpha_v: #a, lf_v: #lf, lf_v_alpha: #joint,
+            }) });
+            (lv, lp, le)
+        }
+    };
+
+    let name_str = name.to_string();
+    let derivation = derivation_text(&l, &d);
+    let deriv_doc = "What `rcbf_model!` derived for this model, in readable form.".to_string();
+
+    Ok(quote! {
+        #(#attrs)*
+        #[derive(Clone, Debug, PartialEq)]
+        #vis struct #name {
+            #(#const_fields)*
+        }
+
+        #[automatically_derived]
+        impl ::core::default::Default for #name {
+            fn default() -> Self {
+                Self { #(#const_defaults)* }
+            }
+        }
+
+        #[automatically_derived]
+        #[allow(dead_code)]
+        impl #name {
+            /// Number of states.
+            pub const N_STATE: usize = #n_lit;
+            /// Number of inputs.
+            pub const N_INPUT: usize = #m_lit;
+            /// Number of uncertain parameters.
+            pub const N_PARAM: usize = #p_lit;
+            /// Number of barrier functions.
+            pub const N_BARRIER: usize = #nb_lit;
+            #[doc = #deriv_doc]
+            pub const DERIVATION: &'static str = #derivation;
+        }
+
+        #[automatically_derived]
+        #[allow(unused_variables, unused_parens, clippy::all, clippy::pedantic, clippy::nursery)]
+        impl ::rcbf::__private::Model for #name {
+            fn name(&self) -> &'static str { #name_str }
+            fn state_names(&self) -> &'static [&'static str] { #state_names }
+            fn input_names(&self) -> &'static [&'static str] { #input_names }
+            fn param_names(&self) -> &'static [&'static str] { #param_names }
+            fn barrier_names(&self) -> &'static [&'static str] { #barrier_names }
+            fn has_lyapunov(&self) -> bool { #has_lyap }
+            fn default_input_box(&self) -> &'static [::rcbf::__private::Interval] {
+                const B: [::rcbf::__private::Interval; #m_lit] = #input_box;
+                &B
+            }
+            fn default_param_box(&self) -> &'static [::rcbf::__private::Interval] {
+                const B: [::rcbf::__private::Interval; #p_lit] = #param_box;
+                &B
+            }
+            fn default_rate_box(&self) -> &'static [::rcbf::__private::Interval] {
+                const B: [::rcbf::__private::Interval; #p_lit] = #rate_box;
+                &B
+            }
+            fn f(&self, __rcbf_x: &[f64], __rcbf_theta: &[f64], __rcbf_out: &mut [f64]) {
+                #f_stmts #f_writes
+            }
+            fn g(&self, __rcbf_x: &[f64], __rcbf_theta: &[f64], __rcbf_out: &mut [f64]) {
+                #g_stmts #g_writes
+            }
+            fn barrier(&self, __rcbf_i: usize, __rcbf_x: &[f64], __rcbf_theta: &[f64]) -> f64 {
+                match __rcbf_i {
+                    #(#h_arms)*
+                    _ => f64::NAN,
+                }
+            }
+            fn barrier_point(
+                &self,
+                __rcbf_i: usize,
+                __rcbf_x: &[f64],
+                __rcbf_theta: &[f64],
+                __rcbf_theta_dot: &[f64],
+                __rcbf_lg_h: &mut [f64],
+                __rcbf_dh_dtheta: &mut [f64],
+            ) -> ::rcbf::__private::BarrierPoint {
+                match __rcbf_i {
+                    #(#point_arms)*
+                    _ => ::rcbf::__private::BarrierPoint {
+                        h: f64::NAN, alpha_h: f64::NAN, lf_h: f64::NAN, lf_h_alpha: f64::NAN, rate_term: f64::NAN,
+                    },
+                }
+            }
+            fn barrier_enclosure(
+                &self,
+                __rcbf_i: usize,
+                __rcbf_x: &[f64],
+                __rcbf_theta: &[::rcbf::__private::Interval],
+                __rcbf_theta_dot: &[::rcbf::__private::Interval],
+                __rcbf_lg_h: &mut [::rcbf::__private::Interval],
+                __rcbf_dh_dtheta: &mut [::rcbf::__private::Interval],
+            ) -> ::rcbf::__private::BarrierEnclosure {
+                match __rcbf_i {
+                    #(#encl_arms)*
+                    _ => ::rcbf::__private::BarrierEnclosure {
+                        h: ::rcbf::__private::Interval::ENTIRE,
+                        alpha_h: ::rcbf::__private::Interval::ENTIRE,
+                        lf_h: ::rcbf::__private::Interval::ENTIRE,
+                        lf_h_alpha: ::rcbf::__private::Interval::ENTIRE,
+                        rate_term: ::rcbf::__private::Interval::ENTIRE,
+                    },
+                }
+            }
+            fn lyapunov(&self, __rcbf_x: &[f64], __rcbf_theta: &[f64]) -> Option<f64> {
+                #lyap_v
+            }
+            fn lyapunov_point(
+                &self,
+                __rcbf_x: &[f64],
+                __rcbf_theta: &[f64],
+                __rcbf_lg_v: &mut [f64],
+            ) -> Option<::rcbf::__private::LyapunovPoint> {
+                #lyap_point
+            }
+            fn lyapunov_enclosure(
+                &self,
+                __rcbf_x: &[f64],
+                __rcbf_theta: &[::rcbf::__private::Interval],
+                __rcbf_lg_v: &mut [::rcbf::__private::Interval],
+            ) -> Option<::rcbf::__private::LyapunovEnclosure> {
+                #lyap_encl
+            }
+        }
+    })
+}
+
+/// The derivation report of a lowered model (for the command-line tool).
+pub fn derivation_text_pub(l: &Lowered, d: &Derived) -> String {
+    derivation_text(l, d)
+}

@@ -1,0 +1,108 @@
+//! Parser and code generator behind `rcbf_model!`.
+//!
+//! This crate is an implementation detail of `rcbf` and is exempt from semantic versioning. It is a normal
+//! library (not a proc-macro crate) so that it can be unit-tested and reused by the `rcbf` command-line tool.
+//! Pipeline: tokens → [`parse`] (spanned [`ast`]) → [`lower`] (validation, symbolic model) →
+//! `rcbf_symbolic::derive` → [`expand`] (Rust tokens).
+
+pub mod ast;
+pub mod expand;
+pub mod lower;
+pub mod parse;
+
+use proc_macro2::TokenStream;
+
+/// Expand the body of one `rcbf_model!` invocation. Never fails: errors become `compile_error!` tokens,
+/// spanned at the offending part of the declaration, and a panic becomes an "internal error" message.
+pub fn expand(input: TokenStream) -> TokenStream {
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| try_expand(input)));
+    match result {
+        Ok(Ok(ts)) => ts,
+        Ok(Err(e)) => e.to_compile_error(),
+        Err(payload) => {
+            let msg = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".to_string());
+            let msg = format!("internal error in rcbf_model! (please report): {msg}");
+            quote::quote!(::core::compile_error!(#msg);)
+        }
+    }
+}
+
+/// Expand, returning the error instead of `compile_error!` tokens.
+pub fn try_expand(input: TokenStream) -> syn::Result<TokenStream> {
+    let models: parse::Models = syn::parse2(input)?;
+    let mut out = TokenStream::new();
+    let mut errors: Option<syn::Error> = None;
+    for decl in models.0 {
+        match lower::lower(decl).and_then(expand::generate) {
+            Ok(ts) => out.extend(ts),
+            Err(e) => match &mut errors {
+                Some(x) => x.combine(e),
+                None => errors = Some(e),
+            },
+        }
+    }
+    match errors {
+        Some(e) => Err(e),
+        None => Ok(out),
+    }
+}
+
+/// Expand the body of an `rcbf_model!` invocation given as source text, and pretty-print the result.
+pub fn expand_to_string(src: &str) -> Result<String, String> {
+    let ts: TokenStream = src.parse().map_err(|e| format!("{e}"))?;
+    let out = try_expand(ts).map_err(|e| e.to_string())?;
+    let file: syn::File = syn::parse2(out).map_err(|e| format!("internal error: {e}"))?;
+    Ok(prettyplease::unparse(&file))
+}
+
+/// The derivation report (`DERIVATION`) of each model in the source text of an `rcbf_model!` body.
+pub fn derivations(src: &str) -> Result<Vec<String>, String> {
+    let ts: TokenStream = src.parse().map_err(|e| format!("{e}"))?;
+    let models: parse::Models = syn::parse2(ts).map_err(|e| e.to_string())?;
+    let mut out = Vec::new();
+    for decl in models.0 {
+        let mut l = lower::lower(decl).map_err(|e| e.to_string())?;
+        let d = rcbf_symbolic::derive(&mut l.sym, rcbf_symbolic::Limits::default());
+        out.push(expand::derivation_text_pub(&l, &d));
+    }
+    Ok(out)
+}
+
+/// The bodies of the `rcbf_model!` invocations at item level in a Rust source file (in any module).
+pub fn find_invocations(file_src: &str) -> Result<Vec<TokenStream>, String> {
+    let file = syn::parse_file(file_src).map_err(|e| format!("cannot parse the file: {e}"))?;
+    let mut out = Vec::new();
+    fn walk(items: &[syn::Item], out: &mut Vec<TokenStream>) {
+        for item in items {
+            match item {
+                syn::Item::Macro(m)
+                    if m.mac
+                        .path
+                        .segments
+                        .last()
+                        .is_some_and(|s| s.ident == "rcbf_model") =>
+                {
+                    out.push(m.mac.tokens.clone());
+                }
+                syn::Item::Mod(m) => {
+                    if let Some((_, items)) = &m.content {
+                        walk(items, out);
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    walk(&file.items, &mut out);
+    Ok(out)
+}
+
+/// Names of the models declared in an invocation body.
+pub fn model_names(body: &TokenStream) -> Result<Vec<String>, String> {
+    let models: parse::Models = syn::parse2(body.clone()).map_err(|e| e.to_string())?;
+    Ok(models.0.iter().map(|m| m.name.to_string()).collect())
+}

@@ -1,0 +1,343 @@
+//! Validation of a parsed declaration and lowering into the symbolic engine.
+//!
+//! Every mistake found here is a `syn::Error` spanned at the offending tokens; all of them are collected and
+//! reported together.
+
+use crate::ast::*;
+use rcbf_symbolic::{Func, Graph, Id, SymModel, Var};
+use std::collections::HashMap;
+use syn::Ident;
+
+/// A model after validation: the symbolic model plus what code generation needs from the declaration.
+pub struct Lowered {
+    /// The declaration.
+    pub decl: ModelDecl,
+    /// The symbolic model.
+    pub sym: SymModel,
+}
+
+/// Collects errors.
+#[derive(Default)]
+pub struct Errors(Vec<syn::Error>);
+
+impl Errors {
+    /// Record an error.
+    pub fn push(&mut self, e: syn::Error) {
+        self.0.push(e);
+    }
+    /// Whether none were recorded.
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+    /// All errors as one.
+    pub fn combine(self) -> Option<syn::Error> {
+        let mut it = self.0.into_iter();
+        let mut first = it.next()?;
+        for e in it {
+            first.combine(e);
+        }
+        Some(first)
+    }
+}
+
+const FUNCS2: [&str; 3] = ["min", "max", "pow"];
+
+fn is_function_name(s: &str) -> bool {
+    Func::from_name(s).is_some() || FUNCS2.contains(&s)
+}
+
+struct Scope {
+    names: HashMap<String, Var>,
+}
+
+impl Scope {
+    fn lower(
+        &self,
+        g: &mut Graph,
+        e: &Expr,
+        errs: &mut Errors,
+        extra: Option<(&Ident, Var)>,
+    ) -> Id {
+        match &e.kind {
+            ExprKind::Num(v) => g.num(*v),
+            ExprKind::Name(id) => {
+                let s = id.to_string();
+                if let Some((a, v)) = extra {
+                    if *a == s {
+                        return g.var(v);
+                    }
+                }
+                match self.names.get(&s) {
+                    Some(&v) => g.var(v),
+                    None => {
+                        let hint = if is_function_name(&s) {
+                            format!("; `{s}` is a function, call it as `{s}(...)`")
+                        } else {
+                            String::new()
+                        };
+                        errs.push(syn::Error::new(
+                            id.span(),
+                            format!("unknown name `{s}`: declare it as a `state`, `input`, `param` or `const`{hint}"),
+                        ));
+                        g.num(0.0)
+                    }
+                }
+            }
+            ExprKind::Neg(a) => {
+                let a = self.lower(g, a, errs, extra);
+                g.neg(a)
+            }
+            ExprKind::Bin(op, a, b) => {
+                let x = self.lower(g, a, errs, extra);
+                let y = self.lower(g, b, errs, extra);
+                match op {
+                    BinOp::Add => g.add(x, y),
+                    BinOp::Sub => g.sub(x, y),
+                    BinOp::Mul => g.mul(x, y),
+                    BinOp::Div => g.div(x, y),
+                    BinOp::Pow => g.pow(x, y),
+                }
+            }
+            ExprKind::Call(f, args) => {
+                let name = f.to_string();
+                let arity = if FUNCS2.contains(&name.as_str()) {
+                    2
+                } else if Func::from_name(&name).is_some() {
+                    1
+                } else {
+                    errs.push(syn::Error::new(
+                        f.span(),
+                        format!(
+                            "unknown function `{name}`: the functions are sin, cos, tan, atan, exp, ln, sqrt, abs, sign, tanh, min, max, pow"
+                        ),
+                    ));
+                    return g.num(0.0);
+                };
+                if args.len() != arity {
+                    errs.push(e.span.error(format!(
+                        "`{name}` takes {arity} argument{}, found {}",
+                        if arity == 1 { "" } else { "s" },
+                        args.len()
+                    )));
+                    return g.num(0.0);
+                }
+                let a: Vec<Id> = args.iter().map(|x| self.lower(g, x, errs, extra)).collect();
+                match name.as_str() {
+                    "min" => g.min(a[0], a[1]),
+                    "max" => g.max(a[0], a[1]),
+                    "pow" => g.pow(a[0], a[1]),
+                    other => g.func(Func::from_name(other).expect("checked above"), a[0]),
+                }
+            }
+        }
+    }
+}
+
+fn check_bounds(b: &Bounds, what: &str, errs: &mut Errors) {
+    if !b.lo.is_finite() || !b.hi.is_finite() {
+        errs.push(b.span.error(format!("the {what} must have finite bounds")));
+    } else if b.lo > b.hi {
+        errs.push(b.span.error(format!(
+            "expected an interval `[lo, hi]` with lo <= hi, found `[{}, {}]` for the {what}",
+            b.lo, b.hi
+        )));
+    }
+}
+
+/// Validate and lower one model.
+pub fn lower(decl: ModelDecl) -> Result<Lowered, syn::Error> {
+    let mut errs = Errors::default();
+    let mut names: HashMap<String, Var> = HashMap::new();
+    let mut first_decl: HashMap<String, proc_macro2::Span> = HashMap::new();
+    let mut declare = |id: &Ident, v: Var, errs: &mut Errors| {
+        let s = id.to_string();
+        if is_function_name(&s) {
+            errs.push(syn::Error::new(
+                id.span(),
+                format!("`{s}` is the name of a function and cannot name a variable"),
+            ));
+        }
+        if s.starts_with("__rcbf") {
+            errs.push(syn::Error::new(
+                id.span(),
+                "names starting with `__rcbf` are reserved for generated code",
+            ));
+        }
+        if first_decl.contains_key(&s) {
+            errs.push(syn::Error::new(
+                id.span(),
+                format!("`{s}` is declared twice"),
+            ));
+        } else {
+            first_decl.insert(s.clone(), id.span());
+            names.insert(s, v);
+        }
+    };
+    for (i, s) in decl.states.iter().enumerate() {
+        declare(s, Var::state(i), &mut errs);
+    }
+    for (i, u) in decl.inputs.iter().enumerate() {
+        declare(&u.name, Var::input(i), &mut errs);
+        if let Some(b) = &u.bounds {
+            check_bounds(b, &format!("box of input `{}`", u.name), &mut errs);
+        }
+    }
+    for (i, p) in decl.params.iter().enumerate() {
+        declare(&p.name, Var::param(i), &mut errs);
+        check_bounds(
+            &p.bounds,
+            &format!("interval of parameter `{}`", p.name),
+            &mut errs,
+        );
+        if let Some(r) = &p.rate {
+            check_bounds(
+                r,
+                &format!("rate interval of parameter `{}`", p.name),
+                &mut errs,
+            );
+        }
+    }
+    for (i, c) in decl.consts.iter().enumerate() {
+        declare(&c.name, Var::constant(i), &mut errs);
+        if !c.value.is_finite() {
+            errs.push(c.span.error("a constant must be finite"));
+        }
+    }
+    let model_span = SpanRange::single(decl.name.span());
+    if decl.states.is_empty() {
+        errs.push(model_span.error("the model declares no state: add `state x1, x2;`"));
+    }
+    if decl.inputs.is_empty() {
+        errs.push(model_span.error("the model declares no input: add `input u in [lo, hi];`"));
+    }
+    let (n, m) = (decl.states.len(), decl.inputs.len());
+    let scope = Scope { names };
+    let mut sym = SymModel {
+        n_state: n,
+        n_input: m,
+        n_param: decl.params.len(),
+        n_const: decl.consts.len(),
+        ..SymModel::default()
+    };
+    let g = &mut sym.graph;
+    let is_input = |v: Var| v.kind == rcbf_symbolic::VarKind::Input;
+
+    // f
+    match &decl.f {
+        None => errs.push(
+            model_span.error("the model has no drift: add `f = [...];` with one entry per state"),
+        ),
+        Some((span, items)) => {
+            if items.len() != n {
+                errs.push(span.error(format!(
+                    "`f` has {} entr{} but the model has {n} state{}",
+                    items.len(),
+                    if items.len() == 1 { "y" } else { "ies" },
+                    if n == 1 { "" } else { "s" }
+                )));
+            }
+            for e in items {
+                let id = scope.lower(g, e, &mut errs, None);
+                if g.depends_on(id, &is_input) {
+                    errs.push(e.span.error(
+                        "`f` must not depend on an input: the system is ẋ = f(x, θ) + g(x, θ)u",
+                    ));
+                }
+                sym.f.push(id);
+            }
+        }
+    }
+    // g
+    match &decl.g {
+        None => errs.push(model_span.error(
+            "the model has no input matrix: add `g = [[...], ...];` with one row per state",
+        )),
+        Some((span, rows)) => {
+            if rows.len() != n {
+                errs.push(span.error(format!(
+                    "`g` has {} row{} but the model has {n} state{}: write one row `[g_i1, ..., g_im]` per state",
+                    rows.len(),
+                    if rows.len() == 1 { "" } else { "s" },
+                    if n == 1 { "" } else { "s" }
+                )));
+            }
+            for (rs, row) in rows {
+                if row.len() != m {
+                    errs.push(rs.error(format!(
+                        "this row of `g` has {} entr{} but the model has {m} input{}",
+                        row.len(),
+                        if row.len() == 1 { "y" } else { "ies" },
+                        if m == 1 { "" } else { "s" }
+                    )));
+                }
+                for e in row {
+                    let id = scope.lower(g, e, &mut errs, None);
+                    if g.depends_on(id, &is_input) {
+                        errs.push(e.span.error("`g` must not depend on an input"));
+                    }
+                    sym.g.push(id);
+                }
+            }
+        }
+    }
+    let alpha_arg = Var::constant(decl.consts.len());
+    let lower_fn = |d: &FnDecl, errs: &mut Errors, g: &mut Graph| -> (Id, Id) {
+        let h = scope.lower(g, &d.expr, errs, None);
+        if g.depends_on(h, &is_input) {
+            errs.push(
+                d.expr
+                    .span
+                    .error(format!("`{}` must not depend on an input", d.name)),
+            );
+        }
+        let a = scope.lower(g, &d.alpha, errs, Some((&d.alpha_arg, alpha_arg)));
+        if !g.depends_on(a, &|v| v == alpha_arg) {
+            errs.push(d.alpha.span.error(format!(
+                "`alpha({0})` must be written in terms of its argument `{0}`, e.g. `alpha({0}) = 1.0*{0}`",
+                d.alpha_arg
+            )));
+        }
+        if g.depends_on(a, &|v| v.kind != rcbf_symbolic::VarKind::Const) {
+            errs.push(d.alpha.span.error(
+                "`alpha` may use only its argument and constants: it is a function of the barrier's value",
+            ));
+        }
+        (h, a)
+    };
+    for b in &decl.barriers {
+        let (h, a) = lower_fn(b, &mut errs, &mut sym.graph);
+        sym.barriers.push(rcbf_symbolic::BarrierDecl {
+            name: b.name.to_string(),
+            h,
+            alpha: a,
+            arg: alpha_arg,
+        });
+    }
+    if decl.barriers.is_empty() {
+        errs.push(
+            model_span.error(
+                "the model declares no barrier: add `barrier name = h(x, θ), alpha(h) = ...;`",
+            ),
+        );
+    }
+    for (k, l) in decl.lyapunov.iter().enumerate() {
+        let (v, a) = lower_fn(l, &mut errs, &mut sym.graph);
+        if k > 0 {
+            errs.push(syn::Error::new(
+                l.name.span(),
+                "a model has at most one `lyapunov` function",
+            ));
+        } else {
+            sym.lyapunov = Some(rcbf_symbolic::LyapunovDecl {
+                name: l.name.to_string(),
+                v,
+                alpha: a,
+                arg: alpha_arg,
+            });
+        }
+    }
+    if let Some(e) = errs.combine() {
+        return Err(e);
+    }
+    Ok(Lowered { decl, sym })
+}

@@ -1,0 +1,351 @@
+//! Parsing of the declaration language (a Pratt parser for expressions, since `^` in `syn::Expr` is XOR and
+//! binds looser than `+`).
+
+use crate::ast::*;
+use syn::parse::{Parse, ParseStream};
+use syn::{bracketed, parenthesized, Attribute, Ident, LitFloat, LitInt, Token, Visibility};
+
+mod kw {
+    syn::custom_keyword!(model);
+    syn::custom_keyword!(state);
+    syn::custom_keyword!(input);
+    syn::custom_keyword!(param);
+    syn::custom_keyword!(rate);
+    syn::custom_keyword!(barrier);
+    syn::custom_keyword!(lyapunov);
+    syn::custom_keyword!(alpha);
+    syn::custom_keyword!(f);
+    syn::custom_keyword!(g);
+}
+
+/// All models of one macro invocation.
+pub struct Models(pub Vec<ModelDecl>);
+
+impl Parse for Models {
+    fn parse(input: ParseStream<'_>) -> syn::Result<Self> {
+        let mut models = Vec::new();
+        while !input.is_empty() {
+            models.push(input.parse()?);
+        }
+        if models.is_empty() {
+            return Err(input.error("expected a model declaration: `model Name { ... }`"));
+        }
+        Ok(Models(models))
+    }
+}
+
+fn span_of(input: ParseStream<'_>) -> SpanRange {
+    SpanRange::single(input.span())
+}
+
+/// A signed number: `1.5`, `-3`, `2e-3`.
+fn parse_signed(input: ParseStream<'_>) -> syn::Result<(f64, SpanRange)> {
+    let start = span_of(input);
+    let neg = if input.peek(Token![-]) {
+        input.parse::<Token![-]>()?;
+        true
+    } else {
+        false
+    };
+    let end = span_of(input);
+    let v = if input.peek(LitFloat) {
+        input.parse::<LitFloat>()?.base10_parse::<f64>()?
+    } else if input.peek(LitInt) {
+        input.parse::<LitInt>()?.base10_parse::<f64>()?
+    } else {
+        return Err(input.error("expected a number"));
+    };
+    Ok((if neg { -v } else { v }, start.to(end)))
+}
+
+fn parse_bounds(input: ParseStream<'_>) -> syn::Result<Bounds> {
+    let content;
+    let br = bracketed!(content in input);
+    let (lo, _) = parse_signed(&content)?;
+    content.parse::<Token![,]>()?;
+    let (hi, _) = parse_signed(&content)?;
+    if !content.is_empty() {
+        return Err(content.error("expected `]`: an interval is `[lo, hi]`"));
+    }
+    let s = br.span.join();
+    Ok(Bounds {
+        lo,
+        hi,
+        span: SpanRange::single(s),
+    })
+}
+
+impl Parse for ModelDecl {
+    fn parse(input: ParseStream<'_>) -> syn::Result<Self> {
+        let attrs = input.call(Attribute::parse_outer)?;
+        let vis: Visibility = input.parse()?;
+        input
+            .parse::<kw::model>()
+            .map_err(|e| syn::Error::new(e.span(), "expected `model Name { ... }`"))?;
+        let name: Ident = input.parse()?;
+        let body;
+        syn::braced!(body in input);
+        let mut m = ModelDecl {
+            attrs,
+            vis,
+            name,
+            states: vec![],
+            inputs: vec![],
+            params: vec![],
+            consts: vec![],
+            f: None,
+            g: None,
+            barriers: vec![],
+            lyapunov: vec![],
+        };
+        while !body.is_empty() {
+            parse_item(&body, &mut m)?;
+        }
+        Ok(m)
+    }
+}
+
+fn parse_item(input: ParseStream<'_>, m: &mut ModelDecl) -> syn::Result<()> {
+    let la = input.lookahead1();
+    if la.peek(kw::state) {
+        input.parse::<kw::state>()?;
+        loop {
+            m.states.push(input.parse()?);
+            if input.peek(Token![;]) {
+                break;
+            }
+            input.parse::<Token![,]>()?;
+        }
+    } else if la.peek(kw::input) {
+        input.parse::<kw::input>()?;
+        loop {
+            let name: Ident = input.parse()?;
+            let bounds = if input.peek(Token![in]) {
+                input.parse::<Token![in]>()?;
+                Some(parse_bounds(input)?)
+            } else {
+                None
+            };
+            m.inputs.push(InputDecl { name, bounds });
+            if input.peek(Token![;]) {
+                break;
+            }
+            input.parse::<Token![,]>()?;
+        }
+    } else if la.peek(kw::param) {
+        input.parse::<kw::param>()?;
+        loop {
+            let name: Ident = input.parse()?;
+            input.parse::<Token![in]>().map_err(|e| {
+                syn::Error::new(
+                    e.span(),
+                    "expected `in [lo, hi]`: every parameter needs its interval",
+                )
+            })?;
+            let bounds = parse_bounds(input)?;
+            let mut rate = None;
+            if input.peek(Token![,]) && input.peek2(kw::rate) && input.peek3(Token![in]) {
+                input.parse::<Token![,]>()?;
+                input.parse::<kw::rate>()?;
+                input.parse::<Token![in]>()?;
+                rate = Some(parse_bounds(input)?);
+            }
+            m.params.push(ParamDecl { name, bounds, rate });
+            if input.peek(Token![;]) {
+                break;
+            }
+            input.parse::<Token![,]>()?;
+        }
+    } else if la.peek(Token![const]) {
+        input.parse::<Token![const]>()?;
+        loop {
+            let name: Ident = input.parse()?;
+            input.parse::<Token![=]>()?;
+            let (value, span) = parse_signed(input)?;
+            m.consts.push(ConstDecl { name, value, span });
+            if input.peek(Token![;]) {
+                break;
+            }
+            input.parse::<Token![,]>()?;
+        }
+    } else if la.peek(kw::f) && input.peek2(Token![=]) {
+        let kw_span = span_of(input);
+        input.parse::<kw::f>()?;
+        input.parse::<Token![=]>()?;
+        let content;
+        bracketed!(content in input);
+        let items = content.parse_terminated(parse_expr_top, Token![,])?;
+        if m.f.is_some() {
+            return Err(kw_span.error("`f` is declared twice"));
+        }
+        m.f = Some((kw_span, items.into_iter().collect()));
+    } else if la.peek(kw::g) && input.peek2(Token![=]) {
+        let kw_span = span_of(input);
+        input.parse::<kw::g>()?;
+        input.parse::<Token![=]>()?;
+        let content;
+        bracketed!(content in input);
+        let mut rows = Vec::new();
+        while !content.is_empty() {
+            if !content.peek(syn::token::Bracket) {
+                return Err(content.error(
+                    "expected a row `[g_i1, ..., g_im]`: `g` is written as rows, `g = [[...], [...]]`, one row per state",
+                ));
+            }
+            let row;
+            let br = bracketed!(row in content);
+            let items = row.parse_terminated(parse_expr_top, Token![,])?;
+            rows.push((
+                SpanRange::single(br.span.join()),
+                items.into_iter().collect(),
+            ));
+            if content.is_empty() {
+                break;
+            }
+            content.parse::<Token![,]>()?;
+        }
+        if m.g.is_some() {
+            return Err(kw_span.error("`g` is declared twice"));
+        }
+        m.g = Some((kw_span, rows));
+    } else if la.peek(kw::barrier) {
+        input.parse::<kw::barrier>()?;
+        m.barriers.push(parse_fn_decl(input, "h")?);
+    } else if la.peek(kw::lyapunov) {
+        input.parse::<kw::lyapunov>()?;
+        m.lyapunov.push(parse_fn_decl(input, "V")?);
+    } else {
+        return Err(la.error());
+    }
+    input.parse::<Token![;]>()?;
+    Ok(())
+}
+
+fn parse_fn_decl(input: ParseStream<'_>, arg_hint: &str) -> syn::Result<FnDecl> {
+    let name: Ident = input.parse()?;
+    input.parse::<Token![=]>()?;
+    let expr = parse_expr_top(input)?;
+    if !input.peek(Token![,]) {
+        return Err(input.error(format!(
+            "expected `, alpha({0}) = ...` after `{1}`: give the class-K function, e.g. `alpha({0}) = 1.0*{0}`",
+            arg_hint, name
+        )));
+    }
+    input.parse::<Token![,]>()?;
+    input.parse::<kw::alpha>()?;
+    let arg_content;
+    parenthesized!(arg_content in input);
+    let alpha_arg: Ident = arg_content.parse()?;
+    input.parse::<Token![=]>()?;
+    let alpha = parse_expr_top(input)?;
+    Ok(FnDecl {
+        name,
+        expr,
+        alpha_arg,
+        alpha,
+    })
+}
+
+/// Parse one expression (stops before `,`, `;` or the end).
+pub fn parse_expr_top(input: ParseStream<'_>) -> syn::Result<Expr> {
+    parse_expr(input, 0)
+}
+
+fn peek_op(input: ParseStream<'_>) -> Option<BinOp> {
+    if input.peek(Token![+]) {
+        Some(BinOp::Add)
+    } else if input.peek(Token![-]) {
+        Some(BinOp::Sub)
+    } else if input.peek(Token![*]) {
+        Some(BinOp::Mul)
+    } else if input.peek(Token![/]) {
+        Some(BinOp::Div)
+    } else if input.peek(Token![^]) {
+        Some(BinOp::Pow)
+    } else {
+        None
+    }
+}
+
+/// Binding powers: `+ -` (1, 2), `* /` (3, 4), unary `-` 5, `^` (8, 7) right associative, so that `-v^2` is
+/// `-(v^2)` and `a^b^c` is `a^(b^c)`.
+fn binding(op: BinOp) -> (u8, u8) {
+    match op {
+        BinOp::Add | BinOp::Sub => (1, 2),
+        BinOp::Mul | BinOp::Div => (3, 4),
+        BinOp::Pow => (8, 7),
+    }
+}
+
+const UNARY_BP: u8 = 5;
+
+fn parse_expr(input: ParseStream<'_>, min_bp: u8) -> syn::Result<Expr> {
+    let mut lhs = parse_prefix(input)?;
+    while let Some(op) = peek_op(input) {
+        let (l_bp, r_bp) = binding(op);
+        if l_bp < min_bp {
+            break;
+        }
+        match op {
+            BinOp::Add => drop(input.parse::<Token![+]>()?),
+            BinOp::Sub => drop(input.parse::<Token![-]>()?),
+            BinOp::Mul => drop(input.parse::<Token![*]>()?),
+            BinOp::Div => drop(input.parse::<Token![/]>()?),
+            BinOp::Pow => drop(input.parse::<Token![^]>()?),
+        }
+        let rhs = parse_expr(input, r_bp)?;
+        let span = lhs.span.to(rhs.span);
+        lhs = Expr {
+            kind: ExprKind::Bin(op, Box::new(lhs), Box::new(rhs)),
+            span,
+        };
+    }
+    Ok(lhs)
+}
+
+fn parse_prefix(input: ParseStream<'_>) -> syn::Result<Expr> {
+    let start = span_of(input);
+    if input.peek(Token![-]) {
+        input.parse::<Token![-]>()?;
+        let inner = parse_expr(input, UNARY_BP)?;
+        let span = start.to(inner.span);
+        return Ok(Expr {
+            kind: ExprKind::Neg(Box::new(inner)),
+            span,
+        });
+    }
+    if input.peek(syn::token::Paren) {
+        let content;
+        let p = parenthesized!(content in input);
+        let mut e = parse_expr(&content, 0)?;
+        if !content.is_empty() {
+            return Err(content.error("expected an operator or `)`"));
+        }
+        e.span = SpanRange::single(p.span.join());
+        return Ok(e);
+    }
+    if input.peek(LitFloat) || input.peek(LitInt) {
+        let (v, span) = parse_signed(input)?;
+        return Ok(Expr {
+            kind: ExprKind::Num(v),
+            span,
+        });
+    }
+    if input.peek(Ident) {
+        let name: Ident = input.parse()?;
+        if input.peek(syn::token::Paren) {
+            let content;
+            let p = parenthesized!(content in input);
+            let args = content.parse_terminated(parse_expr_top, Token![,])?;
+            return Ok(Expr {
+                kind: ExprKind::Call(name.clone(), args.into_iter().collect()),
+                span: SpanRange::single(name.span()).to(SpanRange::single(p.span.close())),
+            });
+        }
+        return Ok(Expr {
+            span: SpanRange::single(name.span()),
+            kind: ExprKind::Name(name),
+        });
+    }
+    Err(input.error("expected an expression: a number, a name, a function call or `(...)`"))
+}

@@ -1,0 +1,230 @@
+//! Arithmetic operations: `+ - * /`, negation, reciprocal, squares, integer powers, and the exact piecewise
+//! operations `abs`, `sign`, `min`, `max`.
+
+use crate::round::{add_dn, add_up, div_dn, div_up, mul_dn, mul_up, sub_dn, sub_up};
+use crate::scalar::{self, pow_chain};
+use crate::Interval;
+
+#[allow(clippy::should_implement_trait)] // the traits are implemented too, by forwarding to these methods
+impl Interval {
+    /// `self + o`, rounded outward.
+    pub fn add(self, o: Interval) -> Interval {
+        if self.is_nan() || o.is_nan() {
+            return Interval::NAN;
+        }
+        Interval::new(add_dn(self.lo, o.lo), add_up(self.hi, o.hi))
+    }
+
+    /// `self - o`, rounded outward.
+    pub fn sub(self, o: Interval) -> Interval {
+        if self.is_nan() || o.is_nan() {
+            return Interval::NAN;
+        }
+        Interval::new(sub_dn(self.lo, o.hi), sub_up(self.hi, o.lo))
+    }
+
+    /// `-self` (exact).
+    pub fn neg(self) -> Interval {
+        Interval::new(-self.hi, -self.lo)
+    }
+
+    /// `self * o`, rounded outward: the hull of the four endpoint products, with `0 * inf = 0` (IEEE 1788), so
+    /// that for example `[0, 0] * ENTIRE = [0, 0]`.
+    pub fn mul(self, o: Interval) -> Interval {
+        if self.is_nan() || o.is_nan() {
+            return Interval::NAN;
+        }
+        let (a, b, c, d) = (self.lo, self.hi, o.lo, o.hi);
+        let lo = mul_dn(a, c)
+            .min(mul_dn(a, d))
+            .min(mul_dn(b, c))
+            .min(mul_dn(b, d));
+        let hi = mul_up(a, c)
+            .max(mul_up(a, d))
+            .max(mul_up(b, c))
+            .max(mul_up(b, d));
+        Interval::new(lo, hi)
+    }
+
+    /// `self / o`, rounded outward.
+    ///
+    /// If `0` is not in `o`, the endpoints are divided directly with directed rounding. Otherwise the result
+    /// is the IEEE 1788 hull of the set of quotients:
+    ///
+    /// * `o = [0, 0]`: undefined, [`Interval::NAN`];
+    /// * `0` in `self`, or `o.lo < 0 < o.hi`: [`Interval::ENTIRE`];
+    /// * `o = [0, d]`: `[a/d, inf]` if `self > 0`, `[-inf, b/d]` if `self < 0`;
+    /// * `o = [c, 0]`: `[-inf, a/c]` if `self > 0`, `[b/c, inf]` if `self < 0`;
+    ///
+    /// where `self = [a, b]`. The `f64` quotient by a zero divisor is infinite or NaN, and such results are
+    /// never finite.
+    pub fn div(self, o: Interval) -> Interval {
+        if self.is_nan() || o.is_nan() {
+            return Interval::NAN;
+        }
+        let (a, b, c, d) = (self.lo, self.hi, o.lo, o.hi);
+        if c > 0.0 {
+            let lo = if a >= 0.0 { div_dn(a, d) } else { div_dn(a, c) };
+            let hi = if b >= 0.0 { div_up(b, c) } else { div_up(b, d) };
+            return Interval::new(lo, hi);
+        }
+        if d < 0.0 {
+            return self.div(o.neg()).neg();
+        }
+        // 0 is in the divisor.
+        if c == 0.0 && d == 0.0 {
+            return Interval::NAN;
+        }
+        if a <= 0.0 && b >= 0.0 {
+            return Interval::ENTIRE;
+        }
+        if c < 0.0 && d > 0.0 {
+            return Interval::ENTIRE;
+        }
+        let inf = f64::INFINITY;
+        if c == 0.0 {
+            if a > 0.0 {
+                Interval::new(div_dn(a, d), inf)
+            } else {
+                Interval::new(-inf, div_up(b, d))
+            }
+        } else if a > 0.0 {
+            Interval::new(-inf, div_up(a, c))
+        } else {
+            Interval::new(div_dn(b, c), inf)
+        }
+    }
+
+    /// `1 / self`, rounded outward (division rules for divisors containing zero).
+    pub fn recip(self) -> Interval {
+        Interval::ONE.div(self)
+    }
+
+    /// `self^2`, rounded outward; tighter than `self * self` when `self` contains zero. Contains
+    /// [`scalar::sqr`] and [`scalar::powi`]`(x, 2)`, which are both `x * x`.
+    pub fn sqr(self) -> Interval {
+        if self.is_nan() {
+            return Interval::NAN;
+        }
+        let (a, b) = (self.lo, self.hi);
+        if a >= 0.0 {
+            Interval::new(mul_dn(a, a), mul_up(b, b))
+        } else if b <= 0.0 {
+            Interval::new(mul_dn(b, b), mul_up(a, a))
+        } else {
+            Interval::new(0.0, mul_up(a, a).max(mul_up(b, b)))
+        }
+    }
+
+    /// `self^n` for an integer `n`, consistent with [`scalar::powi`]: for every `f64` `x` in `self`,
+    /// `scalar::powi(x, n)` lies in the result.
+    ///
+    /// The square-and-multiply chain of [`scalar::powi`] is evaluated on endpoint magnitudes once with every
+    /// product rounded down and once rounded up. `n = 0` gives `[1, 1]`; negative `n` gives the reciprocal of
+    /// the positive power (so division rules apply if the power contains zero).
+    pub fn powi(self, n: i32) -> Interval {
+        if self.is_nan() {
+            return Interval::NAN;
+        }
+        if n == 0 {
+            return Interval::ONE;
+        }
+        let m = n.unsigned_abs();
+        let dn = |x: f64| pow_chain(x, m, mul_dn);
+        let up = |x: f64| pow_chain(x, m, mul_up);
+        let (a, b) = (self.lo, self.hi);
+        let p = if m & 1 == 0 {
+            if a >= 0.0 {
+                Interval::new(dn(a), up(b))
+            } else if b <= 0.0 {
+                Interval::new(dn(-b), up(-a))
+            } else {
+                Interval::new(0.0, up((-a).max(b)))
+            }
+        } else {
+            let lo = if a >= 0.0 { dn(a) } else { -up(-a) };
+            let hi = if b >= 0.0 { up(b) } else { -dn(-b) };
+            Interval::new(lo, hi)
+        };
+        if n < 0 {
+            p.recip()
+        } else {
+            p
+        }
+    }
+
+    /// `|self|` (exact).
+    pub fn abs(self) -> Interval {
+        let (a, b) = (self.lo, self.hi);
+        if self.is_nan() {
+            Interval::NAN
+        } else if a >= 0.0 {
+            self
+        } else if b <= 0.0 {
+            Interval::new(-b, -a)
+        } else {
+            Interval::new(0.0, (-a).max(b))
+        }
+    }
+
+    /// `[sign(lo), sign(hi)]` (exact; [`scalar::sign`] is nondecreasing).
+    pub fn sign(self) -> Interval {
+        Interval::new(scalar::sign(self.lo), scalar::sign(self.hi))
+    }
+
+    /// The pointwise minimum `{min(x, y)}` (exact), containing [`scalar::min`].
+    pub fn min(self, o: Interval) -> Interval {
+        if self.is_nan() || o.is_nan() {
+            return Interval::NAN;
+        }
+        Interval::new(self.lo.min(o.lo), self.hi.min(o.hi))
+    }
+
+    /// The pointwise maximum `{max(x, y)}` (exact), containing [`scalar::max`].
+    pub fn max(self, o: Interval) -> Interval {
+        if self.is_nan() || o.is_nan() {
+            return Interval::NAN;
+        }
+        Interval::new(self.lo.max(o.lo), self.hi.max(o.hi))
+    }
+}
+
+impl std::ops::Add for Interval {
+    type Output = Interval;
+    /// See [`Interval::add`].
+    fn add(self, o: Interval) -> Interval {
+        Interval::add(self, o)
+    }
+}
+
+impl std::ops::Sub for Interval {
+    type Output = Interval;
+    /// See [`Interval::sub`].
+    fn sub(self, o: Interval) -> Interval {
+        Interval::sub(self, o)
+    }
+}
+
+impl std::ops::Mul for Interval {
+    type Output = Interval;
+    /// See [`Interval::mul`].
+    fn mul(self, o: Interval) -> Interval {
+        Interval::mul(self, o)
+    }
+}
+
+impl std::ops::Div for Interval {
+    type Output = Interval;
+    /// See [`Interval::div`].
+    fn div(self, o: Interval) -> Interval {
+        Interval::div(self, o)
+    }
+}
+
+impl std::ops::Neg for Interval {
+    type Output = Interval;
+    /// See [`Interval::neg`].
+    fn neg(self) -> Interval {
+        Interval::neg(self)
+    }
+}

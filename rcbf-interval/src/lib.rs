@@ -1,0 +1,231 @@
+//! Outward-rounded interval arithmetic on `f64`.
+//!
+//! An [`Interval`] `[lo, hi]` stands for the set of reals between its endpoints (infinite endpoints mean
+//! unbounded). Every operation returns an enclosure: it contains the exact real result for every real point of
+//! the operand intervals, **and** the `f64` result that the point versions (plain `f64` operators and methods,
+//! or the [`scalar`] functions) compute for every `f64` point of the operands. Generated code relies on the
+//! second property: it evaluates the same expression in `f64` and in intervals, and the interval must contain
+//! the `f64` value exactly, with no tolerance.
+//!
+//! # Rounding policy
+//!
+//! * `+ - * /` and `sqrt` are computed in round-to-nearest and then rounded outward. IEEE 754 guarantees these
+//!   are correctly rounded, so moving one ulp outward (`next_down` / `next_up`) is rigorous. Where the
+//!   rounding error is exactly computable (TwoSum for `+ -`, an FMA residual for `* / sqrt`, away from
+//!   underflow and overflow) its sign decides the direction, so exact results stay exact (for example
+//!   `[1, 1] + [2, 2] = [3, 3]` and `[2, 2] - [2, 2] = [0, 0]`) and the endpoints are the correctly directed
+//!   roundings. Multiplication uses the IEEE 1788 convention `0 * inf = 0` inside products.
+//! * `exp, ln, sin, cos, tan, atan, tanh` (and [`Interval::pow`], computed as `exp(y ln x)`) call the platform
+//!   libm through Rust's `f64` methods, which are not correctly rounded. They are assumed accurate to 2 ulps
+//!   and every computed endpoint is widened by 4 ulps outward; results are clamped to the true range of the
+//!   function (`[-1, 1]` for `sin, cos, tanh`, `exp >= 0`, `|atan| <= pi/2` widened). Endpoint values fixed
+//!   by C Annex F (`exp(0) = 1`, `ln(1) = 0`, `sin(0) = tan(0) = atan(0) = tanh(0) = 0`, `cos(0) = 1`) are
+//!   used exactly.
+//! * [`Interval::powi`] reproduces the square-and-multiply chain of [`scalar::powi`] with every product rounded
+//!   down and, separately, up; since round-to-nearest is monotone the point chain lies between them.
+//! * `neg, abs, sign, min, max` are exact.
+//!
+//! The code assumes IEEE 754 binary64 arithmetic in round-to-nearest-even with a fused `mul_add` (true on all
+//! tier-1 targets; not on x87 without SSE2).
+//!
+//! # Undefined results
+//!
+//! An interval with a NaN endpoint means "undefined"; it is never finite ([`Interval::is_finite`] is false),
+//! so callers detect it. Any NaN operand endpoint gives [`Interval::NAN`]. Operations outside their domain
+//! also give [`Interval::NAN`] instead of silently dropping part of the box: `sqrt` of an interval with
+//! `lo < 0`, `ln` with `lo <= 0`, `pow` with base `lo <= 0`, and division by `[0, 0]`. Division by any other
+//! interval containing zero follows the IEEE 1788 hull (see [`Interval::div`]).
+//!
+//! Operations assume valid operands (`lo <= hi`, no NaN other than [`Interval::NAN`]); use
+//! [`Interval::try_new`] to validate untrusted endpoints.
+
+#![warn(missing_docs)]
+
+mod arith;
+mod elementary;
+mod round;
+pub mod scalar;
+
+use std::fmt;
+
+/// A closed interval `[lo, hi]` of reals with `f64` endpoints.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Interval {
+    /// Lower endpoint.
+    pub lo: f64,
+    /// Upper endpoint.
+    pub hi: f64,
+}
+
+/// Why [`Interval::try_new`] rejected a pair of endpoints.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum IntervalError {
+    /// An endpoint is NaN.
+    NanEndpoint,
+    /// The endpoints are inverted: `lo > hi`.
+    Inverted {
+        /// The lower endpoint given.
+        lo: f64,
+        /// The upper endpoint given.
+        hi: f64,
+    },
+}
+
+impl fmt::Display for IntervalError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            IntervalError::NanEndpoint => write!(f, "interval endpoint is NaN"),
+            IntervalError::Inverted { lo, hi } => {
+                write!(
+                    f,
+                    "inverted interval: lower endpoint {lo} exceeds upper endpoint {hi}"
+                )
+            }
+        }
+    }
+}
+
+impl std::error::Error for IntervalError {}
+
+impl Interval {
+    /// The whole real line `[-inf, inf]`.
+    pub const ENTIRE: Interval = Interval::new(f64::NEG_INFINITY, f64::INFINITY);
+    /// The point `[0, 0]`.
+    pub const ZERO: Interval = Interval::point(0.0);
+    /// The point `[1, 1]`.
+    pub const ONE: Interval = Interval::point(1.0);
+    /// The undefined interval `[NaN, NaN]`, returned outside an operation's domain.
+    pub const NAN: Interval = Interval::point(f64::NAN);
+
+    /// The interval `[lo, hi]`, unchecked.
+    pub const fn new(lo: f64, hi: f64) -> Self {
+        Interval { lo, hi }
+    }
+    /// The degenerate interval `[v, v]`.
+    pub const fn point(v: f64) -> Self {
+        Interval { lo: v, hi: v }
+    }
+
+    /// The interval `[lo, hi]`, or an error if an endpoint is NaN or `lo > hi`. Infinite endpoints are allowed.
+    pub fn try_new(lo: f64, hi: f64) -> Result<Interval, IntervalError> {
+        if lo.is_nan() || hi.is_nan() {
+            Err(IntervalError::NanEndpoint)
+        } else if lo > hi {
+            Err(IntervalError::Inverted { lo, hi })
+        } else {
+            Ok(Interval { lo, hi })
+        }
+    }
+
+    /// Encloses the real number denoted by a decimal literal in source code, given the nearest `f64` `v`.
+    ///
+    /// An integer-valued `v` with `|v| < 2^53` is taken as exact (`point(v)`): every integer literal of that
+    /// size is representable. (At `2^53` and beyond, an integer literal may have been rounded, e.g.
+    /// `9007199254740993` becomes `2^53`, so those are widened.) Any other `v` gives
+    /// `[v.next_down(), v.next_up()]`, which contains every real that rounds to `v`. The caller must not pass
+    /// a non-integer literal whose nearest `f64` is an integer (such as `3.0000000000000001`) expecting it to
+    /// be enclosed; use [`Interval::new`] for such inputs. NaN gives [`Interval::NAN`].
+    pub fn literal(v: f64) -> Interval {
+        const TWO_53: f64 = 9_007_199_254_740_992.0;
+        if v.is_nan() {
+            Interval::NAN
+        } else if v.fract() == 0.0 && v.abs() < TWO_53 {
+            Interval::point(v)
+        } else {
+            Interval::new(v.next_down(), v.next_up())
+        }
+    }
+
+    /// Whether either endpoint is NaN (the interval is undefined).
+    pub fn is_nan(self) -> bool {
+        self.lo.is_nan() || self.hi.is_nan()
+    }
+
+    /// Whether `lo <= v <= hi` (false if anything is NaN).
+    pub fn contains(self, v: f64) -> bool {
+        self.lo <= v && v <= self.hi
+    }
+
+    /// Whether both endpoints are finite (false for undefined intervals).
+    pub fn is_finite(self) -> bool {
+        self.lo.is_finite() && self.hi.is_finite()
+    }
+
+    /// Whether `lo == hi` (false for undefined intervals).
+    pub fn is_point(self) -> bool {
+        self.lo == self.hi
+    }
+
+    /// The width `hi - lo`, rounded up (infinite for unbounded intervals, NaN if undefined).
+    pub fn width(self) -> f64 {
+        if self.is_nan() {
+            return f64::NAN;
+        }
+        round::sub_up(self.hi, self.lo)
+    }
+
+    /// A midpoint, always inside the interval: `0` for [`Interval::ENTIRE`], `f64::MIN` / `f64::MAX` for
+    /// half-unbounded intervals, NaN if undefined.
+    pub fn mid(self) -> f64 {
+        let (lo, hi) = (self.lo, self.hi);
+        if self.is_nan() {
+            f64::NAN
+        } else if lo == f64::NEG_INFINITY && hi == f64::INFINITY {
+            0.0
+        } else if lo == f64::NEG_INFINITY {
+            f64::MIN
+        } else if hi == f64::INFINITY {
+            f64::MAX
+        } else {
+            let s = lo + hi;
+            let m = if s.is_finite() {
+                s * 0.5
+            } else {
+                lo * 0.5 + hi * 0.5
+            };
+            m.clamp(lo, hi)
+        }
+    }
+
+    /// The magnitude `max(|lo|, |hi|)`, the largest absolute value in the interval (NaN if undefined).
+    pub fn mag(self) -> f64 {
+        if self.is_nan() {
+            return f64::NAN;
+        }
+        self.lo.abs().max(self.hi.abs())
+    }
+
+    /// The smallest interval containing both (undefined if either is).
+    pub fn hull(self, o: Interval) -> Interval {
+        if self.is_nan() || o.is_nan() {
+            return Interval::NAN;
+        }
+        Interval::new(self.lo.min(o.lo), self.hi.max(o.hi))
+    }
+
+    /// The intersection, or `None` if it is empty. If either interval is undefined the result is
+    /// `Some(Interval::NAN)`: undefinedness propagates rather than being mistaken for emptiness.
+    pub fn intersect(self, o: Interval) -> Option<Interval> {
+        if self.is_nan() || o.is_nan() {
+            return Some(Interval::NAN);
+        }
+        let lo = self.lo.max(o.lo);
+        let hi = self.hi.min(o.hi);
+        if lo <= hi {
+            Some(Interval::new(lo, hi))
+        } else {
+            None
+        }
+    }
+
+    /// Whether `self` is contained in `o` (false if either is undefined).
+    pub fn is_subset(self, o: Interval) -> bool {
+        o.lo <= self.lo && self.hi <= o.hi
+    }
+}
+
+impl fmt::Display for Interval {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "[{:e}, {:e}]", self.lo, self.hi)
+    }
+}

@@ -1,0 +1,16 @@
+//! Runtime of rcbf: the traits that generated models implement, the robust safety filter over Clarabel, and
+//! a closed-loop simulator.
+//!
+//! This crate compiles no symbolic machinery (no egg, no syn): a control loop that uses rcbf links only this,
+//! the interval crate and Clarabel.
+#![warn(missing_docs)]
+
+pub mod filter;
+pub mod model;
+pub mod qp;
+pub mod sim;
+pub use filter::{FilterError, RobustRow, SafetyFilter};
+pub use model::*;
+pub use qp::{FilterQp, MmRow, QpError};
+pub use rcbf_interval::{scalar, Interval, IntervalError};
+pub use sim::{simulate, Record, SimConfig, SimError, StepStatus, Trajectory};
