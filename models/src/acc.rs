@@ -18,6 +18,13 @@
 //! - α(h) = γ h with γ = 1 s⁻¹: linear (extended class-K, so α is defined for negative bounds of h too,
 //!   algorithms.md §4.6 item 3); γ = 1 lets h decay with a one-second time constant.
 //! - α_V(V) = 5 V, the CLF rate of the reproductions (α3 as a function of V, §4.6 item 8).
+//!
+//! Where the robust condition can be met. With h_rob = min over Θ of h = d − T_c (v − 10), the worst case is
+//! v_l = 10, v̇_l = −0.5, least friction, and full braking must satisfy
+//! −T_c(−u_max)/m ≥ v − 10 + 0.5 T_c − T_c F_r,min(v)/m − γ h_rob, that is
+//! v − 10 ≤ T_c (u_max + F_r,min(v))/m − 0.5 T_c + γ h_rob ≈ 4.5 m/s + γ h_rob. So the TTC barrier is an
+//! rCBF-MM (Definition 5) only on this part of the robust safe set; a start at h_rob ≈ 0 must have v ≲ 14.5 m/s.
+//! The examples and tests start inside it (v0 ≤ 14 m/s).
 
 rcbf::rcbf_model! {
     /// Adaptive cruise control with a time-to-collision barrier and known mass.

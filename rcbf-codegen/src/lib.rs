@@ -62,14 +62,10 @@ pub fn expand_to_string(src: &str) -> Result<String, String> {
 /// The derivation report (`DERIVATION`) of each model in the source text of an `rcbf_model!` body.
 pub fn derivations(src: &str) -> Result<Vec<String>, String> {
     let ts: TokenStream = src.parse().map_err(|e| format!("{e}"))?;
-    let models: parse::Models = syn::parse2(ts).map_err(|e| e.to_string())?;
-    let mut out = Vec::new();
-    for decl in models.0 {
-        let mut l = lower::lower(decl).map_err(|e| e.to_string())?;
-        let d = rcbf_symbolic::derive(&mut l.sym, rcbf_symbolic::Limits::default());
-        out.push(expand::derivation_text_pub(&l, &d));
-    }
-    Ok(out)
+    Ok(analyse(ts)?
+        .iter()
+        .map(|(l, d)| expand::derivation_text_pub(l, d))
+        .collect())
 }
 
 /// The bodies of the `rcbf_model!` invocations at item level in a Rust source file (in any module).
@@ -105,4 +101,17 @@ pub fn find_invocations(file_src: &str) -> Result<Vec<TokenStream>, String> {
 pub fn model_names(body: &TokenStream) -> Result<Vec<String>, String> {
     let models: parse::Models = syn::parse2(body.clone()).map_err(|e| e.to_string())?;
     Ok(models.0.iter().map(|m| m.name.to_string()).collect())
+}
+
+/// Lower and derive every model of an invocation body: the symbolic model and its derived quantities, exactly
+/// as code generation sees them (used by the differential tests and by tools).
+pub fn analyse(body: TokenStream) -> Result<Vec<(lower::Lowered, rcbf_symbolic::Derived)>, String> {
+    let models: parse::Models = syn::parse2(body).map_err(|e| e.to_string())?;
+    let mut out = Vec::new();
+    for decl in models.0 {
+        let mut l = lower::lower(decl).map_err(|e| e.to_string())?;
+        let d = rcbf_symbolic::derive(&mut l.sym, rcbf_symbolic::Limits::default());
+        out.push((l, d));
+    }
+    Ok(out)
 }

@@ -1,0 +1,128 @@
+//! Generated code against the IR evaluator (`rcbf_symbolic::eval_*`) on the same derived expressions.
+//!
+//! Both evaluate the same DAG with the same operations in the same order, so the results must agree to the
+//! bit, in `f64` and in intervals. A code-generation bug (a wrong operand, a swapped output slot, a dropped
+//! node) shows as a mismatch.
+
+use crate::common::*;
+use crate::zoo::Zoo;
+use rcbf::{Interval, Model};
+use rcbf_models::rng::Rng;
+use rcbf_models::AccKnownMass;
+use rcbf_symbolic::{eval_f64_many, eval_interval_many, Env};
+
+fn same(a: f64, b: f64) -> bool {
+    a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+}
+
+fn same_iv(a: Interval, b: Interval) -> bool {
+    same(a.lo, b.lo) && same(a.hi, b.hi)
+}
+
+fn check(model: &dyn Model, src: &str, consts: &[f64], seed: u64) {
+    let bodies = rcbf_codegen::find_invocations(src).expect("parse");
+    let analysed = rcbf_codegen::analyse(bodies[0].clone()).expect("analyse");
+    let (low, der) = &analysed[0];
+    let g = &low.sym.graph;
+    let (n, m, p) = (model.n_state(), model.n_input(), model.n_param());
+    let sbox = state_box(model);
+    let mut rng = Rng::new(seed);
+    let (mut x, mut th, mut thd) = (vec![0.0; n], vec![0.0; p], vec![0.0; p]);
+    let (mut lg, mut dh) = (vec![0.0; m], vec![0.0; p]);
+    let (mut lgi, mut dhi) = (vec![Interval::ZERO; m], vec![Interval::ZERO; p]);
+    let mut fv = vec![0.0; n];
+    let mut gv = vec![0.0; n * m];
+    let cint: Vec<Interval> = consts.iter().map(|&c| Interval::point(c)).collect();
+    for _ in 0..500 {
+        draw(&mut rng, &sbox, &mut x);
+        draw(&mut rng, model.default_param_box(), &mut th);
+        draw(&mut rng, model.default_rate_box(), &mut thd);
+        let env = Env {
+            x: &x,
+            u: &[],
+            theta: &th,
+            theta_dot: &thd,
+            consts,
+        };
+        model.f(&x, &th, &mut fv);
+        model.g(&x, &th, &mut gv);
+        let want = eval_f64_many(g, &der.f, &env);
+        assert!(
+            fv.iter().zip(&want).all(|(a, b)| same(*a, *b)),
+            "f: {fv:?} vs {want:?}"
+        );
+        let want = eval_f64_many(g, &der.g, &env);
+        assert!(
+            gv.iter().zip(&want).all(|(a, b)| same(*a, *b)),
+            "g: {gv:?} vs {want:?}"
+        );
+        let tb = sub_box_around(&mut rng, model.default_param_box(), &th);
+        let rb = sub_box_around(&mut rng, model.default_rate_box(), &thd);
+        let xi: Vec<Interval> = x.iter().map(|&v| Interval::point(v)).collect();
+        let ienv = Env {
+            x: &xi,
+            u: &[],
+            theta: &tb,
+            theta_dot: &rb,
+            consts: &cint,
+        };
+        for (i, bd) in der.barriers.iter().enumerate() {
+            let pt = model.barrier_point(i, &x, &th, &thd, &mut lg, &mut dh);
+            let mut roots = vec![bd.h, bd.alpha_h, bd.lf_h, bd.lf_h_alpha, bd.rate_term];
+            roots.extend(&bd.lg_h);
+            roots.extend(&bd.dh_dtheta);
+            let w = eval_f64_many(g, &roots, &env);
+            let got = [pt.h, pt.alpha_h, pt.lf_h, pt.lf_h_alpha, pt.rate_term];
+            for (k, (a, b)) in got.iter().chain(&lg).chain(&dh).zip(&w).enumerate() {
+                assert!(
+                    same(*a, *b),
+                    "barrier {i} output {k}: generated {a} vs IR {b}"
+                );
+            }
+            let en = model.barrier_enclosure(i, &x, &tb, &rb, &mut lgi, &mut dhi);
+            let w = eval_interval_many(g, &roots, &ienv);
+            let got = [en.h, en.alpha_h, en.lf_h, en.lf_h_alpha, en.rate_term];
+            for (k, (a, b)) in got.iter().chain(&lgi).chain(&dhi).zip(&w).enumerate() {
+                assert!(
+                    same_iv(*a, *b),
+                    "barrier {i} enclosure {k}: generated {a:?} vs IR {b:?}"
+                );
+            }
+        }
+        if let Some(ld) = &der.lyapunov {
+            let mut lgv = vec![0.0; m];
+            let lp = model.lyapunov_point(&x, &th, &mut lgv).expect("declared");
+            let mut roots = vec![ld.v, ld.alpha_v, ld.lf_v, ld.lf_v_alpha];
+            roots.extend(&ld.lg_v);
+            let w = eval_f64_many(g, &roots, &env);
+            let got = [lp.v, lp.alpha_v, lp.lf_v, lp.lf_v_alpha];
+            for (k, (a, b)) in got.iter().chain(&lgv).zip(&w).enumerate() {
+                assert!(same(*a, *b), "lyapunov output {k}: generated {a} vs IR {b}");
+            }
+            let mut lgvi = vec![Interval::ZERO; m];
+            let le = model
+                .lyapunov_enclosure(&x, &tb, &mut lgvi)
+                .expect("declared");
+            let w = eval_interval_many(g, &roots, &ienv);
+            let got = [le.v, le.alpha_v, le.lf_v, le.lf_v_alpha];
+            for (k, (a, b)) in got.iter().chain(&lgvi).zip(&w).enumerate() {
+                assert!(
+                    same_iv(*a, *b),
+                    "lyapunov enclosure {k}: generated {a:?} vs IR {b:?}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn acc_generated_code_matches_ir_evaluator() {
+    let a = AccKnownMass::default();
+    check(&a, ACC_SRC, &[a.m, a.tc, a.vd, a.gamma], 11);
+}
+
+#[test]
+fn zoo_generated_code_matches_ir_evaluator() {
+    let z = Zoo::default();
+    check(&z, ZOO_SRC, &[z.k], 12);
+}

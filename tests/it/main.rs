@@ -1,0 +1,12 @@
+//! Integration tests of the facade: generated code against finite differences, against the IR evaluator,
+//! against sampling (soundness), and the closed loop.
+
+mod common;
+mod zoo {
+    include!("zoo_model.rs");
+}
+
+mod closed_loop;
+mod derivatives;
+mod differential;
+mod soundness;
