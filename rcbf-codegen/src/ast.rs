@@ -115,6 +115,26 @@ pub struct ConstDecl {
     pub span: SpanRange,
 }
 
+/// An option after a barrier: `bound = tightest`, `rate = separate`.
+#[derive(Clone, Debug)]
+pub struct OptionDecl {
+    /// The key.
+    pub key: Ident,
+    /// The value.
+    pub value: Ident,
+}
+
+/// `bound name = expr`: a quantity of x and θ to be bounded over the parameter box.
+#[derive(Clone, Debug)]
+pub struct BoundDecl {
+    /// Name.
+    pub name: Ident,
+    /// The quantity.
+    pub expr: Expr,
+    /// Options (`bound = ...`).
+    pub options: Vec<OptionDecl>,
+}
+
 /// `barrier name = h, alpha(arg) = expr` or `lyapunov name = V, alpha(arg) = expr`.
 #[derive(Clone, Debug)]
 pub struct FnDecl {
@@ -126,6 +146,8 @@ pub struct FnDecl {
     pub alpha_arg: Ident,
     /// α as an expression of its argument.
     pub alpha: Expr,
+    /// Options after α.
+    pub options: Vec<OptionDecl>,
 }
 
 /// One row of `g`: its span and entries.
@@ -156,4 +178,6 @@ pub struct ModelDecl {
     pub barriers: Vec<FnDecl>,
     /// Lyapunov functions (at most one is allowed; more are reported).
     pub lyapunov: Vec<FnDecl>,
+    /// Bounded quantities.
+    pub bounds: Vec<BoundDecl>,
 }

@@ -197,6 +197,197 @@ impl Emitter<'_> {
     }
 }
 
+/// Tokens for a `BoundForm` value named in a declaration.
+fn form_tokens(name: &str) -> TokenStream {
+    let v = match name {
+        "natural" => quote!(Natural),
+        "remainder" => quote!(Remainder),
+        "centered" => quote!(Centered),
+        "mixed" => quote!(Mixed),
+        "tightest" => quote!(Tightest),
+        _ => quote!(Default),
+    };
+    quote!(::rcbf::__private::BoundForm::#v)
+}
+
+/// What the generated code needs to tighten K quantities over the box z (d coordinates): the quantities, their
+/// Jacobian with respect to z, and their kinks.
+struct FormSet {
+    qs: Vec<Id>,
+    zvars: Vec<Var>,
+    jac: Vec<Id>,
+    kinks: Vec<Vec<rcbf_symbolic::Kink>>,
+}
+
+fn form_set(g: &mut Graph, qs: Vec<Id>, zvars: Vec<Var>) -> FormSet {
+    let jac = rcbf_symbolic::jacobian(g, &qs, &zvars, Limits::default());
+    let uncertain = |v: Var| matches!(v.kind, VarKind::Param | VarKind::Rate);
+    let kinks = qs
+        .iter()
+        .map(|&q| rcbf_symbolic::kinks(g, q, &uncertain))
+        .collect();
+    FormSet {
+        qs,
+        zvars,
+        jac,
+        kinks,
+    }
+}
+
+impl Emitter<'_> {
+    /// `let __rcbf_theta = &__rcbf_z[..p]; let __rcbf_theta_dot = &__rcbf_z[p..];` for helpers over z.
+    fn z_prelude(&self, fs: &FormSet) -> TokenStream {
+        let p = usize_lit(self.decl.params.len());
+        if fs.zvars.iter().any(|v| v.kind == VarKind::Rate) {
+            quote!(let __rcbf_theta = &__rcbf_z[..#p]; let __rcbf_theta_dot = &__rcbf_z[#p..];)
+        } else {
+            quote!(let __rcbf_theta = __rcbf_z; let __rcbf_theta_dot: &[::rcbf::__private::Interval] = &[];)
+        }
+    }
+
+    /// Inherent helper methods `{prefix}_q`, `{prefix}_jac`, `{prefix}_jcol` over a box z.
+    fn form_helpers(&self, prefix: &str, fs: &FormSet) -> TokenStream {
+        let (qn, jn, cn) = (
+            format_ident!("{}_q", prefix),
+            format_ident!("{}_jac", prefix),
+            format_ident!("{}_jcol", prefix),
+        );
+        let pre = self.z_prelude(fs);
+        let (st, outs) = self.block(&fs.qs, Mode::Interval);
+        let w_q = outs.iter().enumerate().map(|(i, o)| {
+            let i = usize_lit(i);
+            quote!(__rcbf_out[#i] = #o;)
+        });
+        let (st_j, outs_j) = self.block(&fs.jac, Mode::Interval);
+        let w_j = outs_j.iter().enumerate().map(|(i, o)| {
+            let i = usize_lit(i);
+            quote!(__rcbf_out[#i] = #o;)
+        });
+        let d = fs.zvars.len();
+        let k = fs.qs.len();
+        let arms = (0..d).map(|j| {
+            let col: Vec<Id> = (0..k).map(|q| fs.jac[q * d + j]).collect();
+            let (st, outs) = self.block(&col, Mode::Interval);
+            let ws = outs.iter().enumerate().map(|(i, o)| {
+                let i = usize_lit(i);
+                quote!(__rcbf_out[#i] = #o;)
+            });
+            let jl = usize_lit(j);
+            quote!(#jl => { #st #(#ws)* })
+        });
+        quote! {
+            #[doc(hidden)]
+            #[inline]
+            fn #qn(&self, __rcbf_x: &[f64], __rcbf_z: &[::rcbf::__private::Interval], __rcbf_out: &mut [::rcbf::__private::Interval]) {
+                #pre #st #(#w_q)*
+            }
+            #[doc(hidden)]
+            #[inline]
+            fn #jn(&self, __rcbf_x: &[f64], __rcbf_z: &[::rcbf::__private::Interval], __rcbf_out: &mut [::rcbf::__private::Interval]) {
+                #pre #st_j #(#w_j)*
+            }
+            #[doc(hidden)]
+            #[inline]
+            fn #cn(&self, __rcbf_x: &[f64], __rcbf_z: &[::rcbf::__private::Interval], __rcbf_j: usize, __rcbf_out: &mut [::rcbf::__private::Interval]) {
+                #pre
+                match __rcbf_j {
+                    #(#arms)*
+                    _ => {}
+                }
+            }
+        }
+    }
+
+    /// Boolean expressions (over the natural pass's temporaries), one per quantity: does a kink of the quantity
+    /// lie inside the box?
+    fn kink_flags(&self, fs: &FormSet) -> Vec<TokenStream> {
+        fs.kinks
+            .iter()
+            .map(|ks| {
+                let conds: Vec<TokenStream> = ks
+                    .iter()
+                    .map(|k| match *k {
+                        rcbf_symbolic::Kink::Zero(a) => {
+                            let a = self.operand(a, Mode::Interval);
+                            quote!(!(#a.lo > 0.0 || #a.hi < 0.0))
+                        }
+                        rcbf_symbolic::Kink::Equal(a, b) => {
+                            let (a, b) = (
+                                self.operand(a, Mode::Interval),
+                                self.operand(b, Mode::Interval),
+                            );
+                            quote!(!(#a.lo > #b.hi || #b.lo > #a.hi))
+                        }
+                    })
+                    .collect();
+                if conds.is_empty() {
+                    quote!(false)
+                } else {
+                    quote!(#(#conds)||*)
+                }
+            })
+            .collect()
+    }
+
+    /// The statements that run [`bounds::enclose`] on a form set, given the natural values `nat`, the z box
+    /// expression `z`, the form and the extra natural-only flags; leaves the result in `__rcbf_tight`.
+    fn enclose_call(
+        &self,
+        prefix: &str,
+        fs: &FormSet,
+        z: TokenStream,
+        form: TokenStream,
+        only: Vec<TokenStream>,
+        nat: Vec<TokenStream>,
+    ) -> TokenStream {
+        let (qn, jn, cn) = (
+            format_ident!("{}_q", prefix),
+            format_ident!("{}_jac", prefix),
+            format_ident!("{}_jcol", prefix),
+        );
+        let k = fs.qs.len();
+        let d = fs.zvars.len();
+        let (kl, dl, kdl) = (usize_lit(k), usize_lit(d), usize_lit(k * d));
+        let iv = quote!(::rcbf::__private::Interval);
+        if d == 0 {
+            return quote!(let __rcbf_tight: [#iv; #kl] = [#(#nat),*];);
+        }
+        quote! {
+            let __rcbf_nat: [#iv; #kl] = [#(#nat),*];
+            let mut __rcbf_tight: [#iv; #kl] = __rcbf_nat;
+            let __rcbf_form = #form;
+            if __rcbf_form != ::rcbf::__private::BoundForm::Natural {
+                let __rcbf_zb: [#iv; #dl] = #z;
+                let __rcbf_only: [bool; #kl] = [#(#only),*];
+                let mut __rcbf_jacv = [#iv::ZERO; #kdl];
+                self.#jn(__rcbf_x, &__rcbf_zb, &mut __rcbf_jacv);
+                let (mut __rcbf_s1, mut __rcbf_s2) = ([#iv::ZERO; #dl], [#iv::ZERO; #dl]);
+                let (mut __rcbf_s3, mut __rcbf_s4, mut __rcbf_s5, mut __rcbf_s6, mut __rcbf_s7) =
+                    ([#iv::ZERO; #kl], [#iv::ZERO; #kl], [#iv::ZERO; #kl], [#iv::ZERO; #kl], [#iv::ZERO; #kl]);
+                ::rcbf::__private::bounds::enclose(
+                    __rcbf_form,
+                    &__rcbf_zb,
+                    &__rcbf_nat,
+                    &__rcbf_only,
+                    &__rcbf_jacv,
+                    |__rcbf_b: &[#iv], __rcbf_o: &mut [#iv]| self.#qn(__rcbf_x, __rcbf_b, __rcbf_o),
+                    |__rcbf_b: &[#iv], __rcbf_j: usize, __rcbf_o: &mut [#iv]| self.#cn(__rcbf_x, __rcbf_b, __rcbf_j, __rcbf_o),
+                    ::rcbf::__private::bounds::Scratch {
+                        corner: &mut __rcbf_s1,
+                        center: &mut __rcbf_s2,
+                        vals: &mut __rcbf_s3,
+                        vals_lo: &mut __rcbf_s4,
+                        col: &mut __rcbf_s5,
+                        acc: &mut __rcbf_s6,
+                        at_center: &mut __rcbf_s7,
+                    },
+                    &mut __rcbf_tight,
+                );
+            }
+        }
+    }
+}
+
 fn names_array(names: impl Iterator<Item = String>) -> TokenStream {
     let v: Vec<String> = names.collect();
     quote!(&[#(#v),*])
@@ -303,6 +494,28 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
     if let Some(e) = errs {
         return Err(e);
     }
+    // Quantities to tighten per barrier, over z = (θ, θ̇): q = L_f h + α(h) + ∂h/∂θ·θ̇ (joint), L_f h + α(h)
+    // and the rate term (separate), and each L_g h entry.
+    let p = l.decl.params.len();
+    let zvars_b: Vec<Var> = (0..p)
+        .map(Var::param)
+        .chain((0..p).map(Var::rate))
+        .collect();
+    let zvars_q: Vec<Var> = (0..p).map(Var::param).collect();
+    let mut q_nodes = Vec::new();
+    let mut barrier_sets = Vec::new();
+    for bd in &d.barriers {
+        let q = l.sym.graph.add(bd.lf_h_alpha, bd.rate_term);
+        q_nodes.push(q);
+        let mut qs = vec![q, bd.lf_h_alpha, bd.rate_term];
+        qs.extend(&bd.lg_h);
+        barrier_sets.push(form_set(&mut l.sym.graph, qs, zvars_b.clone()));
+    }
+    let mut bound_sets = Vec::new();
+    for &(e, _) in &l.bounds {
+        let e = rcbf_symbolic::simplify(&mut l.sym.graph, e, Limits::default()).0;
+        bound_sets.push(form_set(&mut l.sym.graph, vec![e], zvars_q.clone()));
+    }
     let decl = &l.decl;
     let em = Emitter {
         g: &l.sym.graph,
@@ -357,6 +570,7 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
     let g_writes = writes(&g_outs, quote!(__rcbf_out));
 
     // barriers
+    let mut helpers = Vec::new();
     let mut h_arms = Vec::new();
     let mut point_arms = Vec::new();
     let mut encl_arms = Vec::new();
@@ -366,35 +580,149 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
         let h = &outs[0];
         h_arms.push(quote!(#il => { #st #h }));
 
-        let mut roots = vec![bd.h, bd.alpha_h, bd.lf_h, bd.lf_h_alpha, bd.rate_term];
+        let mut roots = vec![
+            bd.h,
+            bd.alpha_h,
+            bd.lf_h,
+            bd.lf_h_alpha,
+            bd.rate_term,
+            q_nodes[i],
+        ];
         roots.extend(&bd.lg_h);
         roots.extend(&bd.dh_dtheta);
         let (st, outs) = em.block(&roots, Mode::Point);
-        let (h, a, lf, joint, rt) = (&outs[0], &outs[1], &outs[2], &outs[3], &outs[4]);
-        let lg_w = writes(&outs[5..5 + m], quote!(__rcbf_lg_h));
-        let dh_w = writes(&outs[5 + m..], quote!(__rcbf_dh_dtheta));
+        let (h, a, lf, joint, rt, q) = (&outs[0], &outs[1], &outs[2], &outs[3], &outs[4], &outs[5]);
+        let lg_w = writes(&outs[6..6 + m], quote!(__rcbf_lg_h));
+        let dh_w = writes(&outs[6 + m..], quote!(__rcbf_dh_dtheta));
         point_arms.push(quote!(#il => {
             #st #lg_w #dh_w
-            ::rcbf::__private::BarrierPoint { h: #h, alpha_h: #a, lf_h: #lf, lf_h_alpha: #joint, rate_term: #rt }
+            ::rcbf::__private::BarrierPoint { h: #h, alpha_h: #a, lf_h: #lf, lf_h_alpha: #joint, rate_term: #rt, q: #q }
         }));
 
-        let mut roots = vec![bd.h, bd.alpha_h, bd.lf_h, bd.lf_h_alpha, bd.rate_term];
+        let fs = &barrier_sets[i];
+        let mut roots = vec![
+            bd.h,
+            bd.alpha_h,
+            bd.lf_h,
+            bd.lf_h_alpha,
+            bd.rate_term,
+            q_nodes[i],
+        ];
         roots.extend(&bd.lg_h);
         roots.extend(&bd.dh_dtheta);
         let (st, outs) = em.block(&roots, Mode::Interval);
         let (h, a, lf, joint, rt) = (&outs[0], &outs[1], &outs[2], &outs[3], &outs[4]);
-        let lg_w = writes(&outs[5..5 + m], quote!(__rcbf_lg_h));
-        let dh_w = writes(&outs[5 + m..], quote!(__rcbf_dh_dtheta));
+        let dh_w = writes(&outs[6 + m..], quote!(__rcbf_dh_dtheta));
+        let nat: Vec<TokenStream> = fs
+            .qs
+            .iter()
+            .map(|&q| em.operand(q, Mode::Interval))
+            .collect();
+        let kinks = em.kink_flags(fs);
+        // Joint: tighten q and L_g h; separate: the two parts of q and L_g h.
+        let only: Vec<TokenStream> = kinks
+            .iter()
+            .enumerate()
+            .map(|(k, kf)| match k {
+                0 => quote!(!__rcbf_bounding.joint || #kf),
+                1 | 2 => quote!(__rcbf_bounding.joint || #kf),
+                _ => kf.clone(),
+            })
+            .collect();
+        let pl = usize_lit(p);
+        let z = {
+            let th = (0..p).map(|j| {
+                let j = usize_lit(j);
+                quote!(__rcbf_theta[#j])
+            });
+            let rt = (0..p).map(|j| {
+                let j = usize_lit(j);
+                quote!(__rcbf_theta_dot[#j])
+            });
+            quote!([#(#th,)* #(#rt),*])
+        };
+        let _ = pl;
+        let prefix = format!("__rcbf_b{i}");
+        helpers.push(em.form_helpers(&prefix, fs));
+        let call = em.enclose_call(&prefix, fs, z, quote!(__rcbf_bounding.form), only, nat);
+        let lg_w = (0..m).map(|k| {
+            let (kk, src) = (usize_lit(k), usize_lit(3 + k));
+            quote!(__rcbf_lg_h[#kk] = __rcbf_tight[#src];)
+        });
         encl_arms.push(quote!(#il => {
-            #st #lg_w #dh_w
+            #st #dh_w
+            #call
+            #(#lg_w)*
+            let __rcbf_q = if __rcbf_bounding.joint {
+                __rcbf_tight[0]
+            } else {
+                ::rcbf::__private::Interval::new(
+                    (__rcbf_tight[1].lo + __rcbf_tight[2].lo).next_down(),
+                    (__rcbf_tight[1].hi + __rcbf_tight[2].hi).next_up(),
+                )
+            };
             ::rcbf::__private::BarrierEnclosure {
                 h: #h,
                 alpha_h: #a,
                 lf_h: #lf,
                 lf_h_alpha: #joint,
                 rate_term: #rt,
+                q: __rcbf_q,
             }
         }));
+    }
+
+    let bounding_arms = l.barrier_opts.iter().enumerate().map(|(i, o)| {
+        let il = usize_lit(i);
+        let form = form_tokens(o.form);
+        let joint = o.joint;
+        quote!(#il => ::rcbf::__private::Bounding { form: #form, joint: #joint },)
+    });
+
+    // `bound` quantities: inherent methods NAME (point) and NAME_enclosure.
+    let mut bound_methods = Vec::new();
+    for (bi, (b, fs)) in decl.bounds.iter().zip(&bound_sets).enumerate() {
+        let name = &b.name;
+        let enc = format_ident!("{}_enclosure", name);
+        let q = fs.qs[0];
+        let (st, outs) = em.block(&[q], Mode::Point);
+        let v = &outs[0];
+        let (st_i, outs_i) = em.block(&[q], Mode::Interval);
+        let nat = vec![outs_i[0].clone()];
+        let only = em.kink_flags(fs);
+        let prefix = format!("__rcbf_q{bi}");
+        helpers.push(em.form_helpers(&prefix, fs));
+        let th = (0..p).map(|j| {
+            let j = usize_lit(j);
+            quote!(__rcbf_theta[#j])
+        });
+        let z = quote!([#(#th),*]);
+        let call = em.enclose_call(&prefix, fs, z, quote!(__rcbf_form), only, nat);
+        let doc1 = format!("The declared quantity `{name}` at (x, θ).");
+        let doc2 = format!(
+            "An enclosure of `{name}` over the parameter box `theta` at the state `x`, by the given form (declared default: `{}`; see [`Self::{}_FORM`]).",
+            l.bounds[bi].1.form, name
+        );
+        let form_const = format_ident!("{}_FORM", name.to_string().to_uppercase());
+        let doc3 = format!("The enclosure form declared for `{name}`.");
+        let declared_form = form_tokens(l.bounds[bi].1.form);
+        bound_methods.push(quote! {
+            #[doc = #doc3]
+            #[allow(non_upper_case_globals)]
+            pub const #form_const: ::rcbf::__private::BoundForm = #declared_form;
+            #[doc = #doc1]
+            pub fn #name(&self, __rcbf_x: &[f64], __rcbf_theta: &[f64]) -> f64 {
+                let __rcbf_theta_dot: &[f64] = &[];
+                #st #v
+            }
+            #[doc = #doc2]
+            pub fn #enc(&self, __rcbf_x: &[f64], __rcbf_theta: &[::rcbf::__private::Interval], __rcbf_form: ::rcbf::__private::BoundForm) -> ::rcbf::__private::Interval {
+                let __rcbf_theta_dot: &[::rcbf::__private::Interval] = &[];
+                #st_i
+                #call
+                __rcbf_tight[0]
+            }
+        });
     }
 
     // Lyapunov
@@ -454,6 +782,13 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
             pub const N_BARRIER: usize = #nb_lit;
             #[doc = #deriv_doc]
             pub const DERIVATION: &'static str = #derivation;
+            #(#bound_methods)*
+        }
+
+        #[automatically_derived]
+        #[allow(unused_variables, unused_parens, unused_mut, clippy::all, clippy::pedantic, clippy::nursery)]
+        impl #name {
+            #(#helpers)*
         }
 
         #[automatically_derived]
@@ -501,8 +836,14 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
                 match __rcbf_i {
                     #(#point_arms)*
                     _ => ::rcbf::__private::BarrierPoint {
-                        h: f64::NAN, alpha_h: f64::NAN, lf_h: f64::NAN, lf_h_alpha: f64::NAN, rate_term: f64::NAN,
+                        h: f64::NAN, alpha_h: f64::NAN, lf_h: f64::NAN, lf_h_alpha: f64::NAN, rate_term: f64::NAN, q: f64::NAN,
                     },
+                }
+            }
+            fn barrier_bounding(&self, __rcbf_i: usize) -> ::rcbf::__private::Bounding {
+                match __rcbf_i {
+                    #(#bounding_arms)*
+                    _ => ::rcbf::__private::Bounding::default(),
                 }
             }
             fn barrier_enclosure(
@@ -511,6 +852,7 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
                 __rcbf_x: &[f64],
                 __rcbf_theta: &[::rcbf::__private::Interval],
                 __rcbf_theta_dot: &[::rcbf::__private::Interval],
+                __rcbf_bounding: ::rcbf::__private::Bounding,
                 __rcbf_lg_h: &mut [::rcbf::__private::Interval],
                 __rcbf_dh_dtheta: &mut [::rcbf::__private::Interval],
             ) -> ::rcbf::__private::BarrierEnclosure {
@@ -522,6 +864,7 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
                         lf_h: ::rcbf::__private::Interval::ENTIRE,
                         lf_h_alpha: ::rcbf::__private::Interval::ENTIRE,
                         rate_term: ::rcbf::__private::Interval::ENTIRE,
+                        q: ::rcbf::__private::Interval::ENTIRE,
                     },
                 }
             }

@@ -8,12 +8,77 @@ use rcbf_symbolic::{Func, Graph, Id, SymModel, Var};
 use std::collections::HashMap;
 use syn::Ident;
 
+/// How a quantity is bounded, from the declaration's options.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BoundOpts {
+    /// The form's name: one of [`FORMS`].
+    pub form: &'static str,
+    /// Bound the rate term jointly with L_f h + α(h).
+    pub joint: bool,
+}
+
+/// The enclosure forms a declaration may name (`bound = ...`).
+pub const FORMS: [&str; 6] = [
+    "natural",
+    "remainder",
+    "centered",
+    "mixed",
+    "default",
+    "tightest",
+];
+
 /// A model after validation: the symbolic model plus what code generation needs from the declaration.
 pub struct Lowered {
     /// The declaration.
     pub decl: ModelDecl,
     /// The symbolic model.
     pub sym: SymModel,
+    /// Per barrier.
+    pub barrier_opts: Vec<BoundOpts>,
+    /// The `bound` quantities (unsimplified) with their options.
+    pub bounds: Vec<(Id, BoundOpts)>,
+}
+
+fn lower_options(opts: &[OptionDecl], allow_rate: bool, errs: &mut Errors) -> BoundOpts {
+    let mut out = BoundOpts {
+        form: "default",
+        joint: true,
+    };
+    for o in opts {
+        let (k, v) = (o.key.to_string(), o.value.to_string());
+        match k.as_str() {
+            "bound" => match FORMS.iter().find(|f| **f == v) {
+                Some(f) => out.form = f,
+                None => errs.push(syn::Error::new(
+                    o.value.span(),
+                    format!(
+                        "unknown enclosure form `{v}`: expected one of {}",
+                        FORMS.join(", ")
+                    ),
+                )),
+            },
+            "rate" if allow_rate => match v.as_str() {
+                "joint" => out.joint = true,
+                "separate" => out.joint = false,
+                _ => errs.push(syn::Error::new(
+                    o.value.span(),
+                    format!("expected `rate = joint` or `rate = separate`, found `{v}`"),
+                )),
+            },
+            _ => errs.push(syn::Error::new(
+                o.key.span(),
+                format!(
+                    "unknown option `{k}`: expected `bound = ...`{}",
+                    if allow_rate {
+                        " or `rate = joint | separate`"
+                    } else {
+                        ""
+                    }
+                ),
+            )),
+        }
+    }
+    out
 }
 
 /// Collects errors.
@@ -304,7 +369,9 @@ pub fn lower(decl: ModelDecl) -> Result<Lowered, syn::Error> {
         }
         (h, a)
     };
+    let mut barrier_opts = Vec::new();
     for b in &decl.barriers {
+        barrier_opts.push(lower_options(&b.options, true, &mut errs));
         let (h, a) = lower_fn(b, &mut errs, &mut sym.graph);
         sym.barriers.push(rcbf_symbolic::BarrierDecl {
             name: b.name.to_string(),
@@ -320,7 +387,26 @@ pub fn lower(decl: ModelDecl) -> Result<Lowered, syn::Error> {
             ),
         );
     }
+    let mut bounds = Vec::new();
+    for b in &decl.bounds {
+        let opts = lower_options(&b.options, false, &mut errs);
+        let e = scope.lower(&mut sym.graph, &b.expr, &mut errs, None);
+        if sym.graph.depends_on(e, &is_input) {
+            errs.push(
+                b.expr
+                    .span
+                    .error(format!("`{}` must not depend on an input", b.name)),
+            );
+        }
+        bounds.push((e, opts));
+    }
     for (k, l) in decl.lyapunov.iter().enumerate() {
+        if !l.options.is_empty() {
+            errs.push(syn::Error::new(
+                l.options[0].key.span(),
+                "options are not supported on `lyapunov` yet",
+            ));
+        }
         let (v, a) = lower_fn(l, &mut errs, &mut sym.graph);
         if k > 0 {
             errs.push(syn::Error::new(
@@ -339,5 +425,10 @@ pub fn lower(decl: ModelDecl) -> Result<Lowered, syn::Error> {
     if let Some(e) = errs.combine() {
         return Err(e);
     }
-    Ok(Lowered { decl, sym })
+    Ok(Lowered {
+        decl,
+        sym,
+        barrier_opts,
+        bounds,
+    })
 }

@@ -16,6 +16,7 @@ mod kw {
     syn::custom_keyword!(alpha);
     syn::custom_keyword!(f);
     syn::custom_keyword!(g);
+    syn::custom_keyword!(bound);
 }
 
 /// All models of one macro invocation.
@@ -48,13 +49,39 @@ fn parse_signed(input: ParseStream<'_>) -> syn::Result<(f64, SpanRange)> {
         false
     };
     let end = span_of(input);
-    let v = if input.peek(LitFloat) {
-        input.parse::<LitFloat>()?.base10_parse::<f64>()?
+    let (v, suffix, span, text) = if input.peek(LitFloat) {
+        let l = input.parse::<LitFloat>()?;
+        (
+            l.base10_parse::<f64>()?,
+            l.suffix().to_string(),
+            l.span(),
+            l.to_string(),
+        )
     } else if input.peek(LitInt) {
-        input.parse::<LitInt>()?.base10_parse::<f64>()?
+        let l = input.parse::<LitInt>()?;
+        (
+            l.base10_parse::<f64>()?,
+            l.suffix().to_string(),
+            l.span(),
+            l.to_string(),
+        )
     } else {
         return Err(input.error("expected a number"));
     };
+    // Rust reads `2v` as the literal `2` with suffix `v`: in a model that is a missing `*`.
+    if !suffix.is_empty() && suffix != "f64" {
+        let digits = &text[..text.len() - suffix.len()];
+        return Err(syn::Error::new(
+            span,
+            format!("`{text}` is not a number: write `{digits}*{suffix}` for a product"),
+        ));
+    }
+    if !v.is_finite() {
+        return Err(syn::Error::new(
+            span,
+            format!("`{text}` is too large for an f64: numbers must be finite"),
+        ));
+    }
     Ok((if neg { -v } else { v }, start.to(end)))
 }
 
@@ -97,6 +124,7 @@ impl Parse for ModelDecl {
             g: None,
             barriers: vec![],
             lyapunov: vec![],
+            bounds: vec![],
         };
         while !body.is_empty() {
             parse_item(&body, &mut m)?;
@@ -214,6 +242,17 @@ fn parse_item(input: ParseStream<'_>, m: &mut ModelDecl) -> syn::Result<()> {
     } else if la.peek(kw::lyapunov) {
         input.parse::<kw::lyapunov>()?;
         m.lyapunov.push(parse_fn_decl(input, "V")?);
+    } else if la.peek(kw::bound) {
+        input.parse::<kw::bound>()?;
+        let name: Ident = input.parse()?;
+        input.parse::<Token![=]>()?;
+        let expr = parse_expr_top(input)?;
+        let options = parse_options(input)?;
+        m.bounds.push(BoundDecl {
+            name,
+            expr,
+            options,
+        });
     } else {
         return Err(la.error());
     }
@@ -238,12 +277,27 @@ fn parse_fn_decl(input: ParseStream<'_>, arg_hint: &str) -> syn::Result<FnDecl> 
     let alpha_arg: Ident = arg_content.parse()?;
     input.parse::<Token![=]>()?;
     let alpha = parse_expr_top(input)?;
+    let options = parse_options(input)?;
     Ok(FnDecl {
         name,
         expr,
         alpha_arg,
         alpha,
+        options,
     })
+}
+
+/// `, key = value` pairs up to the `;`.
+fn parse_options(input: ParseStream<'_>) -> syn::Result<Vec<OptionDecl>> {
+    let mut options = Vec::new();
+    while input.peek(Token![,]) {
+        input.parse::<Token![,]>()?;
+        let key: Ident = input.call(syn::ext::IdentExt::parse_any)?;
+        input.parse::<Token![=]>()?;
+        let value: Ident = input.call(syn::ext::IdentExt::parse_any)?;
+        options.push(OptionDecl { key, value });
+    }
+    Ok(options)
 }
 
 /// Parse one expression (stops before `,`, `;` or the end).

@@ -9,7 +9,7 @@
 //! monotone). Any input with $\min_{G \in [\underline{L_g h}, \overline{L_g h}]} G u \ge$ right-hand side
 //! satisfies $\dot h + \alpha(h) \ge 0$ for every $\theta \in \Theta$, $\dot\theta \in \Theta_d$.
 
-use crate::model::Model;
+use crate::model::{Bounding, Model};
 use crate::qp::{FilterQp, MmRow, QpError};
 use rcbf_interval::Interval;
 use std::fmt;
@@ -113,6 +113,7 @@ pub struct SafetyFilter<M: Model> {
     rate_box: Vec<Interval>,
     input_box: Vec<Interval>,
     qp: FilterQp,
+    bounding: Vec<Bounding>,
     lg: Vec<Interval>,
     dh: Vec<Interval>,
     rows: Vec<RobustRow>,
@@ -129,7 +130,9 @@ impl<M: Model> SafetyFilter<M> {
         check_box(&theta_box, "parameter box", p, true)?;
         check_box(&rate_box, "rate box", p, true)?;
         let qp = FilterQp::new(m, nb, &input_box)?;
+        let bounding = (0..nb).map(|i| model.barrier_bounding(i)).collect();
         Ok(SafetyFilter {
+            bounding,
             model,
             theta_box,
             rate_box,
@@ -168,6 +171,16 @@ impl<M: Model> SafetyFilter<M> {
         self.qp.set_input_box(b)?;
         self.input_box.copy_from_slice(b);
         Ok(())
+    }
+
+    /// How barrier `i`'s row is bounded (the declared `bound = ...` and `rate = ...` by default).
+    pub fn bounding(&self, i: usize) -> Bounding {
+        self.bounding[i]
+    }
+
+    /// Change how barrier `i`'s row is bounded.
+    pub fn set_bounding(&mut self, i: usize, b: Bounding) {
+        self.bounding[i] = b;
     }
 
     /// The model (its constants can be changed through [`SafetyFilter::model_mut`]).
@@ -216,6 +229,7 @@ impl<M: Model> SafetyFilter<M> {
                 x,
                 &self.theta_box,
                 &self.rate_box,
+                self.bounding[i],
                 &mut self.lg,
                 &mut self.dh,
             );
@@ -230,28 +244,17 @@ impl<M: Model> SafetyFilter<M> {
                 row.g_lo[k] = g.lo;
                 row.g_hi[k] = g.hi;
             }
-            // Two valid lower bounds of L_f h + α(h): the joint expression's and the sum of the separate ones.
-            let sep = (e.lf_h.lo + e.alpha_h.lo).next_down();
-            // (`f64::max` ignores NaN, so an undefined bound is checked explicitly: it must not be masked.)
-            let lf_alpha_lo = if sep.is_nan() || e.lf_h_alpha.lo.is_nan() {
-                f64::NAN
-            } else {
-                e.lf_h_alpha.lo.max(sep)
-            };
-            if !lf_alpha_lo.is_finite() {
+            // Two valid lower bounds of q = L_f h + α(h) + ∂h/∂θ·θ̇: the requested form's, and the sum of the
+            // natural bounds of L_f h, α(h) and the rate term. (`f64::max` ignores NaN, so an undefined bound is
+            // checked explicitly: it must not be masked.)
+            let sep = ((e.lf_h.lo + e.alpha_h.lo).next_down() + e.rate_term.lo).next_down();
+            if sep.is_nan() || e.q.lo.is_nan() || !e.q.lo.is_finite() && !sep.is_finite() {
                 return Err(FilterError::UnboundedEnclosure {
                     barrier: name,
-                    quantity: "L_f h + alpha(h)".into(),
+                    quantity: "L_f h + alpha(h) + dh/dtheta * rate".into(),
                 });
             }
-            if !e.rate_term.lo.is_finite() {
-                return Err(FilterError::UnboundedEnclosure {
-                    barrier: name,
-                    quantity: "dh/dtheta * rate".into(),
-                });
-            }
-            // Lower bound of L_f h + α(h) + ∂h/∂θ·θ̇, rounded down; the row asks L_g h·u ≥ −that.
-            let low = (lf_alpha_lo + e.rate_term.lo).next_down();
+            let low = e.q.lo.max(sep);
             row.rhs = -low;
         }
         Ok(&self.rows)

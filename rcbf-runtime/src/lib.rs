@@ -5,10 +5,12 @@
 //! the interval crate and Clarabel.
 #![warn(missing_docs)]
 
+pub mod bounds;
 pub mod filter;
 pub mod model;
 pub mod qp;
 pub mod sim;
+pub use bounds::BoundForm;
 pub use filter::{FilterError, RobustRow, SafetyFilter};
 pub use model::*;
 pub use qp::{FilterQp, MmRow, QpError};

@@ -7,7 +7,29 @@
 //! slice that is too short: the runtime's public entry points (the safety filter, the simulator) check every
 //! length once and return a typed error instead.
 
+use crate::bounds::BoundForm;
 use rcbf_interval::Interval;
+
+/// How the robust row of a barrier is bounded: the enclosure form, and whether
+/// $L_f h + \alpha(h) + \frac{\partial h}{\partial\theta}\dot\theta$ is bounded as one function of
+/// $(\theta, \dot\theta)$ (`joint`, algorithms.md §4.6 item 4) or as the paper's separate bounds of
+/// $L_f h + \alpha(h)$ and of the rate term.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Bounding {
+    /// The enclosure form.
+    pub form: BoundForm,
+    /// Bound the rate term jointly with $L_f h + \alpha(h)$.
+    pub joint: bool,
+}
+
+impl Default for Bounding {
+    fn default() -> Self {
+        Bounding {
+            form: BoundForm::Default,
+            joint: true,
+        }
+    }
+}
 
 /// Point values of the pieces of $\dot h + \alpha(h)$ for one barrier at $(x, \theta, \dot\theta)$.
 ///
@@ -26,6 +48,9 @@ pub struct BarrierPoint {
     pub lf_h_alpha: f64,
     /// $\frac{\partial h}{\partial \theta}(x, \theta)\,\dot\theta$.
     pub rate_term: f64,
+    /// $q = L_f h + \alpha(h) + \frac{\partial h}{\partial\theta}\dot\theta$, so that
+    /// $\dot h + \alpha(h) = q + L_g h\,u$.
+    pub q: f64,
 }
 
 /// Enclosures of the pieces of $\dot h + \alpha(h)$ for one barrier over a parameter box $\Theta$ and a rate box
@@ -46,10 +71,15 @@ pub struct BarrierEnclosure {
     /// `lf_h + alpha_h`, because occurrences of the same $\theta_i$ are not decoupled; the safety filter uses
     /// the better of the two lower bounds).
     pub lf_h_alpha: Interval,
-    /// Enclosure of $\frac{\partial h}{\partial\theta}\dot\theta$ by the interval dot product
+    /// Enclosure of $\frac{\partial h}{\partial\theta}\dot\theta$, natural: the interval dot product
     /// $\sum_i [\partial h/\partial\theta_i]\,[\dot\theta_i]$. (The paper's $\Delta$ below (5), a minimum of four
     /// products, is not a lower bound when $p > 1$: algorithms.md §4.6 item 2.)
     pub rate_term: Interval,
+    /// Enclosure of $q = L_f h + \alpha(h) + \frac{\partial h}{\partial\theta}\dot\theta$ by the requested
+    /// [`Bounding`]: the form, applied either to $q$ as one function of $(\theta, \dot\theta)$ (joint) or to
+    /// its two parts separately (then summed). The fields above are natural enclosures; this one and the
+    /// $L_g h$ slice carry the requested form.
+    pub q: Interval,
 }
 
 /// Point values for the Lyapunov function at $(x, \theta)$; $L_g V$ is written to the caller's slice.
@@ -137,13 +167,18 @@ pub trait Model {
         lg_h: &mut [f64],
         dh_dtheta: &mut [f64],
     ) -> BarrierPoint;
-    /// Enclosures of the pieces of $\dot h_i + \alpha(h_i)$ over $\Theta \times \Theta_d$ at the state `x`.
+    /// The bounding declared for barrier `i` (`bound = ...`, `rate = joint | separate`).
+    fn barrier_bounding(&self, i: usize) -> Bounding;
+    /// Enclosures of the pieces of $\dot h_i + \alpha(h_i)$ over $\Theta \times \Theta_d$ at the state `x`;
+    /// `lg_h` and [`BarrierEnclosure::q`] use `bounding`, the other fields are natural enclosures.
+    #[allow(clippy::too_many_arguments)]
     fn barrier_enclosure(
         &self,
         i: usize,
         x: &[f64],
         theta: &[Interval],
         theta_dot: &[Interval],
+        bounding: Bounding,
         lg_h: &mut [Interval],
         dh_dtheta: &mut [Interval],
     ) -> BarrierEnclosure;

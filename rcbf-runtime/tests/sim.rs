@@ -65,12 +65,16 @@ impl Model for Scalar {
             ..Default::default()
         }
     }
+    fn barrier_bounding(&self, _i: usize) -> rcbf_runtime::Bounding {
+        rcbf_runtime::Bounding::default()
+    }
     fn barrier_enclosure(
         &self,
         _i: usize,
         _x: &[f64],
         _theta: &[Interval],
         _theta_dot: &[Interval],
+        _bounding: rcbf_runtime::Bounding,
         _lg_h: &mut [Interval],
         _dh_dtheta: &mut [Interval],
     ) -> BarrierEnclosure {
@@ -81,6 +85,7 @@ impl Model for Scalar {
             lf_h: z,
             lf_h_alpha: z,
             rate_term: z,
+            q: z,
         }
     }
     fn lyapunov(&self, _x: &[f64], _theta: &[f64]) -> Option<f64> {
@@ -164,12 +169,16 @@ impl Model for Oscillator {
             ..Default::default()
         }
     }
+    fn barrier_bounding(&self, _i: usize) -> rcbf_runtime::Bounding {
+        rcbf_runtime::Bounding::default()
+    }
     fn barrier_enclosure(
         &self,
         _i: usize,
         _x: &[f64],
         _theta: &[Interval],
         _theta_dot: &[Interval],
+        _bounding: rcbf_runtime::Bounding,
         _lg_h: &mut [Interval],
         _dh_dtheta: &mut [Interval],
     ) -> BarrierEnclosure {
@@ -180,6 +189,7 @@ impl Model for Oscillator {
             lf_h: z,
             lf_h_alpha: z,
             rate_term: z,
+            q: z,
         }
     }
     fn lyapunov(&self, _x: &[f64], _theta: &[f64]) -> Option<f64> {
@@ -530,12 +540,16 @@ fn errors() {
         ) -> BarrierPoint {
             BarrierPoint::default()
         }
+        fn barrier_bounding(&self, _i: usize) -> rcbf_runtime::Bounding {
+            rcbf_runtime::Bounding::default()
+        }
         fn barrier_enclosure(
             &self,
             _i: usize,
             _x: &[f64],
             _theta: &[Interval],
             _theta_dot: &[Interval],
+            _bounding: rcbf_runtime::Bounding,
             _lg_h: &mut [Interval],
             _dh_dtheta: &mut [Interval],
         ) -> BarrierEnclosure {
@@ -546,6 +560,7 @@ fn errors() {
                 lf_h: z,
                 lf_h_alpha: z,
                 rate_term: z,
+                q: z,
             }
         }
         fn lyapunov(&self, _x: &[f64], _theta: &[f64]) -> Option<f64> {

@@ -122,24 +122,31 @@ impl Differentiator {
                 g.mul(outer, da)
             }
             Node::Min(a, b) | Node::Max(a, b) => {
-                // min: a' where a < b, b' where b < a: (a' + b')/2 + sign(b − a)(a' − b')/2.
-                // max: the same with sign(a − b).
+                // min: a' where a < b, b' where b < a, the mean at a tie:
+                // a'·step(b − a) + b'·step(a − b) with step(t) = (1 + sign t)/2. max: the same with the
+                // arguments of step swapped. Each branch's slope is multiplied by exactly 1 or 0 away from a tie,
+                // so a huge slope of the inactive branch cannot round the active one away.
                 let (da, db) = (self.diff(g, a, v), self.diff(g, b, v));
                 if da == db {
                     return da;
                 }
-                let diff = if matches!(node, Node::Min(..)) {
-                    g.sub(b, a)
+                let (ta, tb) = if matches!(node, Node::Min(..)) {
+                    (g.sub(b, a), g.sub(a, b))
                 } else {
-                    g.sub(a, b)
+                    (g.sub(a, b), g.sub(b, a))
                 };
-                let s = g.func(Func::Sign, diff);
-                let sum = g.add(da, db);
-                let dif = g.sub(da, db);
-                let sd = g.mul(s, dif);
-                let tot = g.add(sum, sd);
-                let two = g.num(2.0);
-                g.div(tot, two)
+                let step = |g: &mut Graph, t: Id| {
+                    let one = g.num(1.0);
+                    let two = g.num(2.0);
+                    let s = g.func(Func::Sign, t);
+                    let n = g.add(one, s);
+                    g.div(n, two)
+                };
+                let sa = step(g, ta);
+                let sb = step(g, tb);
+                let l = g.mul(da, sa);
+                let r = g.mul(db, sb);
+                g.add(l, r)
             }
         }
     }

@@ -11,11 +11,13 @@
 //! 5. [`eval`]: `f64` and interval evaluators, the oracle for the generated code.
 #![warn(missing_docs)]
 
+pub mod affine;
 pub mod diff;
 pub mod eval;
 pub mod expr;
 pub mod simplify;
 
+pub use affine::{affine_split, uncertain_vars_in, AffineSplit, NotAffine, NotAffineReason};
 pub use diff::Differentiator;
 pub use eval::{eval_f64, eval_f64_many, eval_interval, eval_interval_many, Env};
 pub use expr::{Func, Graph, Id, Node, Var, VarKind};
@@ -234,4 +236,47 @@ pub fn derive(model: &mut SymModel, limits: Limits) -> Derived {
         lyapunov,
         any_limit_hit: simp.any_limit_hit,
     }
+}
+
+/// The Jacobian of `qs` with respect to `vars`, simplified: row-major `qs.len() × vars.len()`.
+pub fn jacobian(g: &mut Graph, qs: &[Id], vars: &[Var], limits: Limits) -> Vec<Id> {
+    let mut d = Differentiator::new();
+    let mut out = Vec::with_capacity(qs.len() * vars.len());
+    for &q in qs {
+        for &v in vars {
+            let e = d.diff(g, q, v);
+            out.push(simplify(g, e, limits).0);
+        }
+    }
+    out
+}
+
+/// A node where a quantity is not differentiable: `sign(a)`, `abs(a)` (kink at a = 0), `min(a, b)`, `max(a, b)`
+/// (kink at a = b).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kink {
+    /// `sign(a)` or `abs(a)`: the argument's node.
+    Zero(Id),
+    /// `min(a, b)` or `max(a, b)`: the two arguments.
+    Equal(Id, Id),
+}
+
+/// The kinks reachable from `root` whose arguments depend on a variable for which `uncertain` holds, in node
+/// order. Jacobian-based enclosures are not valid across them (a jump for `sign`).
+pub fn kinks(g: &Graph, root: Id, uncertain: &dyn Fn(Var) -> bool) -> Vec<Kink> {
+    let mut out = Vec::new();
+    for id in g.reachable(&[root]) {
+        match g.node(id) {
+            Node::Func(Func::Sign | Func::Abs, a) if g.depends_on(a, uncertain) => {
+                out.push(Kink::Zero(a));
+            }
+            Node::Min(a, b) | Node::Max(a, b)
+                if g.depends_on(a, uncertain) || g.depends_on(b, uncertain) =>
+            {
+                out.push(Kink::Equal(a, b));
+            }
+            _ => {}
+        }
+    }
+    out
 }

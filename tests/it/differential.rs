@@ -79,7 +79,18 @@ fn check(model: &dyn Model, src: &str, consts: &[f64], seed: u64) {
                     "barrier {i} output {k}: generated {a} vs IR {b}"
                 );
             }
-            let en = model.barrier_enclosure(i, &x, &tb, &rb, &mut lgi, &mut dhi);
+            let en = model.barrier_enclosure(
+                i,
+                &x,
+                &tb,
+                &rb,
+                rcbf::Bounding {
+                    form: rcbf::BoundForm::Natural,
+                    joint: true,
+                },
+                &mut lgi,
+                &mut dhi,
+            );
             let w = eval_interval_many(g, &roots, &ienv);
             let got = [en.h, en.alpha_h, en.lf_h, en.lf_h_alpha, en.rate_term];
             for (k, (a, b)) in got.iter().chain(&lgi).chain(&dhi).zip(&w).enumerate() {

@@ -5,7 +5,7 @@
 
 use crate::common::*;
 use crate::zoo::Zoo;
-use rcbf::{Interval, Model};
+use rcbf::{BoundForm, Bounding, Interval, Model};
 use rcbf_models::rng::Rng;
 use rcbf_models::AccKnownMass;
 
@@ -34,7 +34,33 @@ fn check(model: &dyn Model, draws: usize, seed: u64) {
         };
         for i in 0..model.n_barrier() {
             let pt = model.barrier_point(i, &x, &th, &thd, &mut lg, &mut dh);
-            let en = model.barrier_enclosure(i, &x, &tb, &rb, &mut lgi, &mut dhi);
+            // Every form, joint and separate: q and L_g h.
+            for form in BoundForm::ALL {
+                for joint in [true, false] {
+                    let b = Bounding { form, joint };
+                    let en = model.barrier_enclosure(i, &x, &tb, &rb, b, &mut lgi, &mut dhi);
+                    assert!(
+                        en.q.contains(pt.q),
+                        "{}: q = {:e} outside {:?} with {b:?} at x={x:?} θ={th:?} θ̇={thd:?} Θ={tb:?} Θd={rb:?}",
+                        model.barrier_names()[i],
+                        pt.q,
+                        en.q
+                    );
+                    for k in 0..m {
+                        assert!(
+                            lgi[k].contains(lg[k]),
+                            "L_g h[{k}] = {} outside {:?} with {b:?}",
+                            lg[k],
+                            lgi[k]
+                        );
+                    }
+                }
+            }
+            let natural = Bounding {
+                form: BoundForm::Natural,
+                joint: true,
+            };
+            let en = model.barrier_enclosure(i, &x, &tb, &rb, natural, &mut lgi, &mut dhi);
             let pairs = [
                 ("h", pt.h, en.h),
                 ("alpha(h)", pt.alpha_h, en.alpha_h),
@@ -121,6 +147,7 @@ fn acc_enclosure_is_exact_where_it_should_be() {
         &x,
         acc.default_param_box(),
         acc.default_rate_box(),
+        rcbf::Bounding::default(),
         &mut lgi,
         &mut dhi,
     );

@@ -1,0 +1,327 @@
+//! Enclosure forms: tighter bounds of a function over a box than the natural interval extension.
+//!
+//! Generated code supplies, for K quantities q_k(z) of a d-dimensional uncertain vector z (for a barrier,
+//! z = (θ, θ̇) at the measured state x), three natural evaluators: the quantities over a box, their Jacobian
+//! ∂q_k/∂z_j over a box, and one column of the Jacobian over a box. [`enclose`] combines them into the forms of
+//! algorithms.md §1 and intersects them:
+//!
+//! - **natural**: the interval extension of q over the box (always part of the result);
+//! - **remainder** (Khajenejad–Yong remainder-form decomposition, equivalently the Jacobian-based decomposition
+//!   of Yang–Coogan, §1.1(e), §1.2): with Jacobian bounds [J̲_j, J̄_j] and a sign pattern s,
+//!   `UB(s) = q(c_up(s)) + Σ_j pen_j(s_j) w_j`, `LB(s) = q(c_lo(s)) − Σ_j pen_j(s_j) w_j`, where
+//!   `pen_j(1) = max(−J̲_j, 0)`, `pen_j(0) = max(J̄_j, 0)`, `c_up(s)_j` is the upper end of coordinate j if
+//!   s_j = 1 and the lower end otherwise, `c_lo(s)` the opposite corner. The least-penalty pattern picks
+//!   `s_j = argmin pen_j`; [`BoundForm::Tightest`] intersects over every pattern of the mixed-sign entries
+//!   (up to 2^[`MAX_PATTERN_BITS`]). Where q is monotone in every coordinate the penalty is zero and the form
+//!   is the exact range;
+//! - **centered** (mean-value form): `q(c) + Σ_j [J_j](B)·(B_j − c_j)` with c the midpoint;
+//! - **mixed** (mixed-centered form, immrax's `mjacif`): coordinates are relaxed one at a time, and column j of
+//!   the Jacobian is bounded over the box in which only the coordinates relaxed so far are intervals (the others
+//!   at the centre), which is narrower than the full box.
+//!
+//! Every step is rounded outward, so every form is an enclosure, and so is their intersection. The
+//! Jacobian-based forms are valid for functions that are absolutely continuous along lines; a quantity whose
+//! dependence on z passes through `sign`, or through `abs`, `min` or `max` at a kink inside the box, is
+//! flagged by the generated code (`kink`) and bounded by its natural rules only.
+
+use rcbf_interval::Interval;
+
+/// Which enclosure of a quantity to compute.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub enum BoundForm {
+    /// The natural interval extension only.
+    Natural,
+    /// Natural ∩ remainder form with the least-penalty sign pattern.
+    Remainder,
+    /// Natural ∩ mean-value (centered) form.
+    Centered,
+    /// Natural ∩ mixed-centered form (coordinates relaxed in order).
+    Mixed,
+    /// Natural ∩ least-penalty remainder ∩ centered ∩ mixed: the tightest combination whose cost stays linear
+    /// in the number of uncertain coordinates (two corner evaluations, one centre evaluation, one Jacobian and
+    /// one pass over the Jacobian's columns).
+    #[default]
+    Default,
+    /// Default ∩ remainder over every sign pattern of the mixed-sign Jacobian entries ∩ mixed in reverse order:
+    /// exponential in the number of mixed-sign entries (capped at 2^[`MAX_PATTERN_BITS`] patterns).
+    Tightest,
+}
+
+impl BoundForm {
+    /// The form's name in declarations (`bound = ...`).
+    pub fn name(self) -> &'static str {
+        match self {
+            BoundForm::Natural => "natural",
+            BoundForm::Remainder => "remainder",
+            BoundForm::Centered => "centered",
+            BoundForm::Mixed => "mixed",
+            BoundForm::Default => "default",
+            BoundForm::Tightest => "tightest",
+        }
+    }
+
+    /// Every form, in order of increasing cost.
+    pub const ALL: [BoundForm; 6] = [
+        BoundForm::Natural,
+        BoundForm::Remainder,
+        BoundForm::Centered,
+        BoundForm::Mixed,
+        BoundForm::Default,
+        BoundForm::Tightest,
+    ];
+
+    fn remainder(self) -> bool {
+        matches!(
+            self,
+            BoundForm::Remainder | BoundForm::Default | BoundForm::Tightest
+        )
+    }
+    fn centered(self) -> bool {
+        matches!(
+            self,
+            BoundForm::Centered | BoundForm::Default | BoundForm::Tightest
+        )
+    }
+    fn mixed(self) -> bool {
+        matches!(
+            self,
+            BoundForm::Mixed | BoundForm::Default | BoundForm::Tightest
+        )
+    }
+}
+
+/// At most this many mixed-sign coordinates are enumerated by [`BoundForm::Tightest`] (2^8 = 256 patterns per
+/// quantity); further mixed-sign coordinates keep their least-penalty choice.
+pub const MAX_PATTERN_BITS: usize = 8;
+
+/// Scratch space for [`enclose`], sized by the caller (generated code uses stack arrays): `corner` and `center`
+/// have length d, the others length K.
+pub struct Scratch<'a> {
+    /// A point or partially relaxed box (d).
+    pub corner: &'a mut [Interval],
+    /// The centre point box (d).
+    pub center: &'a mut [Interval],
+    /// Quantity values at the last upper corner (K).
+    pub vals: &'a mut [Interval],
+    /// Quantity values at the last lower corner (K).
+    pub vals_lo: &'a mut [Interval],
+    /// A Jacobian column (K).
+    pub col: &'a mut [Interval],
+    /// Accumulator of the mixed form (K).
+    pub acc: &'a mut [Interval],
+    /// Quantity values at the centre (K).
+    pub at_center: &'a mut [Interval],
+}
+
+fn valid(iv: Interval) -> bool {
+    !iv.lo.is_nan() && !iv.hi.is_nan()
+}
+
+fn meet(into: &mut Interval, other: Interval) {
+    if valid(other) && valid(*into) {
+        into.lo = into.lo.max(other.lo);
+        into.hi = into.hi.min(other.hi);
+    }
+}
+
+/// Σ pen_j w_j rounded up.
+fn penalty_up(terms: impl Iterator<Item = (f64, f64)>) -> f64 {
+    let mut s = 0.0f64;
+    for (pen, w) in terms {
+        if pen > 0.0 && w > 0.0 {
+            s = (s + (pen * w).next_up()).next_up();
+        }
+    }
+    s
+}
+
+/// Tighter enclosures of K quantities over the box `bx` (dimension d).
+///
+/// - `natural` (K): the natural enclosures over `bx`, computed by the caller;
+/// - `natural_only` (K): quantities that keep their natural enclosure (a kink inside the box, see the module
+///   docs, or a quantity the caller does not need tightened);
+/// - `jac` (K·d, row-major by quantity): the natural enclosure of ∂q_k/∂z_j over `bx`;
+/// - `eval(box, out)`: the natural enclosures of the K quantities over another box (used at points);
+/// - `jcol(box, j, out)`: the natural enclosure of column j of the Jacobian over a box.
+///
+/// `out` (K) receives the intersection of the selected forms. A quantity whose natural enclosure is undefined
+/// (NaN) stays undefined; a Jacobian-based form that comes out undefined or infinite is simply not used.
+#[allow(clippy::too_many_arguments)]
+pub fn enclose<E, C>(
+    form: BoundForm,
+    bx: &[Interval],
+    natural: &[Interval],
+    natural_only: &[bool],
+    jac: &[Interval],
+    mut eval: E,
+    mut jcol: C,
+    s: Scratch<'_>,
+    out: &mut [Interval],
+) where
+    E: FnMut(&[Interval], &mut [Interval]),
+    C: FnMut(&[Interval], usize, &mut [Interval]),
+{
+    let k_n = natural.len();
+    let d = bx.len();
+    out.copy_from_slice(natural);
+    if form == BoundForm::Natural || d == 0 || k_n > 64 || d > 64 {
+        return;
+    }
+    // Which quantities can use Jacobian-based forms at all, and which are already exact.
+    let mut active = [false; 64];
+    let mut any = false;
+    for k in 0..k_n {
+        let jk = &jac[k * d..(k + 1) * d];
+        let depends = jk
+            .iter()
+            .zip(bx)
+            .any(|(j, b)| !(j.lo == 0.0 && j.hi == 0.0) && b.lo != b.hi);
+        active[k] = valid(natural[k])
+            && !natural_only[k]
+            && depends
+            && !natural[k].is_point()
+            && jk.iter().all(|j| valid(*j));
+        any |= active[k];
+    }
+    if !any {
+        return;
+    }
+    let width = |j: usize| {
+        let b = bx[j];
+        if b.lo == b.hi {
+            0.0
+        } else {
+            (b.hi - b.lo).next_up()
+        }
+    };
+
+    // Remainder form, least-penalty pattern (and, for Tightest, every pattern of the mixed-sign entries).
+    let mut exact = [false; 64];
+    // The corner evaluated last for an upper and for a lower bound, as a bit mask of "upper end" coordinates:
+    // quantities with the same sign pattern share the evaluation.
+    let (mut last_up, mut last_lo) = (u64::MAX, u64::MAX);
+    if form.remainder() {
+        for k in 0..k_n {
+            if !active[k] {
+                continue;
+            }
+            let jk = &jac[k * d..(k + 1) * d];
+            let pen = |j: usize, up: bool| {
+                if up {
+                    (-jk[j].lo).max(0.0)
+                } else {
+                    jk[j].hi.max(0.0)
+                }
+            };
+            let choice = |j: usize| pen(j, true) <= pen(j, false);
+            let mut mixed_coords = [0usize; MAX_PATTERN_BITS];
+            let mut n_mixed = 0;
+            if form == BoundForm::Tightest {
+                for (j, jj) in jk.iter().enumerate() {
+                    if jj.lo < 0.0 && jj.hi > 0.0 && width(j) > 0.0 && n_mixed < MAX_PATTERN_BITS {
+                        mixed_coords[n_mixed] = j;
+                        n_mixed += 1;
+                    }
+                }
+            }
+            let patterns = 1usize << n_mixed;
+            for pat in 0..patterns {
+                let s_of = |j: usize| -> bool {
+                    match mixed_coords[..n_mixed].iter().position(|&c| c == j) {
+                        Some(bit) if form == BoundForm::Tightest => pat >> bit & 1 == 1,
+                        _ => choice(j),
+                    }
+                };
+                let p = penalty_up((0..d).map(|j| (pen(j, s_of(j)), width(j))));
+                let mask = (0..d).fold(0u64, |m, j| m | (u64::from(s_of(j)) << j));
+                // Upper bound at c_up(s), lower bound at the opposite corner.
+                if mask != last_up {
+                    for (j, c) in s.corner.iter_mut().enumerate() {
+                        *c = Interval::point(if mask >> j & 1 == 1 {
+                            bx[j].hi
+                        } else {
+                            bx[j].lo
+                        });
+                    }
+                    eval(s.corner, s.vals);
+                    last_up = mask;
+                }
+                let ub = (s.vals[k].hi + p).next_up();
+                if mask != last_lo {
+                    for (j, c) in s.corner.iter_mut().enumerate() {
+                        *c = Interval::point(if mask >> j & 1 == 1 {
+                            bx[j].lo
+                        } else {
+                            bx[j].hi
+                        });
+                    }
+                    eval(s.corner, s.vals_lo);
+                    last_lo = mask;
+                }
+                let lb = (s.vals_lo[k].lo - p).next_down();
+                if lb.is_finite() && ub.is_finite() {
+                    meet(&mut out[k], Interval::new(lb, ub));
+                }
+                if p == 0.0 {
+                    exact[k] = true;
+                }
+            }
+        }
+    }
+    let needs_more = (0..k_n).any(|k| active[k] && !exact[k]);
+    if !needs_more || !(form.centered() || form.mixed()) {
+        return;
+    }
+
+    // Centre point.
+    for (c, b) in s.center.iter_mut().zip(bx) {
+        *c = Interval::point(b.mid());
+    }
+    eval(s.center, s.at_center);
+
+    if form.centered() {
+        for k in 0..k_n {
+            if !active[k] || exact[k] {
+                continue;
+            }
+            let mut v = s.at_center[k];
+            for j in 0..d {
+                if width(j) > 0.0 {
+                    v = v + jac[k * d + j] * (bx[j] - s.center[j]);
+                }
+            }
+            if v.is_finite() {
+                meet(&mut out[k], v);
+            }
+        }
+    }
+
+    if form.mixed() {
+        let orders: &[bool] = if form == BoundForm::Tightest {
+            &[false, true]
+        } else {
+            &[false]
+        };
+        for &reverse in orders {
+            s.corner.copy_from_slice(s.center);
+            s.acc.copy_from_slice(s.at_center);
+            for step in 0..d {
+                let j = if reverse { d - 1 - step } else { step };
+                if width(j) == 0.0 {
+                    continue;
+                }
+                s.corner[j] = bx[j];
+                jcol(s.corner, j, s.col);
+                let dz = bx[j] - s.center[j];
+                for k in 0..k_n {
+                    s.acc[k] = s.acc[k] + s.col[k] * dz;
+                }
+            }
+            for k in 0..k_n {
+                if active[k] && !exact[k] && s.acc[k].is_finite() {
+                    meet(&mut out[k], s.acc[k]);
+                }
+            }
+        }
+    }
+}
