@@ -5,5 +5,6 @@
 pub mod acc;
 pub mod rng;
 pub mod scenario;
+pub mod zoo;
 
 pub use acc::{AccKnownMass, CruiseController};

@@ -217,10 +217,28 @@ struct FormSet {
     zvars: Vec<Var>,
     jac: Vec<Id>,
     kinks: Vec<Vec<rcbf_symbolic::Kink>>,
+    /// The natural extension of the quantity is its exact range: no form can tighten it.
+    exact: Vec<bool>,
 }
 
-fn form_set(g: &mut Graph, qs: Vec<Id>, zvars: Vec<Var>) -> FormSet {
-    let jac = rcbf_symbolic::jacobian(g, &qs, &zvars, Limits::default());
+impl FormSet {
+    fn all_exact(&self) -> bool {
+        self.exact.iter().all(|&e| e)
+    }
+}
+
+/// Quantities are first rewritten into single-use form where possible (`single_use_form`); those whose natural
+/// extension is then exact get no Jacobian.
+fn form_set(g: &mut Graph, qs: Vec<Id>, zvars: Vec<Var>, n_param: usize) -> FormSet {
+    let (qs, exact): (Vec<Id>, Vec<bool>) = qs
+        .into_iter()
+        .map(|q| rcbf_symbolic::single_use_form(g, q, n_param))
+        .unzip();
+    let jac = if exact.iter().all(|&e| e) {
+        Vec::new()
+    } else {
+        rcbf_symbolic::jacobian(g, &qs, &zvars, Limits::default())
+    };
     let uncertain = |v: Var| matches!(v.kind, VarKind::Param | VarKind::Rate);
     let kinks = qs
         .iter()
@@ -231,6 +249,7 @@ fn form_set(g: &mut Graph, qs: Vec<Id>, zvars: Vec<Var>) -> FormSet {
         zvars,
         jac,
         kinks,
+        exact,
     }
 }
 
@@ -247,6 +266,9 @@ impl Emitter<'_> {
 
     /// Inherent helper methods `{prefix}_q`, `{prefix}_jac`, `{prefix}_jcol` over a box z.
     fn form_helpers(&self, prefix: &str, fs: &FormSet) -> TokenStream {
+        if fs.all_exact() || fs.zvars.is_empty() {
+            return TokenStream::new();
+        }
         let (qn, jn, cn) = (
             format_ident!("{}_q", prefix),
             format_ident!("{}_jac", prefix),
@@ -349,9 +371,14 @@ impl Emitter<'_> {
         let d = fs.zvars.len();
         let (kl, dl, kdl) = (usize_lit(k), usize_lit(d), usize_lit(k * d));
         let iv = quote!(::rcbf::__private::Interval);
-        if d == 0 {
+        if d == 0 || fs.all_exact() {
             return quote!(let __rcbf_tight: [#iv; #kl] = [#(#nat),*];);
         }
+        let only: Vec<TokenStream> = only
+            .into_iter()
+            .zip(&fs.exact)
+            .map(|(o, &e)| if e { quote!(true) } else { o })
+            .collect();
         quote! {
             let __rcbf_nat: [#iv; #kl] = [#(#nat),*];
             let mut __rcbf_tight: [#iv; #kl] = __rcbf_nat;
@@ -506,15 +533,16 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
     let mut barrier_sets = Vec::new();
     for bd in &d.barriers {
         let q = l.sym.graph.add(bd.lf_h_alpha, bd.rate_term);
-        q_nodes.push(q);
         let mut qs = vec![q, bd.lf_h_alpha, bd.rate_term];
         qs.extend(&bd.lg_h);
-        barrier_sets.push(form_set(&mut l.sym.graph, qs, zvars_b.clone()));
+        let fs = form_set(&mut l.sym.graph, qs, zvars_b.clone(), p);
+        q_nodes.push(fs.qs[0]);
+        barrier_sets.push(fs);
     }
     let mut bound_sets = Vec::new();
     for &(e, _) in &l.bounds {
         let e = rcbf_symbolic::simplify(&mut l.sym.graph, e, Limits::default()).0;
-        bound_sets.push(form_set(&mut l.sym.graph, vec![e], zvars_q.clone()));
+        bound_sets.push(form_set(&mut l.sym.graph, vec![e], zvars_q.clone(), p));
     }
     let decl = &l.decl;
     let em = Emitter {
@@ -610,9 +638,11 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
         ];
         roots.extend(&bd.lg_h);
         roots.extend(&bd.dh_dtheta);
+        // The (possibly rewritten) quantities to tighten, and the nodes their kink tests read.
+        roots.extend(&fs.qs);
         let (st, outs) = em.block(&roots, Mode::Interval);
         let (h, a, lf, joint, rt) = (&outs[0], &outs[1], &outs[2], &outs[3], &outs[4]);
-        let dh_w = writes(&outs[6 + m..], quote!(__rcbf_dh_dtheta));
+        let dh_w = writes(&outs[6 + m..6 + m + p], quote!(__rcbf_dh_dtheta));
         let nat: Vec<TokenStream> = fs
             .qs
             .iter()

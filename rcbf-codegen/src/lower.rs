@@ -380,7 +380,7 @@ pub fn lower(decl: ModelDecl) -> Result<Lowered, syn::Error> {
             arg: alpha_arg,
         });
     }
-    if decl.barriers.is_empty() {
+    if decl.barriers.is_empty() && decl.bounds.is_empty() {
         errs.push(
             model_span.error(
                 "the model declares no barrier: add `barrier name = h(x, θ), alpha(h) = ...;`",

@@ -30,19 +30,39 @@ impl Interval {
 
     /// `self * o`, rounded outward: the hull of the four endpoint products, with `0 * inf = 0` (IEEE 1788), so
     /// that for example `[0, 0] * ENTIRE = [0, 0]`.
+    ///
+    /// Two products of points are rounded exactly (the sign of the FMA residual decides); otherwise the hull of
+    /// the round-to-nearest products is moved one ulp outward, which is rigorous because each product errs by at
+    /// most half an ulp and rounding is monotone. A product with an exactly zero factor is exactly zero.
+    #[inline]
     pub fn mul(self, o: Interval) -> Interval {
         if self.is_nan() || o.is_nan() {
             return Interval::NAN;
         }
         let (a, b, c, d) = (self.lo, self.hi, o.lo, o.hi);
-        let lo = mul_dn(a, c)
-            .min(mul_dn(a, d))
-            .min(mul_dn(b, c))
-            .min(mul_dn(b, d));
-        let hi = mul_up(a, c)
-            .max(mul_up(a, d))
-            .max(mul_up(b, c))
-            .max(mul_up(b, d));
+        if a == b && c == d {
+            return Interval::new(mul_dn(a, c), mul_up(a, c));
+        }
+        // Products with an exactly zero factor are exact zeros; the others are widened below.
+        let p = |x: f64, y: f64| -> (f64, bool) {
+            if x == 0.0 || y == 0.0 {
+                (0.0, true)
+            } else {
+                (x * y, false)
+            }
+        };
+        let ps = [p(a, c), p(a, d), p(b, c), p(b, d)];
+        let mut lo = f64::INFINITY;
+        let mut hi = f64::NEG_INFINITY;
+        for (v, exact) in ps {
+            let (l, h) = if exact {
+                (v, v)
+            } else {
+                (v.next_down(), v.next_up())
+            };
+            lo = lo.min(l);
+            hi = hi.max(h);
+        }
         Interval::new(lo, hi)
     }
 

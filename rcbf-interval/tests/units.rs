@@ -310,9 +310,18 @@ fn abs_sign_min_max() {
     assert_eq!(-Interval::new(1.0, 2.0), Interval::new(-2.0, -1.0));
     assert_eq!(Interval::new(0.0, 1.0).sqr(), Interval::new(0.0, 1.0));
     assert_eq!(Interval::new(-1.0, 1.0).sqr(), Interval::new(0.0, 1.0));
+    // Non-point products are widened by one ulp (exactness is checked only for points, where it is cheap).
     assert_eq!(
         Interval::new(-1.0, 1.0) * Interval::new(-1.0, 1.0),
-        Interval::new(-1.0, 1.0)
+        Interval::new((-1.0f64).next_down(), 1.0f64.next_up())
+    );
+    assert_eq!(
+        Interval::point(2.0) * Interval::point(3.0),
+        Interval::point(6.0)
+    );
+    assert_eq!(
+        Interval::point(0.1) * Interval::new(0.0, 0.0),
+        Interval::point(0.0)
     );
     assert_eq!(Interval::new(-3.0, -2.0).sqr(), Interval::new(4.0, 9.0));
 }

@@ -8,11 +8,18 @@
 pub mod bounds;
 pub mod filter;
 pub mod model;
+pub mod polytope;
 pub mod qp;
+pub mod qp_robust;
 pub mod sim;
 pub use bounds::BoundForm;
 pub use filter::{FilterError, RobustRow, SafetyFilter};
 pub use model::*;
+pub use polytope::{Polytope, PolytopeError};
 pub use qp::{FilterQp, MmRow, QpError};
+pub use qp_robust::{
+    l_clf_max, l_margin, robust_l_value, InputSet, LClfData, LRowData, RobustQp, RobustQpError,
+    RobustQpLayout, RobustSolution, RowKind,
+};
 pub use rcbf_interval::{scalar, Interval, IntervalError};
 pub use sim::{simulate, Record, SimConfig, SimError, StepStatus, Trajectory};

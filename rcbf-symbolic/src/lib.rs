@@ -280,3 +280,58 @@ pub fn kinks(g: &Graph, root: Id, uncertain: &dyn Fn(Var) -> bool) -> Vec<Kink> 
     }
     out
 }
+
+/// How many times each variable for which `pred` holds occurs in the expression *tree* of `root` (a shared
+/// subexpression counts once per use).
+pub fn occurrences(
+    g: &Graph,
+    root: Id,
+    pred: &dyn Fn(Var) -> bool,
+) -> std::collections::BTreeMap<Var, u64> {
+    let order = g.reachable(&[root]);
+    let mut per: std::collections::HashMap<Id, std::collections::BTreeMap<Var, u64>> =
+        std::collections::HashMap::new();
+    for id in order {
+        let mut m = std::collections::BTreeMap::new();
+        match g.node(id) {
+            Node::Var(v) if pred(v) => {
+                m.insert(v, 1u64);
+            }
+            n => {
+                for c in n.children() {
+                    for (v, k) in &per[&c] {
+                        *m.entry(*v).or_insert(0) =
+                            m.get(v).copied().unwrap_or(0).saturating_add(*k);
+                    }
+                }
+            }
+        }
+        per.insert(id, m);
+    }
+    per.remove(&root).unwrap_or_default()
+}
+
+/// Rewrite a quantity so that its natural interval extension is as tight as the structure allows, and say
+/// whether that extension is then the exact range (up to rounding).
+///
+/// A quantity that is affine in the uncertain variables (parameters and rates) is rebuilt from its affine split
+/// σ + Σ φ_i θ_i + Σ ψ_i θ̇_i, in which each uncertain variable occurs once; an expression in which every
+/// uncertain variable occurs at most once has an exact natural extension (Moore's single-use theorem: every
+/// elementary operation's interval extension is the exact range). Such quantities need no Jacobian-based form.
+pub fn single_use_form(g: &mut Graph, q: Id, n_param: usize) -> (Id, bool) {
+    let uncertain = |v: Var| matches!(v.kind, VarKind::Param | VarKind::Rate);
+    let is_sue = |g: &Graph, e: Id| occurrences(g, e, &uncertain).values().all(|&k| k <= 1);
+    if is_sue(g, q) {
+        return (q, true);
+    }
+    let has_input = g.depends_on(q, &|v| v.kind == VarKind::Input);
+    if !has_input {
+        if let Ok(split) = affine::affine_split(g, q, n_param, 0) {
+            let e = split.to_expr(g);
+            if is_sue(g, e) {
+                return (e, true);
+            }
+        }
+    }
+    (q, false)
+}

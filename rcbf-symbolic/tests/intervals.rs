@@ -170,7 +170,11 @@ fn known_enclosures() {
     let x2 = g.powi(x, 2);
     assert_eq!(eval_box(&g, x2, &b), Interval::new(0.0, 4.0));
     let xx = g.mul(x, x);
-    assert_eq!(eval_box(&g, xx, &b), Interval::new(-2.0, 4.0));
+    // (A general product is widened by one ulp.)
+    assert_eq!(
+        eval_box(&g, xx, &b),
+        Interval::new((-2.0f64).next_down(), 4.0f64.next_up())
+    );
     // x - x is folded to 0 by the smart constructor.
     let z = g.sub(x, x);
     assert_eq!(eval_box(&g, z, &b), Interval::ZERO);

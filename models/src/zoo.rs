@@ -1,0 +1,46 @@
+//! A zoo of functions for the enclosure forms: the report `examples/bound_tightness.rs` and the tightness
+//! tests bound each of them over several boxes. Declared with `bound` items, so the code that is measured is
+//! the code the macro generates.
+//!
+//! The model has no barrier; its states `v`, `u` are the known arguments of the ACC-style term, and its
+//! dynamics are placeholders (no simulation uses them).
+
+rcbf::rcbf_model! {
+    /// Functions that stress each enclosure form: dependency, kinks, wide boxes, the magic-formula friction.
+    pub model BoundZoo {
+        state v, u;
+        input w;
+        param xi in [-0.1, 0.1];
+        param t1 in [-1.0, 1.0];
+        param t2 in [-1.0, 1.0];
+        param t3 in [-1.0, 1.0];
+        param im in [0.0005, 0.0007];
+        param f1 in [4.0, 6.0];
+        param f2 in [0.2, 0.3];
+        const mu = 1.0;
+        const cs = 2.0;
+        const es = 1.0;
+        const sf = 10.0;
+        const grav = 9.81;
+
+        f = [0, 0];
+        g = [[0], [0]];
+
+        // The paper's magic-formula friction (seed form, algorithms.md §3.2).
+        bound friction = mu*grav*sin(cs*atan(sf*xi) - es*(sf*xi - atan(sf*xi)));
+        // θ1 θ2 − sin θ3.
+        bound bilinear_sin = t1*t2 - sin(t3);
+        // (1/m)(u − f1 v − f2 v²) with 1/m, f1, f2 uncertain.
+        bound acc_accel = im*(u - f1*v - f2*v^2);
+        // Dependency: t1 appears twice with opposite monotonicity.
+        bound dependency = t1 - t1^2;
+        // Dependency through a transcendental function.
+        bound exp_minus = exp(t1) - 2*t1;
+        // A wide box for a periodic function (t1 scaled to [−5, 5]).
+        bound wide_sin = sin(5*t1) + t2;
+        // Kinks: abs and max of uncertain arguments (Jacobian forms must not be used across them).
+        bound kinks = abs(t1) - abs(t2) + max(t3, 0.5*t1);
+        // A rational function.
+        bound rational = t1/(2 + t2^2) + t3*t1;
+    }
+}

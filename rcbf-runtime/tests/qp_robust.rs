@@ -1,0 +1,761 @@
+//! Tests of the robust QP: exactness of the L-row formulations against vertex enumeration, optimality against
+//! sampling, the relaxation, and the error cases.
+
+use rcbf_runtime::{
+    l_clf_max, l_margin, robust_l_value, InputSet, Interval, LClfData, LRowData, MmRow, Polytope,
+    RobustQp, RobustQpError, RobustQpLayout, RowKind,
+};
+
+/// SplitMix64: a small deterministic generator (no external dependency).
+struct Rng(u64);
+
+impl Rng {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    fn unif(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * self.unif()
+    }
+}
+
+const MASS: f64 = 1650.0;
+const TC: f64 = 1.8;
+const GAMMA: f64 = 1.0;
+/// 0.3 M g.
+const U_MAX: f64 = 4855.95;
+
+fn acc_theta() -> Polytope {
+    Polytope::from_box(&[
+        Interval::new(0.05, 0.15),
+        Interval::new(4.0, 6.0),
+        Interval::new(0.2, 0.3),
+        Interval::new(10.0, 16.0),
+    ])
+    .unwrap()
+}
+
+fn acc_theta_d(p: usize) -> Polytope {
+    let mut bx = vec![Interval::point(0.0); p];
+    bx[3.min(p - 1)] = Interval::new(-0.5, 0.5);
+    Polytope::from_box(&bx).unwrap()
+}
+
+/// ACC rCBF-L data (paper (7)) at speed `v` and distance `d`: `(phi, rho, psi, sigma, tau)`.
+struct Row {
+    phi: Vec<f64>,
+    rho: Vec<f64>,
+    psi: Vec<f64>,
+    sigma: f64,
+    tau: Vec<f64>,
+}
+
+impl Row {
+    fn data(&self) -> LRowData<'_> {
+        LRowData {
+            phi: &self.phi,
+            rho: &self.rho,
+            psi: &self.psi,
+            sigma: self.sigma,
+            tau: &self.tau,
+        }
+    }
+}
+
+fn acc_row(v: f64, d: f64) -> Row {
+    Row {
+        phi: vec![
+            TC / MASS,
+            TC * v / MASS,
+            TC * v * v / MASS,
+            1.0 + GAMMA * TC,
+        ],
+        rho: vec![0.0; 4],
+        psi: vec![0.0, 0.0, 0.0, TC],
+        sigma: -v + GAMMA * (d - TC * v),
+        tau: vec![-TC / MASS],
+    }
+}
+
+/// Unknown-mass ACC with two inputs (traction force and an auxiliary force): theta_5 = 1/M multiplies u.
+fn unknown_mass_theta() -> Polytope {
+    Polytope::from_box(&[
+        Interval::new(0.05, 0.15),
+        Interval::new(4.0, 6.0),
+        Interval::new(0.2, 0.3),
+        Interval::new(10.0, 16.0),
+        Interval::new(1.0 / 2000.0, 1.0 / 1400.0),
+    ])
+    .unwrap()
+}
+
+fn unknown_mass_row(v: f64, d: f64) -> Row {
+    // f0, f1 v, f2 v^2 are forces divided by the unknown mass: theta_1..3 carry 1/M in this variant (bilinear
+    // terms are avoided by taking theta_i as the force coefficient over the mass, algorithms.md 4.6 item 17).
+    let mut rho = vec![0.0; 10];
+    rho[8] = -TC;
+    rho[9] = -0.5 * TC;
+    Row {
+        phi: vec![TC, TC * v, TC * v * v, 1.0 + GAMMA * TC, 0.0],
+        rho,
+        psi: vec![0.0, 0.0, 0.0, TC, 0.0],
+        sigma: -v + GAMMA * (d - TC * v),
+        tau: vec![0.0, 0.0],
+    }
+}
+
+/// Sum of the absolute values of the terms of (7) at the worst vertex: the scale of the relative tolerance.
+fn l_scale(theta: &Polytope, theta_d: &Polytope, row: &LRowData<'_>, u: &[f64]) -> f64 {
+    let m = u.len();
+    let mut s = row.sigma.abs();
+    for (i, iv) in theta.bounding_box().iter().enumerate() {
+        let c = row.phi[i] + (0..m).map(|j| row.rho[i * m + j] * u[j]).sum::<f64>();
+        s += c.abs() * iv.lo.abs().max(iv.hi.abs());
+    }
+    for (i, iv) in theta_d.bounding_box().iter().enumerate() {
+        s += row.psi[i].abs() * iv.lo.abs().max(iv.hi.abs());
+    }
+    s += row
+        .tau
+        .iter()
+        .zip(u)
+        .map(|(t, u)| (t * u).abs())
+        .sum::<f64>();
+    s.max(1.0)
+}
+
+fn check_exact(theta: &Polytope, theta_d: &Polytope, row: &LRowData<'_>, u: &[f64], tol: f64) {
+    let exact = l_margin(theta, theta_d, row, u);
+    let qp = robust_l_value(theta, theta_d, row, u).unwrap();
+    let scale = l_scale(theta, theta_d, row, u);
+    assert!(
+        (qp - exact).abs() <= tol * scale,
+        "formulation {qp} vs vertices {exact} (scale {scale}, u {u:?})"
+    );
+}
+
+#[test]
+fn exactness_acc_box_theta() {
+    let mut rng = Rng(1);
+    let (theta, theta_d) = (acc_theta(), acc_theta_d(4));
+    for _ in 0..1000 {
+        let row = acc_row(rng.range(0.0, 30.0), rng.range(0.0, 100.0));
+        let u = [rng.range(-U_MAX, U_MAX)];
+        check_exact(&theta, &theta_d, &row.data(), &u, 1e-9);
+    }
+}
+
+#[test]
+fn exactness_unknown_mass_rho_nonzero() {
+    let mut rng = Rng(2);
+    let (theta, theta_d) = (unknown_mass_theta(), acc_theta_d(5));
+    for _ in 0..1000 {
+        let mut row = unknown_mass_row(rng.range(0.0, 30.0), rng.range(0.0, 100.0));
+        // Random extra coupling of u into the other components.
+        for r in row.rho.iter_mut().take(8) {
+            *r = rng.range(-1e-3, 1e-3);
+        }
+        let u = [rng.range(-U_MAX, U_MAX), rng.range(-U_MAX, U_MAX)];
+        check_exact(&theta, &theta_d, &row.data(), &u, 1e-9);
+    }
+}
+
+/// A 3-D simplex {theta >= lo, sum(theta - lo) <= 2} and a rotated box around a centre.
+fn simplex3(lo: [f64; 3]) -> Polytope {
+    let mut a = Vec::new();
+    let mut b = Vec::new();
+    for (j, &l) in lo.iter().enumerate() {
+        let mut row = vec![0.0; 3];
+        row[j] = -1.0;
+        a.extend_from_slice(&row);
+        b.push(-l);
+    }
+    a.extend_from_slice(&[1.0, 1.0, 1.0]);
+    b.push(2.0 + lo.iter().sum::<f64>());
+    Polytope::new(3, a, b).unwrap()
+}
+
+fn rotated_box3(angle: f64, centre: [f64; 3], half: [f64; 3]) -> Polytope {
+    let (c, s) = (angle.cos(), angle.sin());
+    // R = rotation about the axis (1, 1, 1)/sqrt 3 would do too; here Rz(angle) * Rx(angle / 2).
+    let (c2, s2) = ((angle / 2.0).cos(), (angle / 2.0).sin());
+    let rz = [c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0];
+    let rx = [1.0, 0.0, 0.0, 0.0, c2, -s2, 0.0, s2, c2];
+    let mut r = [0.0; 9];
+    for i in 0..3 {
+        for j in 0..3 {
+            r[i * 3 + j] = (0..3).map(|k| rz[i * 3 + k] * rx[k * 3 + j]).sum();
+        }
+    }
+    // {theta : |R^T (theta - centre)|_i <= half_i}.
+    let mut a = Vec::new();
+    let mut b = Vec::new();
+    for sign in [1.0, -1.0] {
+        for i in 0..3 {
+            let row: Vec<f64> = (0..3).map(|j| sign * r[j * 3 + i]).collect();
+            let off: f64 = (0..3).map(|j| row[j] * centre[j]).sum();
+            a.extend_from_slice(&row);
+            b.push(half[i] + off);
+        }
+    }
+    Polytope::new(3, a, b).unwrap()
+}
+
+fn random_row(rng: &mut Rng, p: usize, m: usize) -> Row {
+    Row {
+        phi: (0..p).map(|_| rng.range(-3.0, 3.0)).collect(),
+        rho: (0..p * m).map(|_| rng.range(-1.0, 1.0)).collect(),
+        psi: (0..p).map(|_| rng.range(-2.0, 2.0)).collect(),
+        sigma: rng.range(-10.0, 10.0),
+        tau: (0..m).map(|_| rng.range(-2.0, 2.0)).collect(),
+    }
+}
+
+#[test]
+fn exactness_polytopic_theta() {
+    let mut rng = Rng(3);
+    let sets = [
+        (simplex3([0.5, -1.0, 2.0]), acc_theta_d(3)),
+        (
+            rotated_box3(0.7, [1.0, 4.0, -2.0], [0.5, 1.0, 2.0]),
+            simplex3([-0.5, -0.5, -0.5]),
+        ),
+        (
+            simplex3([0.0, 0.0, 0.0]),
+            rotated_box3(-1.3, [0.0, 0.0, 0.0], [0.1, 0.2, 0.3]),
+        ),
+        // A box theta with sign-changing c (the box reduction with both bounds active) and a polytopic
+        // theta_d.
+        (
+            Polytope::from_box(&[
+                Interval::new(-1.0, 2.0),
+                Interval::new(0.5, 1.5),
+                Interval::new(-3.0, -2.0),
+            ])
+            .unwrap(),
+            simplex3([-0.2, 0.0, -1.0]),
+        ),
+    ];
+    for (theta, theta_d) in &sets {
+        for _ in 0..250 {
+            let row = random_row(&mut rng, 3, 2);
+            let u = [rng.range(-5.0, 5.0), rng.range(-5.0, 5.0)];
+            check_exact(theta, theta_d, &row.data(), &u, 1e-9);
+        }
+    }
+}
+
+/// ½ (u - k)^T H (u - k).
+fn objective(h: &[f64], k: &[f64], u: &[f64]) -> f64 {
+    let m = k.len();
+    let mut v = 0.0;
+    for i in 0..m {
+        for j in 0..m {
+            v += 0.5 * (u[i] - k[i]) * h[i * m + j] * (u[j] - k[j]);
+        }
+    }
+    v
+}
+
+fn random_spd(rng: &mut Rng, m: usize) -> Vec<f64> {
+    let l: Vec<f64> = (0..m * m).map(|_| rng.range(-1.0, 1.0)).collect();
+    let mut h = vec![0.0; m * m];
+    for i in 0..m {
+        for j in 0..m {
+            h[i * m + j] = (0..m).map(|k| l[i * m + k] * l[j * m + k]).sum::<f64>();
+        }
+        h[i * m + i] += 0.2;
+    }
+    h
+}
+
+/// Exact projection for one input: the feasible set of a concave robust margin is an interval; bisection for
+/// its end nearest to `k`.
+fn project_1d(f: impl Fn(f64) -> f64, lo: f64, hi: f64, k: f64) -> Option<f64> {
+    let k = k.clamp(lo, hi);
+    if f(k) >= 0.0 {
+        return Some(k);
+    }
+    // Find a feasible point by the maximum of the concave margin (ternary search).
+    let (mut a, mut b) = (lo, hi);
+    for _ in 0..200 {
+        let (x1, x2) = (a + (b - a) / 3.0, b - (b - a) / 3.0);
+        if f(x1) < f(x2) {
+            a = x1;
+        } else {
+            b = x2;
+        }
+    }
+    let best = 0.5 * (a + b);
+    if f(best) < 0.0 {
+        return None;
+    }
+    let (mut inside, mut outside) = (best, k);
+    for _ in 0..200 {
+        let mid = 0.5 * (inside + outside);
+        if f(mid) >= 0.0 {
+            inside = mid;
+        } else {
+            outside = mid;
+        }
+    }
+    Some(inside)
+}
+
+#[test]
+fn acc_single_l_row_matches_exact_projection() {
+    let mut rng = Rng(4);
+    let (theta, theta_d) = (acc_theta(), acc_theta_d(4));
+    let mut qp = RobustQp::new(RobustQpLayout {
+        n_input: 1,
+        input_set: InputSet::Box(vec![Interval::new(-U_MAX, U_MAX)]),
+        mm_barriers: 0,
+        mm_clfs: 0,
+        l_barriers: vec![(theta.clone(), theta_d.clone())],
+        l_clfs: vec![],
+        relax: None,
+    })
+    .unwrap();
+    let (mut solved, mut infeasible, mut active) = (0, 0, 0);
+    for it in 0..500 {
+        // Half the states as in the exactness test, half with the margin at u = 0 in [-4, 4] (the force moves
+        // it by at most tc u_max / M = 5.3), where the row is active for most references. The margin has slope
+        // gamma = 1 in d.
+        let v = rng.range(0.0, 30.0);
+        let d = if it % 2 == 0 {
+            rng.range(0.0, 100.0)
+        } else {
+            let at0 = l_margin(&theta, &theta_d, &acc_row(v, 0.0).data(), &[0.0]);
+            (-at0 + rng.range(-4.0, 4.0)).max(0.0)
+        };
+        let row = acc_row(v, d);
+        // Mostly accelerating references, which the barrier often has to reduce.
+        let k = [rng.range(-0.2 * U_MAX, U_MAX)];
+        let f = |u: f64| l_margin(&theta, &theta_d, &row.data(), &[u]);
+        let exact = project_1d(f, -U_MAX, U_MAX, k[0]);
+        match (qp.solve(&[1.0], &k, &[], &[], &[row.data()], &[]), exact) {
+            (Ok(sol), Some(x)) => {
+                solved += 1;
+                let u = sol.u[0];
+                if (x - k[0]).abs() > 1.0 {
+                    active += 1;
+                }
+                assert!(
+                    (u - x).abs() <= 1e-6 * U_MAX,
+                    "u {u} vs exact {x} (k {k:?})"
+                );
+                let tol = 1e-9 * l_scale(&theta, &theta_d, &row.data(), &[u]);
+                assert!(f(u) >= -tol, "robust margin {} at {u}", f(u));
+                assert!((sol.l_barrier_margins[0] - f(u)).abs() <= tol);
+            }
+            (Err(RobustQpError::Infeasible), None) => infeasible += 1,
+            (Err(RobustQpError::Infeasible), Some(x)) => {
+                // Only acceptable at the edge: the best margin is within the tolerance of 0.
+                let best = f(x);
+                assert!(
+                    best.abs() < 1e-6,
+                    "infeasible reported but {x} has margin {best}"
+                );
+            }
+            (other, ex) => panic!("{other:?} vs exact {ex:?}"),
+        }
+    }
+    assert!(
+        solved > 200 && active > 100 && infeasible > 5,
+        "{solved} {active} {infeasible}"
+    );
+}
+
+/// Samples `n` points of a box, returns the best objective among those with `feasible(u)`.
+fn best_sample(
+    rng: &mut Rng,
+    bx: &[Interval],
+    n: usize,
+    feasible: impl Fn(&[f64]) -> bool,
+    obj: impl Fn(&[f64]) -> f64,
+) -> (usize, f64) {
+    let mut count = 0;
+    let mut best = f64::INFINITY;
+    for _ in 0..n {
+        let u: Vec<f64> = bx.iter().map(|iv| rng.range(iv.lo, iv.hi)).collect();
+        if feasible(&u) {
+            count += 1;
+            best = best.min(obj(&u));
+        }
+    }
+    (count, best)
+}
+
+fn mm_min(g_lo: &[f64], g_hi: &[f64], u: &[f64]) -> f64 {
+    u.iter()
+        .zip(g_lo.iter().zip(g_hi))
+        .map(|(&u, (&l, &h))| (l * u).min(h * u))
+        .sum()
+}
+
+fn mm_max(g_lo: &[f64], g_hi: &[f64], u: &[f64]) -> f64 {
+    u.iter()
+        .zip(g_lo.iter().zip(g_hi))
+        .map(|(&u, (&l, &h))| (l * u).max(h * u))
+        .sum()
+}
+
+#[test]
+fn l_rows_and_mixed_rows_are_optimal_against_sampling() {
+    let mut rng = Rng(5);
+    let m = 2;
+    let bx = vec![Interval::new(-2.0, 3.0), Interval::new(-1.0, 1.5)];
+    let theta_a = rotated_box3(0.7, [1.0, 0.5, -0.5], [0.3, 0.2, 0.4]);
+    let theta_d_a = simplex3([-0.1, -0.1, -0.1]);
+    let theta_b = unknown_mass_theta();
+    let theta_d_b = acc_theta_d(5);
+    for mixed in [false, true] {
+        let mut qp = RobustQp::new(RobustQpLayout {
+            n_input: m,
+            input_set: InputSet::Box(bx.clone()),
+            mm_barriers: usize::from(mixed),
+            mm_clfs: 0,
+            l_barriers: vec![
+                (theta_a.clone(), theta_d_a.clone()),
+                (theta_b.clone(), theta_d_b.clone()),
+            ],
+            l_clfs: vec![],
+            relax: None,
+        })
+        .unwrap();
+        let (mut checked, mut active) = (0, 0);
+        for _ in 0..60 {
+            let h = random_spd(&mut rng, m);
+            let k: Vec<f64> = bx.iter().map(|iv| rng.range(iv.lo, iv.hi)).collect();
+            let ra = random_row(&mut rng, 3, m);
+            // A small-magnitude unknown-mass row (u in [-3, 3] instead of newtons).
+            let mut rb = unknown_mass_row(rng.range(0.0, 3.0), rng.range(0.0, 12.0));
+            rb.rho[8] = -TC * 1000.0 * rng.range(0.5, 1.5);
+            rb.rho[9] = TC * 1000.0 * rng.range(-1.0, 1.0);
+            let g_lo = [rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)];
+            let g_hi = [g_lo[0] + rng.range(0.0, 0.5), g_lo[1] + rng.range(0.0, 0.5)];
+            let mm = MmRow {
+                g_lo: &g_lo,
+                g_hi: &g_hi,
+                rhs: rng.range(-1.0, 0.5),
+            };
+            let mm_rows: Vec<MmRow<'_>> = if mixed { vec![mm] } else { vec![] };
+            let feasible = |u: &[f64]| {
+                l_margin(&theta_a, &theta_d_a, &ra.data(), u) >= 0.0
+                    && l_margin(&theta_b, &theta_d_b, &rb.data(), u) >= 0.0
+                    && (!mixed || mm_min(&g_lo, &g_hi, u) >= mm.rhs)
+            };
+            let res = qp.solve(&h, &k, &mm_rows, &[], &[ra.data(), rb.data()], &[]);
+            let (count, best) = best_sample(&mut rng, &bx, 400, feasible, |u| objective(&h, &k, u));
+            match res {
+                Ok(sol) => {
+                    let u = sol.u.to_vec();
+                    for (i, (t, d, r)) in [
+                        (&theta_a, &theta_d_a, ra.data()),
+                        (&theta_b, &theta_d_b, rb.data()),
+                    ]
+                    .into_iter()
+                    .enumerate()
+                    {
+                        let exact = l_margin(t, d, &r, &u);
+                        let tol = 1e-9 * l_scale(t, d, &r, &u);
+                        assert!(exact >= -tol, "l row {i}: margin {exact}");
+                        assert!((sol.l_barrier_margins[i] - exact).abs() <= tol);
+                    }
+                    if mixed {
+                        assert!(mm_min(&g_lo, &g_hi, &u) >= mm.rhs - 1e-9);
+                    }
+                    let f = objective(&h, &k, &u);
+                    assert!(f <= best + 1e-7, "qp objective {f} > sampled {best}");
+                    if f > 1e-6 {
+                        active += 1;
+                    }
+                    checked += 1;
+                }
+                Err(RobustQpError::Infeasible) => {
+                    assert_eq!(
+                        count, 0,
+                        "infeasible reported but {count} samples are feasible"
+                    )
+                }
+                Err(e) => panic!("{e}"),
+            }
+        }
+        assert!(checked > 20 && active > 10, "{checked} {active}");
+    }
+}
+
+#[test]
+fn clf_rows_with_relaxation() {
+    // One input in [-2, 2]; barrier (L, box theta): theta u >= 1 for theta in [1, 2] -> u >= 1.
+    // MM CLF: max_{G in [1, 1.5]} G u <= rhs + delta; L CLF: theta u <= rhs + delta for theta in [0.5, 1].
+    let theta_bar = Polytope::from_box(&[Interval::new(1.0, 2.0)]).unwrap();
+    let theta_d = Polytope::from_box(&[Interval::point(0.0)]).unwrap();
+    let theta_clf = simplex_1d(0.5, 1.0);
+    let mut qp = RobustQp::new(RobustQpLayout {
+        n_input: 1,
+        input_set: InputSet::Box(vec![Interval::new(-2.0, 2.0)]),
+        mm_barriers: 0,
+        mm_clfs: 1,
+        l_barriers: vec![(theta_bar.clone(), theta_d.clone())],
+        l_clfs: vec![theta_clf.clone()],
+        relax: Some(10.0),
+    })
+    .unwrap();
+    let bar = LRowData {
+        phi: &[0.0],
+        rho: &[1.0],
+        psi: &[0.0],
+        sigma: -1.0,
+        tau: &[0.0],
+    };
+    let clf = |rhs: f64| LClfData {
+        phi: &[0.0],
+        rho: &[1.0],
+        sigma: 0.0,
+        tau: &[0.0],
+        rhs,
+    };
+    let mm = |rhs: f64| MmRow {
+        g_lo: &[1.0],
+        g_hi: &[1.5],
+        rhs,
+    };
+    let p = 10.0;
+    // Satisfiable: k = 1.2 meets the barrier (u >= 1), the MM CLF (1.5 u <= 2) and the L CLF (u <= 1.5).
+    let sol = qp
+        .solve(&[1.0], &[1.2], &[], &[mm(2.0)], &[bar], &[clf(1.5)])
+        .unwrap();
+    assert!((sol.u[0] - 1.2).abs() < 1e-7, "{:?}", sol.u);
+    assert!(sol.delta.abs() < 1e-8, "delta {}", sol.delta);
+    // Not satisfiable together: the MM CLF needs 1.5 u <= 0.9 (u <= 0.6) but the barrier needs u >= 1.
+    for k in [0.0, 1.0, 1.8] {
+        let sol = qp
+            .solve(&[1.0], &[k], &[], &[mm(0.9)], &[bar], &[clf(5.0)])
+            .unwrap();
+        let (u, delta) = (sol.u[0], sol.delta);
+        assert!(u >= 1.0 - 1e-9 && delta > 0.5, "u {u} delta {delta}");
+        assert!(mm_max(&[1.0], &[1.5], &[u]) <= 0.9 + delta + 1e-9);
+        // Optimal against a fine grid of u (delta chosen optimally for each u).
+        let cost = |u: f64| {
+            let d = (1.5 * u - 0.9).max(0.0);
+            0.5 * (u - k) * (u - k) + p * d * d
+        };
+        let best = (0..=40000)
+            .map(|i| 1.0 + i as f64 * 1e-4)
+            .map(cost)
+            .fold(f64::INFINITY, f64::min);
+        // The row margin (1e-9 of the normalised row) moves u by a few 1e-9 at an active barrier.
+        assert!(
+            cost(u) <= best + 1e-7 * (1.0 + best),
+            "cost {} vs grid {best}",
+            cost(u)
+        );
+        assert!(sol.mm_clf_margins[0] >= -1e-9);
+    }
+    // The L CLF binding: theta u <= 0.8 + delta with theta up to 1 -> delta >= 0.2 at u >= 1.
+    let sol = qp
+        .solve(&[1.0], &[1.0], &[], &[mm(10.0)], &[bar], &[clf(0.8)])
+        .unwrap();
+    let lhs = l_clf_max(&theta_clf, &clf(0.8), sol.u);
+    assert!(sol.delta > 0.1 && lhs <= 0.8 + sol.delta + 1e-9);
+    assert!((sol.l_clf_margins[0] - (0.8 + sol.delta - lhs)).abs() < 1e-9);
+}
+
+/// [lo, hi] as a polytope that is not recognised as a box (scaled rows).
+fn simplex_1d(lo: f64, hi: f64) -> Polytope {
+    let p = Polytope::new(1, vec![2.0, -3.0], vec![2.0 * hi, -3.0 * lo]).unwrap();
+    assert!(p.is_box().is_none());
+    p
+}
+
+#[test]
+fn polytopic_input_set() {
+    // U = triangle {u >= -1 componentwise, u0 + u1 <= 1}; one L row pushing u0 up.
+    let u_set =
+        Polytope::new(2, vec![-1.0, 0.0, 0.0, -1.0, 1.0, 1.0], vec![1.0, 1.0, 1.0]).unwrap();
+    let theta = Polytope::from_box(&[Interval::new(1.0, 2.0)]).unwrap();
+    let theta_d = Polytope::from_box(&[Interval::new(-0.1, 0.1)]).unwrap();
+    let mut qp = RobustQp::new(RobustQpLayout {
+        n_input: 2,
+        input_set: InputSet::Polytope(u_set.clone()),
+        mm_barriers: 0,
+        mm_clfs: 0,
+        l_barriers: vec![(theta.clone(), theta_d.clone())],
+        l_clfs: vec![],
+        relax: None,
+    })
+    .unwrap();
+    // theta u0 + theta_dot - 0.5 >= 0 -> u0 >= 0.6 (worst theta = 1, theta_dot = -0.1).
+    let row = LRowData {
+        phi: &[0.0],
+        rho: &[1.0, 0.0],
+        psi: &[1.0],
+        sigma: -0.5,
+        tau: &[0.0, 0.0],
+    };
+    let sol = qp
+        .solve(&[1.0, 0.0, 0.0, 1.0], &[0.0, 1.0], &[], &[], &[row], &[])
+        .unwrap();
+    // Projection of (0, 1) onto {u0 >= 0.6, u0 + u1 <= 1}: (0.6, 0.4).
+    assert!(
+        (sol.u[0] - 0.6).abs() < 1e-6 && (sol.u[1] - 0.4).abs() < 1e-6,
+        "{:?}",
+        sol.u
+    );
+    assert!(u_set.contains(sol.u, 1e-9));
+    // u0 >= 2.5 is outside U.
+    let row = LRowData { sigma: -2.6, ..row };
+    assert_eq!(
+        qp.solve(&[1.0, 0.0, 0.0, 1.0], &[0.0, 1.0], &[], &[], &[row], &[])
+            .unwrap_err(),
+        RobustQpError::Infeasible
+    );
+}
+
+#[test]
+fn errors() {
+    let (theta, theta_d) = (acc_theta(), acc_theta_d(4));
+    let layout = || RobustQpLayout {
+        n_input: 1,
+        input_set: InputSet::Box(vec![Interval::new(-U_MAX, U_MAX)]),
+        mm_barriers: 1,
+        mm_clfs: 0,
+        l_barriers: vec![(theta.clone(), theta_d.clone())],
+        l_clfs: vec![],
+        relax: None,
+    };
+    let mut qp = RobustQp::new(layout()).unwrap();
+    let mm = MmRow {
+        g_lo: &[1.0],
+        g_hi: &[2.0],
+        rhs: -1e9,
+    };
+    // Infeasible L row: at v = 30, d = 0 no force in the box keeps the margin >= 0.
+    let row = acc_row(30.0, 0.0);
+    assert!(l_margin(&theta, &theta_d, &row.data(), &[-U_MAX]) < 0.0);
+    assert_eq!(
+        qp.solve(&[1.0], &[0.0], &[mm], &[], &[row.data()], &[])
+            .unwrap_err(),
+        RobustQpError::Infeasible
+    );
+    // A feasible one still works afterwards.
+    let ok = acc_row(10.0, 80.0);
+    assert!(qp
+        .solve(&[1.0], &[0.0], &[mm], &[], &[ok.data()], &[])
+        .is_ok());
+    // NaN data.
+    let mut bad = acc_row(10.0, 80.0);
+    bad.phi[2] = f64::NAN;
+    assert!(matches!(
+        qp.solve(&[1.0], &[0.0], &[mm], &[], &[bad.data()], &[]),
+        Err(RobustQpError::NonFinite { what }) if what == "l_barriers.phi[0][2]"
+    ));
+    assert!(matches!(
+        qp.solve(&[1.0], &[f64::NAN], &[mm], &[], &[ok.data()], &[]),
+        Err(RobustQpError::NonFinite { .. })
+    ));
+    assert!(matches!(
+        qp.solve(&[f64::INFINITY], &[0.0], &[mm], &[], &[ok.data()], &[]),
+        Err(RobustQpError::NonFinite { .. })
+    ));
+    // Wrong lengths.
+    let mut short = acc_row(10.0, 80.0);
+    short.psi.pop();
+    assert!(matches!(
+        qp.solve(&[1.0], &[0.0], &[mm], &[], &[short.data()], &[]),
+        Err(RobustQpError::Dimension { .. })
+    ));
+    assert!(matches!(
+        qp.solve(&[1.0], &[0.0, 0.0], &[mm], &[], &[ok.data()], &[]),
+        Err(RobustQpError::Dimension { what: "k", .. })
+    ));
+    assert!(matches!(
+        qp.solve(&[1.0], &[0.0], &[], &[], &[ok.data()], &[]),
+        Err(RobustQpError::Dimension {
+            what: "mm_barriers",
+            ..
+        })
+    ));
+    assert!(matches!(
+        qp.solve(&[1.0, 0.0], &[0.0], &[mm], &[], &[ok.data()], &[]),
+        Err(RobustQpError::Dimension { .. })
+    ));
+    // Invalid MM row and H.
+    let inverted = MmRow {
+        g_lo: &[2.0],
+        g_hi: &[1.0],
+        rhs: 0.0,
+    };
+    assert!(matches!(
+        qp.solve(&[1.0], &[0.0], &[inverted], &[], &[ok.data()], &[]),
+        Err(RobustQpError::InvalidMmRow {
+            kind: RowKind::MmBarrier,
+            ..
+        })
+    ));
+    assert_eq!(
+        qp.solve(&[-1.0], &[0.0], &[mm], &[], &[ok.data()], &[])
+            .unwrap_err(),
+        RobustQpError::NotPositiveDefinite
+    );
+    let mut qp2 = RobustQp::new(RobustQpLayout {
+        n_input: 2,
+        input_set: InputSet::Box(vec![Interval::new(-1.0, 1.0); 2]),
+        mm_barriers: 0,
+        mm_clfs: 0,
+        l_barriers: vec![],
+        l_clfs: vec![],
+        relax: None,
+    })
+    .unwrap();
+    assert_eq!(
+        qp2.solve(&[1.0, 2.0, 2.0, 1.0], &[0.0, 0.0], &[], &[], &[], &[])
+            .unwrap_err(),
+        RobustQpError::NotPositiveDefinite
+    );
+    assert_eq!(
+        qp2.solve(&[1.0, 0.5, 0.0, 1.0], &[0.0, 0.0], &[], &[], &[], &[])
+            .unwrap_err(),
+        RobustQpError::NotSymmetric { row: 1, col: 0 }
+    );
+    let sol = qp2
+        .solve(&[2.0, 0.5, 0.5, 1.0], &[3.0, 0.2], &[], &[], &[], &[])
+        .unwrap();
+    assert!((sol.u[0] - 1.0).abs() < 1e-7);
+    // Layout errors.
+    let mut l = layout();
+    l.input_set = InputSet::Box(vec![Interval::new(1.0, 0.0)]);
+    assert!(matches!(
+        RobustQp::new(l),
+        Err(RobustQpError::InvalidBox { input: 0, .. })
+    ));
+    let mut l = layout();
+    l.l_barriers = vec![(theta.clone(), acc_theta_d(3))];
+    assert!(matches!(
+        RobustQp::new(l),
+        Err(RobustQpError::Dimension { .. })
+    ));
+    let mut l = layout();
+    l.relax = Some(0.0);
+    assert_eq!(
+        RobustQp::new(l).unwrap_err(),
+        RobustQpError::InvalidRelax { p: 0.0 }
+    );
+    let mut l = layout();
+    l.n_input = 0;
+    assert!(matches!(
+        RobustQp::new(l),
+        Err(RobustQpError::Dimension { .. })
+    ));
+    assert_eq!(
+        RobustQpError::Infeasible.to_string(),
+        "robust qp is infeasible"
+    );
+}
