@@ -599,6 +599,7 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
 
     // barriers
     let mut helpers = Vec::new();
+    let mut row_arms = Vec::new();
     let mut h_arms = Vec::new();
     let mut point_arms = Vec::new();
     let mut encl_arms = Vec::new();
@@ -698,6 +699,26 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
                 lf_h_alpha: #joint,
                 rate_term: #rt,
                 q: __rcbf_q,
+            }
+        }));
+
+        // The lean row: only the tightened quantities.
+        let (st_r, _) = em.block(&fs.qs, Mode::Interval);
+        let lg_w2 = (0..m).map(|k| {
+            let (kk, src) = (usize_lit(k), usize_lit(3 + k));
+            quote!(__rcbf_lg_h[#kk] = __rcbf_tight[#src];)
+        });
+        row_arms.push(quote!(#il => {
+            #st_r
+            #call
+            #(#lg_w2)*
+            if __rcbf_bounding.joint {
+                __rcbf_tight[0]
+            } else {
+                ::rcbf::__private::Interval::new(
+                    (__rcbf_tight[1].lo + __rcbf_tight[2].lo).next_down(),
+                    (__rcbf_tight[1].hi + __rcbf_tight[2].hi).next_up(),
+                )
             }
         }));
     }
@@ -896,6 +917,20 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
                         rate_term: ::rcbf::__private::Interval::ENTIRE,
                         q: ::rcbf::__private::Interval::ENTIRE,
                     },
+                }
+            }
+            fn barrier_row(
+                &self,
+                __rcbf_i: usize,
+                __rcbf_x: &[f64],
+                __rcbf_theta: &[::rcbf::__private::Interval],
+                __rcbf_theta_dot: &[::rcbf::__private::Interval],
+                __rcbf_bounding: ::rcbf::__private::Bounding,
+                __rcbf_lg_h: &mut [::rcbf::__private::Interval],
+            ) -> ::rcbf::__private::Interval {
+                match __rcbf_i {
+                    #(#row_arms)*
+                    _ => ::rcbf::__private::Interval::ENTIRE,
                 }
             }
             fn lyapunov(&self, __rcbf_x: &[f64], __rcbf_theta: &[f64]) -> Option<f64> {

@@ -1,24 +1,36 @@
 //! Arithmetic operations: `+ - * /`, negation, reciprocal, squares, integer powers, and the exact piecewise
 //! operations `abs`, `sign`, `min`, `max`.
 
-use crate::round::{add_dn, add_up, div_dn, div_up, mul_dn, mul_up, sub_dn, sub_up};
+use crate::round::{
+    add_both, add_dn, add_up, div_both, div_dn, div_up, mul_both, mul_dn, mul_up, sub_dn, sub_up,
+};
 use crate::scalar::{self, pow_chain};
 use crate::Interval;
 
 #[allow(clippy::should_implement_trait)] // the traits are implemented too, by forwarding to these methods
 impl Interval {
     /// `self + o`, rounded outward.
+    #[inline]
     pub fn add(self, o: Interval) -> Interval {
         if self.is_nan() || o.is_nan() {
             return Interval::NAN;
+        }
+        if self.lo == self.hi && o.lo == o.hi {
+            let (lo, hi) = add_both(self.lo, o.lo);
+            return Interval::new(lo, hi);
         }
         Interval::new(add_dn(self.lo, o.lo), add_up(self.hi, o.hi))
     }
 
     /// `self - o`, rounded outward.
+    #[inline]
     pub fn sub(self, o: Interval) -> Interval {
         if self.is_nan() || o.is_nan() {
             return Interval::NAN;
+        }
+        if self.lo == self.hi && o.lo == o.hi {
+            let (lo, hi) = add_both(self.lo, -o.lo);
+            return Interval::new(lo, hi);
         }
         Interval::new(sub_dn(self.lo, o.hi), sub_up(self.hi, o.lo))
     }
@@ -41,7 +53,8 @@ impl Interval {
         }
         let (a, b, c, d) = (self.lo, self.hi, o.lo, o.hi);
         if a == b && c == d {
-            return Interval::new(mul_dn(a, c), mul_up(a, c));
+            let (lo, hi) = mul_both(a, c);
+            return Interval::new(lo, hi);
         }
         // Products with an exactly zero factor are exact zeros; the others are widened below.
         let p = |x: f64, y: f64| -> (f64, bool) {
@@ -83,6 +96,10 @@ impl Interval {
             return Interval::NAN;
         }
         let (a, b, c, d) = (self.lo, self.hi, o.lo, o.hi);
+        if a == b && c == d && c != 0.0 && c.is_finite() && a.is_finite() {
+            let (lo, hi) = div_both(a, c);
+            return Interval::new(lo, hi);
+        }
         if c > 0.0 {
             let lo = if a >= 0.0 { div_dn(a, d) } else { div_dn(a, c) };
             let hi = if b >= 0.0 { div_up(b, c) } else { div_up(b, d) };

@@ -208,6 +208,53 @@ pub(crate) fn up4(v: f64) -> f64 {
     v.next_up().next_up().next_up().next_up()
 }
 
+/// `a + b` rounded both ways with one error computation (for point intervals).
+#[inline]
+pub(crate) fn add_both(a: f64, b: f64) -> (f64, f64) {
+    let s = a + b;
+    if add_ok(a, b, s) {
+        let e = two_sum_err(a, b, s);
+        (
+            if e < 0.0 { s.next_down() } else { s },
+            if e > 0.0 { s.next_up() } else { s },
+        )
+    } else {
+        (s.next_down(), s.next_up())
+    }
+}
+
+/// `a * b` rounded both ways with one FMA residual (for point intervals).
+#[inline]
+pub(crate) fn mul_both(a: f64, b: f64) -> (f64, f64) {
+    if a == 0.0 || b == 0.0 || !in_range(a) || !in_range(b) {
+        return (mul_dn(a, b), mul_up(a, b));
+    }
+    let p = a * b;
+    match mul_err(a, b, p) {
+        Some(e) => (
+            if e < 0.0 { p.next_down() } else { p },
+            if e > 0.0 { p.next_up() } else { p },
+        ),
+        None => (mul_dn(a, b), mul_up(a, b)),
+    }
+}
+
+/// `a / b` rounded both ways with one FMA residual (for point intervals, `b` nonzero).
+#[inline]
+pub(crate) fn div_both(a: f64, b: f64) -> (f64, f64) {
+    if a == 0.0 || !in_range(a) || !in_range(b) {
+        return (div_dn(a, b), div_up(a, b));
+    }
+    let q = a / b;
+    match div_err(a, b, q) {
+        Some(e) => (
+            if e < 0.0 { q.next_down() } else { q },
+            if e > 0.0 { q.next_up() } else { q },
+        ),
+        None => (div_dn(a, b), div_up(a, b)),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -115,7 +115,6 @@ pub struct SafetyFilter<M: Model> {
     qp: FilterQp,
     bounding: Vec<Bounding>,
     lg: Vec<Interval>,
-    dh: Vec<Interval>,
     rows: Vec<RobustRow>,
 }
 
@@ -139,7 +138,6 @@ impl<M: Model> SafetyFilter<M> {
             input_box,
             qp,
             lg: vec![Interval::ZERO; m],
-            dh: vec![Interval::ZERO; p],
             rows: vec![
                 RobustRow {
                     g_lo: vec![0.0; m],
@@ -224,14 +222,13 @@ impl<M: Model> SafetyFilter<M> {
             });
         }
         for (i, row) in self.rows.iter_mut().enumerate() {
-            let e = self.model.barrier_enclosure(
+            let q = self.model.barrier_row(
                 i,
                 x,
                 &self.theta_box,
                 &self.rate_box,
                 self.bounding[i],
                 &mut self.lg,
-                &mut self.dh,
             );
             let name = self.model.barrier_names()[i];
             for (k, g) in self.lg.iter().enumerate() {
@@ -244,17 +241,16 @@ impl<M: Model> SafetyFilter<M> {
                 row.g_lo[k] = g.lo;
                 row.g_hi[k] = g.hi;
             }
-            // Two valid lower bounds of q = L_f h + α(h) + ∂h/∂θ·θ̇: the requested form's, and the sum of the
-            // natural bounds of L_f h, α(h) and the rate term. (`f64::max` ignores NaN, so an undefined bound is
-            // checked explicitly: it must not be masked.)
-            let sep = ((e.lf_h.lo + e.alpha_h.lo).next_down() + e.rate_term.lo).next_down();
-            if sep.is_nan() || e.q.lo.is_nan() || !e.q.lo.is_finite() && !sep.is_finite() {
+            // `f64::max`-style masking must not hide an undefined bound: check NaN and infinity explicitly.
+            if q.lo.is_nan() || !q.lo.is_finite() {
                 return Err(FilterError::UnboundedEnclosure {
                     barrier: name,
                     quantity: "L_f h + alpha(h) + dh/dtheta * rate".into(),
                 });
             }
-            let low = e.q.lo.max(sep);
+            // The row asks L_g h·u ≥ −q.lo, with q.lo a rigorous lower bound of
+            // L_f h + α(h) + ∂h/∂θ·θ̇ over Θ × Θ_d.
+            let low = q.lo;
             row.rhs = -low;
         }
         Ok(&self.rows)

@@ -183,6 +183,20 @@ pub trait Model {
         dh_dtheta: &mut [Interval],
     ) -> BarrierEnclosure;
 
+    /// Only what the robust row (5) needs, at the lowest cost: the enclosure of
+    /// $q = L_f h + \alpha(h) + \frac{\partial h}{\partial\theta}\dot\theta$ by `bounding` (returned) and of $L_g h$
+    /// (written to `lg_h`). Equal to the `q` and `lg_h` of [`Model::barrier_enclosure`].
+    #[allow(clippy::too_many_arguments)]
+    fn barrier_row(
+        &self,
+        i: usize,
+        x: &[f64],
+        theta: &[Interval],
+        theta_dot: &[Interval],
+        bounding: Bounding,
+        lg_h: &mut [Interval],
+    ) -> Interval;
+
     /// $V(x, \theta)$, if a Lyapunov function was declared.
     fn lyapunov(&self, x: &[f64], theta: &[f64]) -> Option<f64>;
     /// Point values for $V$; `lg_v` has length $m$.

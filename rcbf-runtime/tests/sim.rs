@@ -88,6 +88,17 @@ impl Model for Scalar {
             q: z,
         }
     }
+    fn barrier_row(
+        &self,
+        _i: usize,
+        _x: &[f64],
+        _theta: &[Interval],
+        _theta_dot: &[Interval],
+        _bounding: rcbf_runtime::Bounding,
+        _lg_h: &mut [Interval],
+    ) -> Interval {
+        Interval::point(0.0)
+    }
     fn lyapunov(&self, _x: &[f64], _theta: &[f64]) -> Option<f64> {
         None
     }
@@ -191,6 +202,17 @@ impl Model for Oscillator {
             rate_term: z,
             q: z,
         }
+    }
+    fn barrier_row(
+        &self,
+        _i: usize,
+        _x: &[f64],
+        _theta: &[Interval],
+        _theta_dot: &[Interval],
+        _bounding: rcbf_runtime::Bounding,
+        _lg_h: &mut [Interval],
+    ) -> Interval {
+        Interval::point(0.0)
     }
     fn lyapunov(&self, _x: &[f64], _theta: &[f64]) -> Option<f64> {
         None
@@ -562,6 +584,17 @@ fn errors() {
                 rate_term: z,
                 q: z,
             }
+        }
+        fn barrier_row(
+            &self,
+            _i: usize,
+            _x: &[f64],
+            _theta: &[Interval],
+            _theta_dot: &[Interval],
+            _bounding: rcbf_runtime::Bounding,
+            _lg_h: &mut [Interval],
+        ) -> Interval {
+            Interval::point(0.0)
         }
         fn lyapunov(&self, _x: &[f64], _theta: &[f64]) -> Option<f64> {
             None

@@ -21,7 +21,7 @@ pub use affine::{affine_split, uncertain_vars_in, AffineSplit, NotAffine, NotAff
 pub use diff::Differentiator;
 pub use eval::{eval_f64, eval_f64_many, eval_interval, eval_interval_many, Env};
 pub use expr::{Func, Graph, Id, Node, Var, VarKind};
-pub use simplify::{simplify, Limits, SimplifyReport};
+pub use simplify::{simplify, simplify_occurrences, Limits, SimplifyReport};
 
 /// A barrier function as declared: $h$ and $\alpha(h)$ with the argument already replaced by $h$.
 #[derive(Clone, Debug)]

@@ -324,3 +324,46 @@ pub fn simplify(g: &mut Graph, root: Id, limits: Limits) -> (Id, SimplifyReport)
         },
     )
 }
+
+/// An extraction cost that prefers fewer occurrences of the uncertain variables (parameters and rates) in the
+/// expression tree, then fewer nodes: the dependency problem of interval arithmetic makes every extra
+/// occurrence of a parameter a potential loss of tightness.
+pub struct OccurrenceCost;
+
+impl egg::CostFunction<Math> for OccurrenceCost {
+    type Cost = (u64, usize);
+    fn cost<C>(&mut self, enode: &Math, mut costs: C) -> Self::Cost
+    where
+        C: FnMut(egg::Id) -> Self::Cost,
+    {
+        let own = match enode {
+            Math::Var(VarLeaf(v)) if matches!(v.kind, VarKind::Param | VarKind::Rate) => 1,
+            _ => 0,
+        };
+        egg::Language::fold(enode, (own, 1), |(o, s), id| {
+            let (co, cs) = costs(id);
+            (o.saturating_add(co), s.saturating_add(cs))
+        })
+    }
+}
+
+/// Simplify with the [`OccurrenceCost`] extraction instead of the smallest term. Returns the input when no
+/// equivalent term found within the limits has fewer occurrences (or, at equal occurrences, fewer nodes).
+pub fn simplify_occurrences(g: &mut Graph, root: Id, limits: Limits) -> Id {
+    let rec = to_rec(g, root);
+    let runner = Runner::<Math, ConstFold>::default()
+        .with_iter_limit(limits.iterations)
+        .with_node_limit(limits.nodes)
+        .with_time_limit(std::time::Duration::from_secs(24 * 3600))
+        .with_expr(&rec)
+        .run(&rules());
+    let extractor = Extractor::new(&runner.egraph, OccurrenceCost);
+    let (cost, best) = extractor.find_best(runner.roots[0]);
+    let orig = egg::CostFunction::cost_rec(&mut OccurrenceCost, &rec);
+    if cost < orig {
+        if let Some(id) = from_rec(g, &best) {
+            return id;
+        }
+    }
+    root
+}

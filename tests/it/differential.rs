@@ -137,3 +137,40 @@ fn zoo_generated_code_matches_ir_evaluator() {
     let z = Zoo::default();
     check(&z, ZOO_SRC, &[z.k], 12);
 }
+
+/// The lean `barrier_row` returns exactly the `q` and `L_g h` of the full `barrier_enclosure`, for every form.
+fn check_row(model: &dyn Model, seed: u64) {
+    let (n, m, p) = (model.n_state(), model.n_input(), model.n_param());
+    let sbox = state_box(model);
+    let mut rng = Rng::new(seed);
+    let (mut x, mut th, mut thd) = (vec![0.0; n], vec![0.0; p], vec![0.0; p]);
+    let (mut lg1, mut lg2, mut dh) = (
+        vec![Interval::ZERO; m],
+        vec![Interval::ZERO; m],
+        vec![Interval::ZERO; p],
+    );
+    for _ in 0..300 {
+        draw(&mut rng, &sbox, &mut x);
+        draw(&mut rng, model.default_param_box(), &mut th);
+        draw(&mut rng, model.default_rate_box(), &mut thd);
+        let tb = sub_box_around(&mut rng, model.default_param_box(), &th);
+        let rb = sub_box_around(&mut rng, model.default_rate_box(), &thd);
+        for i in 0..model.n_barrier() {
+            for form in rcbf::BoundForm::ALL {
+                for joint in [true, false] {
+                    let b = rcbf::Bounding { form, joint };
+                    let e = model.barrier_enclosure(i, &x, &tb, &rb, b, &mut lg1, &mut dh);
+                    let q = model.barrier_row(i, &x, &tb, &rb, b, &mut lg2);
+                    assert!(same_iv(q, e.q), "{b:?}: row {q:?} vs enclosure {:?}", e.q);
+                    assert!(lg1.iter().zip(&lg2).all(|(a, c)| same_iv(*a, *c)));
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn barrier_row_matches_barrier_enclosure() {
+    check_row(&AccKnownMass::default(), 13);
+    check_row(&Zoo::default(), 14);
+}
