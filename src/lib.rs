@@ -8,7 +8,7 @@ pub use rcbf_runtime::*;
 #[doc(hidden)]
 pub mod __private {
     pub use rcbf_runtime::{
-        bounds, scalar, BarrierEnclosure, BarrierPoint, BoundForm, Bounding, Interval,
-        LyapunovEnclosure, LyapunovPoint, Model,
+        bounds, scalar, BarrierEnclosure, BarrierMethod, BarrierPoint, BoundForm, Bounding,
+        Interval, LyapunovEnclosure, LyapunovPoint, Model,
     };
 }

@@ -496,6 +496,133 @@ fn derivation_text(l: &Lowered, d: &Derived) -> String {
     s
 }
 
+/// Does the AST mention a name?
+fn mentions(e: &crate::ast::Expr, name: &str) -> bool {
+    use crate::ast::ExprKind::*;
+    match &e.kind {
+        Num(_) => false,
+        Name(n) => *n == name,
+        Neg(a) => mentions(a, name),
+        Bin(_, a, b) => mentions(a, name) || mentions(b, name),
+        Call(_, args) => args.iter().any(|a| mentions(a, name)),
+    }
+}
+
+/// The first sub-expression (outermost first) that breaks affinity in the way `reason` says.
+fn find_culprit(
+    e: &crate::ast::Expr,
+    reason: &rcbf_symbolic::NotAffineReason,
+    name: &dyn Fn(Var) -> String,
+) -> Option<crate::ast::SpanRange> {
+    use crate::ast::{BinOp, ExprKind::*};
+    use rcbf_symbolic::NotAffineReason as R;
+    let hit = match (reason, &e.kind) {
+        (R::Nonlinear { var, func }, Call(f, args)) => {
+            (*f == func.as_str() || func.starts_with(&f.to_string()))
+                && args.iter().any(|a| mentions(a, &name(*var)))
+        }
+        (R::Nonlinear { var, func }, Bin(BinOp::Div, _, b)) => {
+            func == "/" && mentions(b, &name(*var))
+        }
+        (R::Nonlinear { var, func }, Bin(BinOp::Pow, a, _)) => {
+            (func.starts_with("powi") || func == "pow") && mentions(a, &name(*var))
+        }
+        (R::Product { a, b }, Bin(BinOp::Mul | BinOp::Pow, x, y)) => {
+            let (na, nb) = (name(*a), name(*b));
+            (mentions(x, &na) && mentions(y, &nb)) || (mentions(x, &nb) && mentions(y, &na))
+        }
+        _ => false,
+    };
+    if hit {
+        return Some(e.span);
+    }
+    match &e.kind {
+        Num(_) | Name(_) => None,
+        Neg(a) => find_culprit(a, reason, name),
+        Bin(_, a, b) => find_culprit(a, reason, name).or_else(|| find_culprit(b, reason, name)),
+        Call(_, args) => args.iter().find_map(|a| find_culprit(a, reason, name)),
+    }
+}
+
+/// The affine split (7) of ḣ + α(h) (barrier) or (15) of V̇ + α_V(V) (Lyapunov), or a spanned error that names
+/// the sub-expression of the declaration that breaks it.
+#[allow(clippy::too_many_arguments)]
+fn affine_for(
+    l: &mut Lowered,
+    what: &str,
+    expr: &crate::ast::Expr,
+    alpha: &crate::ast::Expr,
+    alpha_id: Id,
+    arg: Var,
+    qu: Id,
+    at: proc_macro2::Span,
+) -> Result<rcbf_symbolic::AffineSplit, syn::Error> {
+    let (p, m) = (l.decl.params.len(), l.decl.inputs.len());
+    // α must be linear: α(a) = c·a with c free of everything but constants.
+    let g = &mut l.sym.graph;
+    let stand_in = Var::param(p);
+    let sv = g.var(stand_in);
+    let a_sub = g.substitute(alpha_id, &|v| (v == arg).then_some(sv));
+    let linear = match rcbf_symbolic::affine_split(g, a_sub, p + 1, 0) {
+        Ok(sp) => g.num_value(sp.sigma) == Some(0.0),
+        Err(_) => false,
+    };
+    if !linear {
+        return Err(alpha.span.error(format!(
+            "`method = affine` needs a linear `alpha`, `alpha(h) = c*h` with a constant c: `{what}`'s alpha is not linear in its argument"
+        )));
+    }
+    match rcbf_symbolic::affine_split(&mut l.sym.graph, qu, p, m) {
+        Ok(sp) => Ok(sp),
+        Err(na) => {
+            let decl = &l.decl;
+            let name = |v: Var| -> String {
+                let i = v.index as usize;
+                match v.kind {
+                    VarKind::State => decl.states[i].to_string(),
+                    VarKind::Input => decl.inputs[i].name.to_string(),
+                    VarKind::Param | VarKind::Rate => decl.params[i].name.to_string(),
+                    VarKind::Const => decl.consts[i].name.to_string(),
+                }
+            };
+            let how = match &na.reason {
+                rcbf_symbolic::NotAffineReason::Nonlinear { var, func } => {
+                    let f = func.split(' ').next().unwrap_or(func);
+                    let f = if f == "powi" { "^" } else { f };
+                    if f == "/" || f == "^" {
+                        format!("it depends on `{}` through `{f}`", name(*var))
+                    } else {
+                        format!("it depends on `{}` through `{f}(...)`", name(*var))
+                    }
+                }
+                rcbf_symbolic::NotAffineReason::Product { a, b } => {
+                    format!(
+                        "it contains the product of `{}` and `{}`",
+                        name(*a),
+                        name(*b)
+                    )
+                }
+            };
+            let mut candidates: Vec<&crate::ast::Expr> = vec![expr, alpha];
+            if let Some((_, f)) = &decl.f {
+                candidates.extend(f.iter());
+            }
+            if let Some((_, rows)) = &decl.g {
+                for (_, r) in rows {
+                    candidates.extend(r.iter());
+                }
+            }
+            let span = candidates
+                .iter()
+                .find_map(|e| find_culprit(e, &na.reason, &name))
+                .unwrap_or_else(|| crate::ast::SpanRange::single(at));
+            Err(span.error(format!(
+                "`{what}` cannot use `method = affine`: its time derivative plus alpha is not affine in the uncertain parameters; {how}"
+            )))
+        }
+    }
+}
+
 /// Generate the struct and trait impl for one model.
 pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
     let d = derive(&mut l.sym, Limits::default());
@@ -515,6 +642,92 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
             match &mut errs {
                 Some(x) => x.combine(e),
                 None => errs = Some(e),
+            }
+        }
+    }
+    if let Some(e) = errs {
+        return Err(e);
+    }
+    // The affine method: the split (7) of ḣ + α(h) = L_f h + α(h) + ∂h/∂θ·θ̇ + L_g h·u for each barrier that
+    // asks for it, and (15) of V̇ + α_V(V) for the Lyapunov function.
+    let mut affine: Vec<Option<rcbf_symbolic::AffineSplit>> = Vec::new();
+    let mut errs: Option<syn::Error> = None;
+    let push_err = |e: syn::Error, errs: &mut Option<syn::Error>| match errs {
+        Some(x) => x.combine(e),
+        None => *errs = Some(e),
+    };
+    for (i, bd) in d.barriers.iter().enumerate() {
+        if !l.barrier_opts[i].affine {
+            affine.push(None);
+            continue;
+        }
+        let g = &mut l.sym.graph;
+        let mut qu = g.add(bd.lf_h_alpha, bd.rate_term);
+        for (k, &lg) in bd.lg_h.iter().enumerate() {
+            let u = g.var(Var::input(k));
+            let t = g.mul(lg, u);
+            qu = g.add(qu, t);
+        }
+        let b = l.decl.barriers[i].clone();
+        let at = l.barrier_opts[i].method_span.unwrap_or(b.name.span());
+        let arg = l.sym.barriers[i].arg;
+        let alpha_id = l.sym.barriers[i].alpha;
+        match affine_for(
+            &mut l,
+            &b.name.to_string(),
+            &b.expr,
+            &b.alpha,
+            alpha_id,
+            arg,
+            qu,
+            at,
+        ) {
+            Ok(sp) => affine.push(Some(sp)),
+            Err(e) => {
+                push_err(e, &mut errs);
+                affine.push(None);
+            }
+        }
+    }
+    let mut lyap_affine: Option<rcbf_symbolic::AffineSplit> = None;
+    if let (Some(ld), Some(opts), Some(decl_l)) = (
+        &d.lyapunov,
+        l.lyapunov_opts,
+        l.decl.lyapunov.first().cloned(),
+    ) {
+        if opts.affine {
+            let uncertain = |v: Var| v.kind == VarKind::Param;
+            if l.sym.graph.depends_on(ld.v, &uncertain) {
+                push_err(
+                    decl_l.expr.span.error(format!(
+                        "`{}` depends on a parameter: `method = affine` (rCLF-L, paper (15)) needs V(x) without θ",
+                        decl_l.name
+                    )),
+                    &mut errs,
+                );
+            } else {
+                let g = &mut l.sym.graph;
+                let mut qu = ld.lf_v_alpha;
+                for (k, &lg) in ld.lg_v.iter().enumerate() {
+                    let u = g.var(Var::input(k));
+                    let t = g.mul(lg, u);
+                    qu = g.add(qu, t);
+                }
+                let at = opts.method_span.unwrap_or(decl_l.name.span());
+                let ls = l.sym.lyapunov.clone().expect("declared");
+                match affine_for(
+                    &mut l,
+                    &decl_l.name.to_string(),
+                    &decl_l.expr,
+                    &decl_l.alpha,
+                    ls.alpha,
+                    ls.arg,
+                    qu,
+                    at,
+                ) {
+                    Ok(sp) => lyap_affine = Some(sp),
+                    Err(e) => push_err(e, &mut errs),
+                }
             }
         }
     }
@@ -723,6 +936,52 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
         }));
     }
 
+    let method_arms = l.barrier_opts.iter().enumerate().map(|(i, o)| {
+        let il = usize_lit(i);
+        if o.affine {
+            quote!(#il => ::rcbf::__private::BarrierMethod::Affine,)
+        } else {
+            quote!(#il => ::rcbf::__private::BarrierMethod::MixedMonotone,)
+        }
+    });
+    let split_code = |sp: &rcbf_symbolic::AffineSplit, with_psi: bool| -> TokenStream {
+        let mut roots = vec![sp.sigma];
+        roots.extend(&sp.phi);
+        roots.extend(&sp.rho);
+        roots.extend(&sp.tau);
+        if with_psi {
+            roots.extend(&sp.psi);
+        }
+        let (st, outs) = em.block(&roots, Mode::Point);
+        let (pp, mm) = (sp.phi.len(), sp.tau.len());
+        let sigma = &outs[0];
+        let w_phi = writes(&outs[1..1 + pp], quote!(__rcbf_phi));
+        let w_rho = writes(&outs[1 + pp..1 + pp + pp * mm], quote!(__rcbf_rho));
+        let w_tau = writes(
+            &outs[1 + pp + pp * mm..1 + pp + pp * mm + mm],
+            quote!(__rcbf_tau),
+        );
+        let w_psi = if with_psi {
+            writes(&outs[1 + pp + pp * mm + mm..], quote!(__rcbf_psi))
+        } else {
+            TokenStream::new()
+        };
+        quote!({ #st #w_phi #w_rho #w_tau #w_psi Some(#sigma) })
+    };
+    let affine_arms: Vec<TokenStream> = affine
+        .iter()
+        .enumerate()
+        .filter_map(|(i, sp)| {
+            let sp = sp.as_ref()?;
+            let il = usize_lit(i);
+            let body = split_code(sp, true);
+            Some(quote!(#il => #body,))
+        })
+        .collect();
+    let lyap_affine_body = match &lyap_affine {
+        Some(sp) => split_code(sp, false),
+        None => quote!(None),
+    };
     let bounding_arms = l.barrier_opts.iter().enumerate().map(|(i, o)| {
         let il = usize_lit(i);
         let form = form_tokens(o.form);
@@ -890,6 +1149,35 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
                         h: f64::NAN, alpha_h: f64::NAN, lf_h: f64::NAN, lf_h_alpha: f64::NAN, rate_term: f64::NAN, q: f64::NAN,
                     },
                 }
+            }
+            fn barrier_method(&self, __rcbf_i: usize) -> ::rcbf::__private::BarrierMethod {
+                match __rcbf_i {
+                    #(#method_arms)*
+                    _ => ::rcbf::__private::BarrierMethod::MixedMonotone,
+                }
+            }
+            fn barrier_affine(
+                &self,
+                __rcbf_i: usize,
+                __rcbf_x: &[f64],
+                __rcbf_phi: &mut [f64],
+                __rcbf_rho: &mut [f64],
+                __rcbf_psi: &mut [f64],
+                __rcbf_tau: &mut [f64],
+            ) -> Option<f64> {
+                match __rcbf_i {
+                    #(#affine_arms)*
+                    _ => None,
+                }
+            }
+            fn lyapunov_affine(
+                &self,
+                __rcbf_x: &[f64],
+                __rcbf_phi: &mut [f64],
+                __rcbf_rho: &mut [f64],
+                __rcbf_tau: &mut [f64],
+            ) -> Option<f64> {
+                #lyap_affine_body
             }
             fn barrier_bounding(&self, __rcbf_i: usize) -> ::rcbf::__private::Bounding {
                 match __rcbf_i {

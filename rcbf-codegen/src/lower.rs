@@ -9,12 +9,16 @@ use std::collections::HashMap;
 use syn::Ident;
 
 /// How a quantity is bounded, from the declaration's options.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug)]
 pub struct BoundOpts {
     /// The form's name: one of [`FORMS`].
     pub form: &'static str,
     /// Bound the rate term jointly with L_f h + α(h).
     pub joint: bool,
+    /// `method = affine`: the rCBF-L / rCLF-L condition instead of rCBF-MM / rCLF-MM.
+    pub affine: bool,
+    /// Where `method = affine` was written (for errors).
+    pub method_span: Option<proc_macro2::Span>,
 }
 
 /// The enclosure forms a declaration may name (`bound = ...`).
@@ -37,12 +41,21 @@ pub struct Lowered {
     pub barrier_opts: Vec<BoundOpts>,
     /// The `bound` quantities (unsimplified) with their options.
     pub bounds: Vec<(Id, BoundOpts)>,
+    /// The Lyapunov function's options.
+    pub lyapunov_opts: Option<BoundOpts>,
 }
 
-fn lower_options(opts: &[OptionDecl], allow_rate: bool, errs: &mut Errors) -> BoundOpts {
+fn lower_options(
+    opts: &[OptionDecl],
+    allow_rate: bool,
+    allow_method: bool,
+    errs: &mut Errors,
+) -> BoundOpts {
     let mut out = BoundOpts {
         form: "default",
         joint: true,
+        affine: false,
+        method_span: None,
     };
     for o in opts {
         let (k, v) = (o.key.to_string(), o.value.to_string());
@@ -55,6 +68,17 @@ fn lower_options(opts: &[OptionDecl], allow_rate: bool, errs: &mut Errors) -> Bo
                         "unknown enclosure form `{v}`: expected one of {}",
                         FORMS.join(", ")
                     ),
+                )),
+            },
+            "method" if allow_method => match v.as_str() {
+                "affine" => {
+                    out.affine = true;
+                    out.method_span = Some(o.value.span());
+                }
+                "mm" => out.affine = false,
+                _ => errs.push(syn::Error::new(
+                    o.value.span(),
+                    format!("expected `method = mm` (mixed-monotone bounds) or `method = affine` (robust LP), found `{v}`"),
                 )),
             },
             "rate" if allow_rate => match v.as_str() {
@@ -371,7 +395,7 @@ pub fn lower(decl: ModelDecl) -> Result<Lowered, syn::Error> {
     };
     let mut barrier_opts = Vec::new();
     for b in &decl.barriers {
-        barrier_opts.push(lower_options(&b.options, true, &mut errs));
+        barrier_opts.push(lower_options(&b.options, true, true, &mut errs));
         let (h, a) = lower_fn(b, &mut errs, &mut sym.graph);
         sym.barriers.push(rcbf_symbolic::BarrierDecl {
             name: b.name.to_string(),
@@ -389,7 +413,7 @@ pub fn lower(decl: ModelDecl) -> Result<Lowered, syn::Error> {
     }
     let mut bounds = Vec::new();
     for b in &decl.bounds {
-        let opts = lower_options(&b.options, false, &mut errs);
+        let opts = lower_options(&b.options, false, false, &mut errs);
         let e = scope.lower(&mut sym.graph, &b.expr, &mut errs, None);
         if sym.graph.depends_on(e, &is_input) {
             errs.push(
@@ -400,12 +424,11 @@ pub fn lower(decl: ModelDecl) -> Result<Lowered, syn::Error> {
         }
         bounds.push((e, opts));
     }
+    let mut lyapunov_opts = None;
     for (k, l) in decl.lyapunov.iter().enumerate() {
-        if !l.options.is_empty() {
-            errs.push(syn::Error::new(
-                l.options[0].key.span(),
-                "options are not supported on `lyapunov` yet",
-            ));
+        let o = lower_options(&l.options, false, true, &mut errs);
+        if k == 0 {
+            lyapunov_opts = Some(o);
         }
         let (v, a) = lower_fn(l, &mut errs, &mut sym.graph);
         if k > 0 {
@@ -430,5 +453,6 @@ pub fn lower(decl: ModelDecl) -> Result<Lowered, syn::Error> {
         sym,
         barrier_opts,
         bounds,
+        lyapunov_opts,
     })
 }

@@ -196,7 +196,6 @@ pub fn enclose<E, C>(
     };
 
     // Remainder form, least-penalty pattern (and, for Tightest, every pattern of the mixed-sign entries).
-    let mut exact = [false; 64];
     // The corner evaluated last for an upper and for a lower bound, as a bit mask of "upper end" coordinates:
     // quantities with the same sign pattern share the evaluation.
     let (mut last_up, mut last_lo) = (u64::MAX, u64::MAX);
@@ -246,7 +245,12 @@ pub fn enclose<E, C>(
                     eval(s.corner, s.vals);
                     last_up = mask;
                 }
-                let ub = (s.vals[k].hi + p).next_up();
+                // With zero penalty the corner value is already a rigorous bound: no further widening.
+                let ub = if p == 0.0 {
+                    s.vals[k].hi
+                } else {
+                    (s.vals[k].hi + p).next_up()
+                };
                 if mask != last_lo {
                     for (j, c) in s.corner.iter_mut().enumerate() {
                         *c = Interval::point(if mask >> j & 1 == 1 {
@@ -258,18 +262,21 @@ pub fn enclose<E, C>(
                     eval(s.corner, s.vals_lo);
                     last_lo = mask;
                 }
-                let lb = (s.vals_lo[k].lo - p).next_down();
+                let lb = if p == 0.0 {
+                    s.vals_lo[k].lo
+                } else {
+                    (s.vals_lo[k].lo - p).next_down()
+                };
                 if lb.is_finite() && ub.is_finite() {
                     meet(&mut out[k], Interval::new(lb, ub));
-                }
-                if p == 0.0 {
-                    exact[k] = true;
                 }
             }
         }
     }
-    let needs_more = (0..k_n).any(|k| active[k] && !exact[k]);
-    if !needs_more || !(form.centered() || form.mixed()) {
+    // Every selected form is computed even where the remainder form has zero penalty (then it is the exact
+    // range up to rounding): skipping the others could leave the result an ulp wider than one of them, and the
+    // intersection is documented as no wider than any of its forms.
+    if !(form.centered() || form.mixed()) {
         return;
     }
 
@@ -281,7 +288,7 @@ pub fn enclose<E, C>(
 
     if form.centered() {
         for k in 0..k_n {
-            if !active[k] || exact[k] {
+            if !active[k] {
                 continue;
             }
             let mut v = s.at_center[k];
@@ -318,7 +325,7 @@ pub fn enclose<E, C>(
                 }
             }
             for k in 0..k_n {
-                if active[k] && !exact[k] && s.acc[k].is_finite() {
+                if active[k] && s.acc[k].is_finite() {
                     meet(&mut out[k], s.acc[k]);
                 }
             }

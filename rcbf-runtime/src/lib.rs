@@ -13,7 +13,7 @@ pub mod qp;
 pub mod qp_robust;
 pub mod sim;
 pub use bounds::BoundForm;
-pub use filter::{FilterError, RobustRow, SafetyFilter};
+pub use filter::{AffineRow, FilterError, RobustRow, SafetyFilter};
 pub use model::*;
 pub use polytope::{Polytope, PolytopeError};
 pub use qp::{FilterQp, MmRow, QpError};

@@ -31,6 +31,16 @@ impl Default for Bounding {
     }
 }
 
+/// How a barrier's robust condition is formed (declared with `method = mm | affine`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub enum BarrierMethod {
+    /// rCBF-MM, paper (5): enclosures of the pieces over the parameter box.
+    #[default]
+    MixedMonotone,
+    /// rCBF-L, paper (8): the affine split (7) and LP duality over polytopes Θ, Θ_d.
+    Affine,
+}
+
 /// Point values of the pieces of $\dot h + \alpha(h)$ for one barrier at $(x, \theta, \dot\theta)$.
 ///
 /// $\dot h + \alpha(h) = L_f h + L_g h\,u + \frac{\partial h}{\partial\theta}\dot\theta + \alpha(h)$ (paper, (3)).
@@ -167,6 +177,30 @@ pub trait Model {
         lg_h: &mut [f64],
         dh_dtheta: &mut [f64],
     ) -> BarrierPoint;
+    /// The method declared for barrier `i`.
+    fn barrier_method(&self, i: usize) -> BarrierMethod;
+    /// For a barrier declared with `method = affine`, the split (7) at `x`:
+    /// $\dot h + \alpha(h) = (\phi + \rho u)^\top\theta + \psi^\top\dot\theta + \sigma + \tau u$. Writes φ (length
+    /// $p$), ρ ($p \times m$, row-major: `rho[i*m + k]` multiplies $\theta_i u_k$), ψ ($p$), τ ($m$) and returns σ;
+    /// `None` for other barriers.
+    fn barrier_affine(
+        &self,
+        i: usize,
+        x: &[f64],
+        phi: &mut [f64],
+        rho: &mut [f64],
+        psi: &mut [f64],
+        tau: &mut [f64],
+    ) -> Option<f64>;
+    /// For a Lyapunov function declared with `method = affine`, the split (15) of $\dot V + \alpha_V(V)$ at `x`:
+    /// $(\phi_V + \rho_V u)^\top\theta + \sigma_V + \tau_V u$. Writes φ_V, ρ_V, τ_V and returns σ_V.
+    fn lyapunov_affine(
+        &self,
+        x: &[f64],
+        phi: &mut [f64],
+        rho: &mut [f64],
+        tau: &mut [f64],
+    ) -> Option<f64>;
     /// The bounding declared for barrier `i` (`bound = ...`, `rate = joint | separate`).
     fn barrier_bounding(&self, i: usize) -> Bounding;
     /// Enclosures of the pieces of $\dot h_i + \alpha(h_i)$ over $\Theta \times \Theta_d$ at the state `x`;

@@ -65,6 +65,29 @@ impl Model for Scalar {
             ..Default::default()
         }
     }
+    fn barrier_method(&self, _i: usize) -> rcbf_runtime::BarrierMethod {
+        rcbf_runtime::BarrierMethod::MixedMonotone
+    }
+    fn barrier_affine(
+        &self,
+        _i: usize,
+        _x: &[f64],
+        _phi: &mut [f64],
+        _rho: &mut [f64],
+        _psi: &mut [f64],
+        _tau: &mut [f64],
+    ) -> Option<f64> {
+        None
+    }
+    fn lyapunov_affine(
+        &self,
+        _x: &[f64],
+        _phi: &mut [f64],
+        _rho: &mut [f64],
+        _tau: &mut [f64],
+    ) -> Option<f64> {
+        None
+    }
     fn barrier_bounding(&self, _i: usize) -> rcbf_runtime::Bounding {
         rcbf_runtime::Bounding::default()
     }
@@ -179,6 +202,29 @@ impl Model for Oscillator {
             h: self.barrier(i, x, theta),
             ..Default::default()
         }
+    }
+    fn barrier_method(&self, _i: usize) -> rcbf_runtime::BarrierMethod {
+        rcbf_runtime::BarrierMethod::MixedMonotone
+    }
+    fn barrier_affine(
+        &self,
+        _i: usize,
+        _x: &[f64],
+        _phi: &mut [f64],
+        _rho: &mut [f64],
+        _psi: &mut [f64],
+        _tau: &mut [f64],
+    ) -> Option<f64> {
+        None
+    }
+    fn lyapunov_affine(
+        &self,
+        _x: &[f64],
+        _phi: &mut [f64],
+        _rho: &mut [f64],
+        _tau: &mut [f64],
+    ) -> Option<f64> {
+        None
     }
     fn barrier_bounding(&self, _i: usize) -> rcbf_runtime::Bounding {
         rcbf_runtime::Bounding::default()
@@ -561,6 +607,29 @@ fn errors() {
             _dh_dtheta: &mut [f64],
         ) -> BarrierPoint {
             BarrierPoint::default()
+        }
+        fn barrier_method(&self, _i: usize) -> rcbf_runtime::BarrierMethod {
+            rcbf_runtime::BarrierMethod::MixedMonotone
+        }
+        fn barrier_affine(
+            &self,
+            _i: usize,
+            _x: &[f64],
+            _phi: &mut [f64],
+            _rho: &mut [f64],
+            _psi: &mut [f64],
+            _tau: &mut [f64],
+        ) -> Option<f64> {
+            None
+        }
+        fn lyapunov_affine(
+            &self,
+            _x: &[f64],
+            _phi: &mut [f64],
+            _rho: &mut [f64],
+            _tau: &mut [f64],
+        ) -> Option<f64> {
+            None
         }
         fn barrier_bounding(&self, _i: usize) -> rcbf_runtime::Bounding {
             rcbf_runtime::Bounding::default()

@@ -9,4 +9,5 @@ mod zoo {
 mod closed_loop;
 mod derivatives;
 mod differential;
+mod forms;
 mod soundness;
