@@ -75,9 +75,39 @@ impl Default for CruiseController {
 impl CruiseController {
     /// k(x) for the model's constants.
     pub fn control(&self, model: &AccKnownMass, x: &[f64]) -> f64 {
+        self.control_with(model.m, model.vd, x)
+    }
+
+    /// k(x) for a mass `m` and desired speed `vd`.
+    pub fn control_with(&self, m: f64, vd: f64, x: &[f64]) -> f64 {
         let v = x[0];
         let [f0, f1, f2] = self.friction;
         let fr = f0 + f1 * v + f2 * v * v;
-        (model.m * (-self.gain * (v - model.vd)) + fr).clamp(-self.u_max, self.u_max)
+        (m * (-self.gain * (v - vd)) + fr).clamp(-self.u_max, self.u_max)
+    }
+}
+
+rcbf::rcbf_model! {
+    /// The same adaptive cruise control model with the affine method: rCBF-L (paper (8)) for the
+    /// time-to-collision barrier and rCLF-L (16) for the speed. The data and the choices are those of
+    /// [`AccKnownMass`]; here ḣ + γh and V̇ + 5V are affine in θ = (f0, f1, f2, vl), so the robust condition is
+    /// exact (necessary and sufficient) and Θ, Θ_d may be polytopes.
+    pub model AccKnownMassAffine {
+        state v, d;
+        input u in [-4855.95, 4855.95];
+        param f0 in [0.05, 0.15];
+        param f1 in [4.0, 6.0];
+        param f2 in [0.2, 0.3];
+        param vl in [10.0, 16.0], rate in [-0.5, 0.5];
+        const m = 1650.0;
+        const tc = 1.8;
+        const vd = 24.0;
+        const gamma = 1.0;
+
+        f = [-(f0 + f1*v + f2*v^2)/m, vl - v];
+        g = [[1/m], [0]];
+
+        barrier ttc = d - tc*(v - vl), alpha(h) = gamma*h, method = affine;
+        lyapunov speed = (v - vd)^2, alpha(V) = 5*V, method = affine;
     }
 }

@@ -7,4 +7,4 @@ pub mod rng;
 pub mod scenario;
 pub mod zoo;
 
-pub use acc::{AccKnownMass, CruiseController};
+pub use acc::{AccKnownMass, AccKnownMassAffine, CruiseController};

@@ -85,7 +85,17 @@ impl Emitter<'_> {
                 let lit = f64_lit(v);
                 match mode {
                     Mode::Point => lit,
-                    Mode::Interval => quote!(::rcbf::__private::Interval::literal(#lit)),
+                    Mode::Interval => {
+                        // The enclosure of the decimal literal, computed once at expansion time (exact for
+                        // integers below 2^53, else one ulp either side of the nearest f64).
+                        let iv = rcbf_interval::Interval::literal(v);
+                        if iv.lo == iv.hi {
+                            quote!(::rcbf::__private::Interval::point(#lit))
+                        } else {
+                            let (lo, hi) = (f64_lit(iv.lo), f64_lit(iv.hi));
+                            quote!(::rcbf::__private::Interval::new(#lo, #hi))
+                        }
+                    }
                 }
             }
             _ => {
@@ -915,7 +925,36 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
             }
         }));
 
-        // The lean row: only the tightened quantities.
+        // The lean row: only the tightened quantities. Where no form can tighten them (all exact), only the
+        // joint or only the separate quantities are computed.
+        if fs.all_exact() {
+            let lgq = &fs.qs[3..];
+            let joint_roots: Vec<Id> = std::iter::once(fs.qs[0])
+                .chain(lgq.iter().copied())
+                .collect();
+            let sep_roots: Vec<Id> = [fs.qs[1], fs.qs[2]]
+                .into_iter()
+                .chain(lgq.iter().copied())
+                .collect();
+            let (st_j, o_j) = em.block(&joint_roots, Mode::Interval);
+            let (st_s, o_s) = em.block(&sep_roots, Mode::Interval);
+            let w_j = writes(&o_j[1..], quote!(__rcbf_lg_h));
+            let w_s = writes(&o_s[2..], quote!(__rcbf_lg_h));
+            let (qj, a_s, b_s) = (&o_j[0], &o_s[0], &o_s[1]);
+            row_arms.push(quote!(#il => {
+                if __rcbf_bounding.joint {
+                    #st_j #w_j
+                    #qj
+                } else {
+                    #st_s #w_s
+                    ::rcbf::__private::Interval::new(
+                        (#a_s.lo + #b_s.lo).next_down(),
+                        (#a_s.hi + #b_s.hi).next_up(),
+                    )
+                }
+            }));
+            continue;
+        }
         let (st_r, _) = em.block(&fs.qs, Mode::Interval);
         let lg_w2 = (0..m).map(|k| {
             let (kk, src) = (usize_lit(k), usize_lit(3 + k));

@@ -56,6 +56,20 @@ impl Interval {
             let (lo, hi) = mul_both(a, c);
             return Interval::new(lo, hi);
         }
+        // A point times an interval (a coefficient times a parameter box, the common case in generated code):
+        // two products, monotone in the interval's endpoints.
+        if a == b || c == d {
+            let (k, lo_i, hi_i) = if a == b { (a, c, d) } else { (c, a, b) };
+            if k.is_finite() && lo_i.is_finite() && hi_i.is_finite() {
+                if k == 0.0 {
+                    return Interval::ZERO;
+                }
+                let (x, y) = if k > 0.0 { (lo_i, hi_i) } else { (hi_i, lo_i) };
+                let lo = if x == 0.0 { 0.0 } else { (k * x).next_down() };
+                let hi = if y == 0.0 { 0.0 } else { (k * y).next_up() };
+                return Interval::new(lo, hi);
+            }
+        }
         // Products with an exactly zero factor are exact zeros; the others are widened below.
         let p = |x: f64, y: f64| -> (f64, bool) {
             if x == 0.0 || y == 0.0 {

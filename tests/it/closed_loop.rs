@@ -13,7 +13,14 @@
 use rcbf::{simulate, Model, SafetyFilter, SimConfig};
 use rcbf_models::rng::Rng;
 use rcbf_models::scenario::Scenario;
-use rcbf_models::{AccKnownMass, CruiseController};
+use rcbf_models::{AccKnownMass, AccKnownMassAffine, CruiseController};
+
+#[derive(Clone, Copy, PartialEq)]
+enum Mode {
+    Unfiltered,
+    Mm,
+    Affine,
+}
 
 const PERIOD: f64 = 0.01;
 const V_MAX: f64 = 30.0;
@@ -35,7 +42,7 @@ struct Outcome {
     max_v: f64,
 }
 
-fn run(seed: u64, filtered: bool) -> Outcome {
+fn run(seed: u64, mode: Mode) -> Outcome {
     let acc = AccKnownMass::default();
     let mut rng = Rng::new(seed);
     let kind = (seed % 3) as usize;
@@ -55,6 +62,7 @@ fn run(seed: u64, filtered: bool) -> Outcome {
     let x0 = [v0, acc.tc * (v0 - 10.0) + h0];
     let nominal = CruiseController::default();
     let mut filter = SafetyFilter::new(acc.clone()).expect("valid boxes");
+    let mut filter_l = SafetyFilter::new(AccKnownMassAffine::default()).expect("valid boxes");
     let cfg = SimConfig {
         control_period: PERIOD,
         substeps: 4,
@@ -66,11 +74,13 @@ fn run(seed: u64, filtered: bool) -> Outcome {
         |t, th: &mut [f64]| scenario.theta(t, th),
         |_t, x: &[f64], u: &mut [f64]| {
             let k = [nominal.control(&acc, x)];
-            if filtered {
-                filter.filter(x, &k, u)
-            } else {
-                u[0] = k[0];
-                Ok::<(), rcbf::FilterError>(())
+            match mode {
+                Mode::Mm => filter.filter(x, &k, u),
+                Mode::Affine => filter_l.filter(x, &k, u),
+                Mode::Unfiltered => {
+                    u[0] = k[0];
+                    Ok::<(), rcbf::FilterError>(())
+                }
             }
         },
         &[-4855.95],
@@ -91,7 +101,7 @@ fn robust_filter_keeps_the_true_safe_set_under_200_trajectories() {
     assert!(eps > 0.0 && eps < 0.5, "ε = {eps}");
     let mut worst = f64::INFINITY;
     for seed in 0..200 {
-        let o = run(seed, true);
+        let o = run(seed, Mode::Mm);
         assert_eq!(o.failures, 0, "seed {seed}: {} QP failures", o.failures);
         assert!(
             o.max_v <= V_MAX,
@@ -116,9 +126,33 @@ fn the_scenarios_are_dangerous_without_the_filter() {
     // The same trajectories with the nominal controller alone: most runs collide with the true safe set's
     // boundary, so the robust test above is not passing because the scenarios are easy.
     let eps = epsilon(&AccKnownMass::default());
-    let violating = (0..200).filter(|&s| run(s, false).min_h < -eps).count();
+    let violating = (0..200)
+        .filter(|&s| run(s, Mode::Unfiltered).min_h < -eps)
+        .count();
     assert!(
         violating >= 150,
         "only {violating} of 200 unfiltered runs violate the safe set"
+    );
+}
+
+#[test]
+fn affine_filter_keeps_the_true_safe_set_under_200_trajectories() {
+    // The same scenarios, initial states and ε with the rCBF-L row (8).
+    let eps = epsilon(&AccKnownMass::default());
+    let mut worst = f64::INFINITY;
+    for seed in 0..200 {
+        let o = run(seed, Mode::Affine);
+        assert_eq!(o.failures, 0, "seed {seed}: {} QP failures", o.failures);
+        assert!(o.max_v <= V_MAX, "seed {seed}: speed {}", o.max_v);
+        assert!(
+            o.min_h >= -eps,
+            "seed {seed}: min h(x, θ*) = {} < −ε = {}",
+            o.min_h,
+            -eps
+        );
+        worst = worst.min(o.min_h);
+    }
+    eprintln!(
+        "affine filter: worst min_t h(x(t), θ*(t)) over 200 runs = {worst:.6} m (ε = {eps:.4} m)"
     );
 }

@@ -6,6 +6,7 @@ mod zoo {
     include!("zoo_model.rs");
 }
 
+mod affine;
 mod closed_loop;
 mod derivatives;
 mod differential;
