@@ -1,24 +1,8 @@
 //! Expansion is a pure function of the declaration: byte-identical output across repeated expansions, also
 //! with other models expanded in between, and several models in one invocation expand independently.
 
-const ACC: &str = r#"
-pub model AccKnownMass {
-    state v, d;
-    input u in [-4855.95, 4855.95];
-    param f0 in [0.05, 0.15];
-    param f1 in [4.0, 6.0];
-    param f2 in [0.2, 0.3];
-    param vl in [10.0, 16.0], rate in [-0.5, 0.5];
-    const m = 1650.0;
-    const tc = 1.8;
-    const vd = 24.0;
-    const gamma = 1.0;
-    f = [-(f0 + f1*v + f2*v^2)/m, vl - v];
-    g = [[1/m], [0]];
-    barrier ttc = d - tc*(v - vl), alpha(h) = gamma*h;
-    lyapunov speed = (v - vd)^2, alpha(V) = 5*V;
-}
-"#;
+/// The known-mass ACC declaration of the issue (the body of `rcbf_model!`), shared by the codegen tests.
+const ACC: &str = include_str!("acc_decl.in");
 
 /// An unrelated model using every function, so that the symbolic engine does a lot of other work in between.
 const ZOO: &str = r#"
@@ -150,4 +134,14 @@ fn find_invocations_in_a_source_file() {
         .unwrap()
         .to_string();
     assert_eq!(a, b);
+}
+
+#[test]
+fn the_tests_declaration_is_the_model_in_models() {
+    // The codegen tests vary `acc_decl.in`; it must stay the model that `models/src/acc.rs` declares (the
+    // issue's declaration), so compare what the macro derives from both.
+    let bodies = rcbf_codegen::find_invocations(include_str!("../../models/src/acc.rs")).expect("parse");
+    let from_models = rcbf_codegen::derivations(&bodies[0].to_string()).expect("derive");
+    let from_tests = rcbf_codegen::derivations(ACC).expect("derive");
+    assert_eq!(from_models, from_tests);
 }

@@ -3,24 +3,8 @@
 
 use proc_macro2::TokenStream;
 
-const ACC: &str = r#"
-pub model AccKnownMass {
-    state v, d;
-    input u in [-4855.95, 4855.95];
-    param f0 in [0.05, 0.15];
-    param f1 in [4.0, 6.0];
-    param f2 in [0.2, 0.3];
-    param vl in [10.0, 16.0], rate in [-0.5, 0.5];
-    const m = 1650.0;
-    const tc = 1.8;
-    const vd = 24.0;
-    const gamma = 1.0;
-    f = [-(f0 + f1*v + f2*v^2)/m, vl - v];
-    g = [[1/m], [0]];
-    barrier ttc = d - tc*(v - vl), alpha(h) = gamma*h;
-    lyapunov speed = (v - vd)^2, alpha(V) = 5*V;
-}
-"#;
+/// The known-mass ACC declaration of the issue (the body of `rcbf_model!`), shared by the codegen tests.
+const ACC: &str = include_str!("acc_decl.in");
 
 /// ACC with `from` replaced by `to` (which must occur exactly once).
 fn acc_with(from: &str, to: &str) -> String {
@@ -400,4 +384,26 @@ fn non_finite_literal_in_an_expression_is_a_spanned_error() {
         &acc_with("const vd = 24.0;", "const vd = 1e400;"),
         &["`1e400` is too large for an f64"],
     );
+}
+
+#[test]
+fn the_exponent_of_a_power_must_be_a_number() {
+    let msg = "the exponent of `^` must be a number: write `pow(a, b)` for a real power (defined for a > 0)";
+    one_error(&acc_with("f2*v^2", "f2*v^f0"), &[msg]);
+    one_error(&acc_with("f2*v^2", "f2*v^(1 + f0)"), &[msg]);
+    one_error(&acc_with("(v - vd)^2", "(v - vd)^tc"), &[msg]); // a constant is not a number: it may change
+    // Numbers, and expressions of numbers alone, are accepted; `pow` takes any exponent.
+    for (from, to) in [
+        ("f2*v^2", "f2*v^-2"),
+        ("f2*v^2", "f2*v^1.5"),
+        ("f2*v^2", "f2*v^(1/2)"),
+        ("f2*v^2", "f2*v^2^1"),
+        ("f2*v^2", "f2*pow(v, f0)"),
+    ] {
+        let ts: TokenStream = acc_with(from, to).parse().unwrap();
+        assert!(rcbf_codegen::try_expand(ts).is_ok(), "`{to}` rejected");
+    }
+    // Every bad exponent is reported.
+    let es = errors(&acc_with("f2*v^2", "f2*v^f1 + d^f2"));
+    assert_eq!(es.len(), 2, "{es:#?}");
 }

@@ -79,7 +79,8 @@ fn precedence_and_associativity_table() {
         ("-a - b",          "(- (neg a) b)",             -3.0),
         ("- -a",            "(neg (neg a))",             1.0),
         ("v^-2",            "(^ v (neg 2))",             1.0 / 9.0),
-        ("b^-a^2",          "(^ b (neg (^ a 2)))",       0.5),
+        ("b^-2^2",          "(^ b (neg (^ 2 2)))",       1.0 / 16.0),
+        ("c^(1/2)",         "(^ c (/ 1 2))",             3f64.sqrt()),
         ("b^-1*c",          "(* (^ b (neg 1)) c)",       1.5),
         ("2 * -c",          "(* 2 (neg c))",             -6.0),
         ("a - -b",          "(- a (neg b))",             3.0),
@@ -109,6 +110,27 @@ fn precedence_and_associativity_table() {
             "value of `{src}`: {got}, expected {want_value}"
         );
     }
+}
+
+#[test]
+fn the_exponent_of_a_power_must_be_a_number() {
+    // The parser takes any exponent; lowering requires a number (or an expression of numbers alone) and points
+    // to `pow` for a real power with a variable exponent.
+    assert_eq!(tree("b^-a^2"), "(^ b (neg (^ a 2)))");
+    for src in ["b^-a^2", "b^c", "b^(c - 1)", "2^a", "b^sin(a)"] {
+        let body = format!(
+            "model T {{ state a, b, c, v; input u; f = [{src}, 0, 0, 0]; g = [[1], [1], [1], [1]]; \
+             barrier h0 = a, alpha(h) = h; }}"
+        );
+        let err = rcbf_codegen::derivations(&body).expect_err(src);
+        assert!(
+            err.contains("the exponent of `^` must be a number: write `pow(a, b)` for a real power"),
+            "{src}: {err}"
+        );
+    }
+    // `pow` takes any exponent: b^c = 8.
+    assert_eq!(value("pow(b, c)"), 8.0);
+    assert_eq!(value("pow(b, c - 1)"), 4.0);
 }
 
 #[test]
@@ -165,24 +187,8 @@ fn numeric_literal_suffixes_are_errors() {
     assert!(err.contains("write `2*vl`"), "{err}");
 }
 
-const ACC: &str = r#"
-pub model AccKnownMass {
-    state v, d;
-    input u in [-4855.95, 4855.95];
-    param f0 in [0.05, 0.15];
-    param f1 in [4.0, 6.0];
-    param f2 in [0.2, 0.3];
-    param vl in [10.0, 16.0], rate in [-0.5, 0.5];
-    const m = 1650.0;
-    const tc = 1.8;
-    const vd = 24.0;
-    const gamma = 1.0;
-    f = [-(f0 + f1*v + f2*v^2)/m, vl - v];
-    g = [[1/m], [0]];
-    barrier ttc = d - tc*(v - vl), alpha(h) = gamma*h;
-    lyapunov speed = (v - vd)^2, alpha(V) = 5*V;
-}
-"#;
+/// The known-mass ACC declaration of the issue (the body of `rcbf_model!`), shared by the codegen tests.
+const ACC: &str = include_str!("acc_decl.in");
 
 #[test]
 fn acc_derivation_report() {

@@ -5,9 +5,9 @@
 //!
 //! 1. [`expr`]: the IR, a hash-consed DAG with smart constructors;
 //! 2. [`diff`]: structural differentiation;
-//! 3. [`derive`]: the Lie derivatives $L_f h$, $L_g h$, $\partial h / \partial\theta$, $L_f V$, $L_g V$ and the
+//! 3. [`derive()`]: the Lie derivatives $L_f h$, $L_g h$, $\partial h / \partial\theta$, $L_f V$, $L_g V$ and the
 //!    pieces of $\dot h + \alpha(h)$ (paper, (3));
-//! 4. [`simplify`]: equality saturation with egg, bounded by iterations and nodes;
+//! 4. [`mod@simplify`]: equality saturation with egg, bounded by iterations and nodes;
 //! 5. [`eval`]: `f64` and interval evaluators, the oracle for the generated code.
 #![warn(missing_docs)]
 
