@@ -170,9 +170,9 @@ pub struct ModelDecl {
     pub params: Vec<ParamDecl>,
     /// Constants.
     pub consts: Vec<ConstDecl>,
-    /// `f = [...]`: the keyword's span and the entries.
+    /// `f = [...]`: the span of the bracketed list and the entries.
     pub f: Option<(SpanRange, Vec<Expr>)>,
-    /// `g = [[...], ...]`: the keyword's span and the rows.
+    /// `g = [[...], ...]`: the span of the outer brackets and the rows.
     pub g: Option<(SpanRange, Vec<Row>)>,
     /// Barrier functions.
     pub barriers: Vec<FnDecl>,

@@ -633,6 +633,74 @@ fn affine_for(
     }
 }
 
+/// The affine split (7) of ḣ + α(h) = L_f h + α(h) + ∂h/∂θ·θ̇ + L_g h·u for barrier `i` (`method = affine`),
+/// or the spanned error that names the sub-expression that breaks it.
+pub fn barrier_affine_split(
+    l: &mut Lowered,
+    i: usize,
+    bd: &rcbf_symbolic::DerivedBarrier,
+) -> Result<rcbf_symbolic::AffineSplit, syn::Error> {
+    let g = &mut l.sym.graph;
+    let mut qu = g.add(bd.lf_h_alpha, bd.rate_term);
+    for (k, &lg) in bd.lg_h.iter().enumerate() {
+        let u = g.var(Var::input(k));
+        let t = g.mul(lg, u);
+        qu = g.add(qu, t);
+    }
+    let b = l.decl.barriers[i].clone();
+    let at = l.barrier_opts[i].method_span.unwrap_or(b.name.span());
+    let arg = l.sym.barriers[i].arg;
+    let alpha_id = l.sym.barriers[i].alpha;
+    affine_for(
+        l,
+        &b.name.to_string(),
+        &b.expr,
+        &b.alpha,
+        alpha_id,
+        arg,
+        qu,
+        at,
+    )
+}
+
+/// The affine split (15) of V̇ + α_V(V) = L_f V + α_V(V) + L_g V·u (`method = affine`; V must not depend on
+/// θ), or the spanned error.
+pub fn lyapunov_affine_split(
+    l: &mut Lowered,
+    ld: &rcbf_symbolic::DerivedLyapunov,
+) -> Result<rcbf_symbolic::AffineSplit, syn::Error> {
+    let decl_l = l.decl.lyapunov[0].clone();
+    let uncertain = |v: Var| v.kind == VarKind::Param;
+    if l.sym.graph.depends_on(ld.v, &uncertain) {
+        return Err(decl_l.expr.span.error(format!(
+            "`{}` depends on a parameter: `method = affine` (rCLF-L, paper (15)) needs V(x) without θ",
+            decl_l.name
+        )));
+    }
+    let g = &mut l.sym.graph;
+    let mut qu = ld.lf_v_alpha;
+    for (k, &lg) in ld.lg_v.iter().enumerate() {
+        let u = g.var(Var::input(k));
+        let t = g.mul(lg, u);
+        qu = g.add(qu, t);
+    }
+    let at = l
+        .lyapunov_opts
+        .and_then(|o| o.method_span)
+        .unwrap_or(decl_l.name.span());
+    let ls = l.sym.lyapunov.clone().expect("declared");
+    affine_for(
+        l,
+        &decl_l.name.to_string(),
+        &decl_l.expr,
+        &decl_l.alpha,
+        ls.alpha,
+        ls.arg,
+        qu,
+        at,
+    )
+}
+
 /// Generate the struct and trait impl for one model.
 pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
     let d = derive(&mut l.sym, Limits::default());
@@ -671,27 +739,7 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
             affine.push(None);
             continue;
         }
-        let g = &mut l.sym.graph;
-        let mut qu = g.add(bd.lf_h_alpha, bd.rate_term);
-        for (k, &lg) in bd.lg_h.iter().enumerate() {
-            let u = g.var(Var::input(k));
-            let t = g.mul(lg, u);
-            qu = g.add(qu, t);
-        }
-        let b = l.decl.barriers[i].clone();
-        let at = l.barrier_opts[i].method_span.unwrap_or(b.name.span());
-        let arg = l.sym.barriers[i].arg;
-        let alpha_id = l.sym.barriers[i].alpha;
-        match affine_for(
-            &mut l,
-            &b.name.to_string(),
-            &b.expr,
-            &b.alpha,
-            alpha_id,
-            arg,
-            qu,
-            at,
-        ) {
+        match barrier_affine_split(&mut l, i, bd) {
             Ok(sp) => affine.push(Some(sp)),
             Err(e) => {
                 push_err(e, &mut errs);
@@ -700,44 +748,11 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
         }
     }
     let mut lyap_affine: Option<rcbf_symbolic::AffineSplit> = None;
-    if let (Some(ld), Some(opts), Some(decl_l)) = (
-        &d.lyapunov,
-        l.lyapunov_opts,
-        l.decl.lyapunov.first().cloned(),
-    ) {
+    if let (Some(ld), Some(opts)) = (&d.lyapunov, l.lyapunov_opts) {
         if opts.affine {
-            let uncertain = |v: Var| v.kind == VarKind::Param;
-            if l.sym.graph.depends_on(ld.v, &uncertain) {
-                push_err(
-                    decl_l.expr.span.error(format!(
-                        "`{}` depends on a parameter: `method = affine` (rCLF-L, paper (15)) needs V(x) without θ",
-                        decl_l.name
-                    )),
-                    &mut errs,
-                );
-            } else {
-                let g = &mut l.sym.graph;
-                let mut qu = ld.lf_v_alpha;
-                for (k, &lg) in ld.lg_v.iter().enumerate() {
-                    let u = g.var(Var::input(k));
-                    let t = g.mul(lg, u);
-                    qu = g.add(qu, t);
-                }
-                let at = opts.method_span.unwrap_or(decl_l.name.span());
-                let ls = l.sym.lyapunov.clone().expect("declared");
-                match affine_for(
-                    &mut l,
-                    &decl_l.name.to_string(),
-                    &decl_l.expr,
-                    &decl_l.alpha,
-                    ls.alpha,
-                    ls.arg,
-                    qu,
-                    at,
-                ) {
-                    Ok(sp) => lyap_affine = Some(sp),
-                    Err(e) => push_err(e, &mut errs),
-                }
+            match lyapunov_affine_split(&mut l, ld) {
+                Ok(sp) => lyap_affine = Some(sp),
+                Err(e) => push_err(e, &mut errs),
             }
         }
     }
@@ -1286,4 +1301,344 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
 /// The derivation report of a lowered model (for the command-line tool).
 pub fn derivation_text_pub(l: &Lowered, d: &Derived) -> String {
     derivation_text(l, d)
+}
+
+/// How [`derivation_report`] writes names and expressions.
+struct ReportStyle<'a> {
+    g: &'a Graph,
+    decl: &'a ModelDecl,
+    latex: bool,
+}
+
+impl ReportStyle<'_> {
+    /// A declared name: as declared in text; in LaTeX, one letter as is and longer names in `\mathit{}`.
+    fn name(&self, s: &str) -> String {
+        if !self.latex || s.chars().count() == 1 {
+            s.to_string()
+        } else {
+            format!("\\mathit{{{s}}}")
+        }
+    }
+
+    fn var(&self, v: Var) -> String {
+        let i = v.index as usize;
+        let decl = self.decl;
+        match v.kind {
+            VarKind::State => self.name(&decl.states[i].to_string()),
+            VarKind::Input => self.name(&decl.inputs[i].name.to_string()),
+            VarKind::Param => self.name(&decl.params[i].name.to_string()),
+            VarKind::Const => self.name(&decl.consts[i].name.to_string()),
+            VarKind::Rate if self.latex => {
+                format!("\\dot{{{}}}", self.name(&decl.params[i].name.to_string()))
+            }
+            VarKind::Rate => format!("d{}/dt", decl.params[i].name),
+        }
+    }
+
+    fn expr(&self, id: Id) -> String {
+        let names = |v: Var| self.var(v);
+        if self.latex {
+            self.g.latex(id, &names).to_string()
+        } else {
+            self.g.display(id, &names).to_string()
+        }
+    }
+
+    /// `label = expr` (text, indented) or `label &= expr \\` (a line of an `align*`).
+    fn line(&self, s: &mut String, indent: &str, label: &str, id: Id) {
+        use std::fmt::Write;
+        if self.latex {
+            let _ = writeln!(s, "{label} &= {} \\\\", self.expr(id));
+        } else {
+            let _ = writeln!(s, "{indent}{label} = {}", self.expr(id));
+        }
+    }
+
+    /// A heading: `barrier ttc:` (text) or a LaTeX comment.
+    fn heading(&self, s: &mut String, text: &str) {
+        use std::fmt::Write;
+        if self.latex {
+            let _ = writeln!(s, "% {text}");
+        } else {
+            let _ = writeln!(s, "{text}:");
+        }
+    }
+
+    fn param(&self, i: usize) -> String {
+        self.name(&self.decl.params[i].name.to_string())
+    }
+
+    fn input(&self, k: usize) -> String {
+        self.name(&self.decl.inputs[k].name.to_string())
+    }
+
+    /// The lines of an affine split: φ, ρ, ψ (if `with_psi`), σ, τ.
+    fn split(&self, s: &mut String, sp: &rcbf_symbolic::AffineSplit, with_psi: bool, eq: &str) {
+        let (p, m) = (sp.phi.len(), sp.tau.len());
+        if self.latex {
+            self.heading(s, &format!("affine split {eq}"));
+        } else {
+            self.heading(s, &format!("  affine split {eq}"));
+        }
+        let ind = "    ";
+        for i in 0..p {
+            let lab = if self.latex {
+                format!("\\phi_{{{}}}", self.param(i))
+            } else {
+                format!("phi[{}]", self.param(i))
+            };
+            self.line(s, ind, &lab, sp.phi[i]);
+        }
+        for i in 0..p {
+            for k in 0..m {
+                let lab = if self.latex {
+                    format!("\\rho_{{{}, {}}}", self.param(i), self.input(k))
+                } else {
+                    format!("rho[{}, {}]", self.param(i), self.input(k))
+                };
+                self.line(s, ind, &lab, sp.rho[i * m + k]);
+            }
+        }
+        if with_psi {
+            for i in 0..p {
+                let lab = if self.latex {
+                    format!("\\psi_{{{}}}", self.param(i))
+                } else {
+                    format!("psi[{}]", self.param(i))
+                };
+                self.line(s, ind, &lab, sp.psi[i]);
+            }
+        }
+        let lab = if self.latex { "\\sigma" } else { "sigma" };
+        self.line(s, ind, lab, sp.sigma);
+        for k in 0..m {
+            let lab = if self.latex {
+                format!("\\tau_{{{}}}", self.input(k))
+            } else {
+                format!("tau[{}]", self.input(k))
+            };
+            self.line(s, ind, &lab, sp.tau[k]);
+        }
+    }
+}
+
+/// The full account of what the macro derives for one model (the `rcbf derive` command): f and g; per barrier
+/// h, α(h), L_f h, L_g h, ∂h/∂θ, L_f h + α(h), q = L_f h + α(h) + ∂h/∂θ·θ̇ with its Jacobian with respect to θ
+/// and θ̇ (what the remainder, centered and mixed forms use), and for `method = affine` the split (7)
+/// φ, ρ, ψ, σ, τ; the same for the Lyapunov function (L_f V, L_g V, ∂V/∂θ, L_f V + α_V(V) and its Jacobian
+/// with respect to θ, the split (15)). In readable text, or with `latex` as the lines of a LaTeX `align*`
+/// environment. The generated `DERIVATION` constant is the shorter readable part of this.
+///
+/// # Errors
+///
+/// The macro's error if `method = affine` is declared for a quantity that is not affine.
+pub fn derivation_report(l: &mut Lowered, d: &Derived, latex: bool) -> Result<String, syn::Error> {
+    use std::fmt::Write;
+    let p = l.decl.params.len();
+    let zvars: Vec<Var> = (0..p)
+        .map(Var::param)
+        .chain((0..p).map(Var::rate))
+        .collect();
+    let params: Vec<Var> = (0..p).map(Var::param).collect();
+    // Every node the report shows is built first (the graph is then only read).
+    let mut affine = Vec::new();
+    let mut qs = Vec::new();
+    for (i, bd) in d.barriers.iter().enumerate() {
+        affine.push(if l.barrier_opts[i].affine {
+            Some(barrier_affine_split(l, i, bd)?)
+        } else {
+            None
+        });
+        let g = &mut l.sym.graph;
+        let q = g.add(bd.lf_h_alpha, bd.rate_term);
+        let q = rcbf_symbolic::simplify(g, q, Limits::default()).0;
+        let jac = rcbf_symbolic::jacobian(g, &[q], &zvars, Limits::default());
+        qs.push((q, jac));
+    }
+    let mut lyap = None;
+    if let Some(ld) = &d.lyapunov {
+        let split = match l.lyapunov_opts {
+            Some(o) if o.affine => Some(lyapunov_affine_split(l, ld)?),
+            _ => None,
+        };
+        let g = &mut l.sym.graph;
+        let dv = rcbf_symbolic::jacobian(g, &[ld.v], &params, Limits::default());
+        let jac = rcbf_symbolic::jacobian(g, &[ld.lf_v_alpha], &params, Limits::default());
+        lyap = Some((split, dv, jac));
+    }
+    let st = ReportStyle {
+        g: &l.sym.graph,
+        decl: &l.decl,
+        latex,
+    };
+    let decl = &l.decl;
+    let (n, m) = (decl.states.len(), decl.inputs.len());
+    let state = |j: usize| st.name(&decl.states[j].to_string());
+    let mut s = String::new();
+    if latex {
+        let _ = writeln!(s, "% model {}", decl.name);
+        let _ = writeln!(s, "\\begin{{align*}}");
+    } else {
+        let _ = writeln!(s, "model {}", decl.name);
+    }
+    for (j, &e) in d.f.iter().enumerate() {
+        let lab = if latex {
+            format!("f_{{{}}}", state(j))
+        } else {
+            format!("f[{}]", state(j))
+        };
+        st.line(&mut s, "", &lab, e);
+    }
+    for (k, &e) in d.g.iter().enumerate().take(n * m) {
+        let lab = if latex {
+            format!("g_{{{}, {}}}", state(k / m), st.input(k % m))
+        } else {
+            format!("g[{}, {}]", state(k / m), st.input(k % m))
+        };
+        st.line(&mut s, "", &lab, e);
+    }
+    let ind = "  ";
+    for (i, (b, bd)) in decl.barriers.iter().zip(&d.barriers).enumerate() {
+        let bn = b.name.to_string();
+        st.heading(&mut s, &format!("barrier {bn}"));
+        // In LaTeX, h carries the barrier's name as a subscript: h_{\mathrm{ttc}}.
+        let h = if latex {
+            format!("h_{{\\mathrm{{{}}}}}", bn.replace('_', "\\_"))
+        } else {
+            "h".to_string()
+        };
+        let lab = |text: &str, tex: String| if latex { tex } else { text.to_string() };
+        st.line(&mut s, ind, &h, bd.h);
+        st.line(
+            &mut s,
+            ind,
+            &lab("alpha(h)", format!("\\alpha({h})")),
+            bd.alpha_h,
+        );
+        st.line(&mut s, ind, &lab("L_f h", format!("L_f {h}")), bd.lf_h);
+        for (k, &e) in bd.lg_h.iter().enumerate() {
+            let t = format!("L_g h[{}]", st.input(k));
+            st.line(
+                &mut s,
+                ind,
+                &lab(&t, format!("L_{{g_{{{}}}}} {h}", st.input(k))),
+                e,
+            );
+        }
+        for (j, &e) in bd.dh_dtheta.iter().enumerate() {
+            let t = format!("dh/d{}", st.param(j));
+            let tex = format!("\\frac{{\\partial {h}}}{{\\partial {}}}", st.param(j));
+            st.line(&mut s, ind, &lab(&t, tex), e);
+        }
+        st.line(
+            &mut s,
+            ind,
+            &lab("L_f h + alpha(h)", format!("L_f {h} + \\alpha({h})")),
+            bd.lf_h_alpha,
+        );
+        let (q, jac) = &qs[i];
+        st.line(
+            &mut s,
+            ind,
+            &lab(
+                "q = L_f h + alpha(h) + dh/dtheta . dtheta/dt",
+                format!(
+                    "q_{{\\mathrm{{{}}}}} = L_f {h} + \\alpha({h}) + \\frac{{\\partial {h}}}{{\\partial \\theta}} \\dot\\theta",
+                    bn.replace('_', "\\_")
+                ),
+            ),
+            *q,
+        );
+        let qn = if latex {
+            format!("q_{{\\mathrm{{{}}}}}", bn.replace('_', "\\_"))
+        } else {
+            "q".to_string()
+        };
+        for (z, &e) in zvars.iter().zip(jac) {
+            let t = format!(
+                "dq/d{}",
+                if z.kind == VarKind::Rate {
+                    format!("({})", st.var(*z))
+                } else {
+                    st.var(*z)
+                }
+            );
+            let tex = format!("\\frac{{\\partial {qn}}}{{\\partial {}}}", st.var(*z));
+            st.line(&mut s, ind, &lab(&t, tex), e);
+        }
+        if let Some(sp) = &affine[i] {
+            st.split(
+                &mut s,
+                sp,
+                true,
+                "(7) of hdot + alpha(h) = phi.theta + (rho u).theta + psi.thetadot + sigma + tau.u",
+            );
+        }
+    }
+    if let (Some(ld), Some(lv), Some((split, dv, jac))) =
+        (&d.lyapunov, decl.lyapunov.first(), &lyap)
+    {
+        st.heading(&mut s, &format!("lyapunov {}", lv.name));
+        let v = if latex {
+            format!(
+                "V_{{\\mathrm{{{}}}}}",
+                lv.name.to_string().replace('_', "\\_")
+            )
+        } else {
+            "V".to_string()
+        };
+        let lab = |text: &str, tex: String| if latex { tex } else { text.to_string() };
+        st.line(&mut s, ind, &v, ld.v);
+        st.line(
+            &mut s,
+            ind,
+            &lab("alpha(V)", format!("\\alpha({v})")),
+            ld.alpha_v,
+        );
+        st.line(&mut s, ind, &lab("L_f V", format!("L_f {v}")), ld.lf_v);
+        for (k, &e) in ld.lg_v.iter().enumerate() {
+            let t = format!("L_g V[{}]", st.input(k));
+            st.line(
+                &mut s,
+                ind,
+                &lab(&t, format!("L_{{g_{{{}}}}} {v}", st.input(k))),
+                e,
+            );
+        }
+        for (j, &e) in dv.iter().enumerate() {
+            let t = format!("dV/d{}", st.param(j));
+            let tex = format!("\\frac{{\\partial {v}}}{{\\partial {}}}", st.param(j));
+            st.line(&mut s, ind, &lab(&t, tex), e);
+        }
+        st.line(
+            &mut s,
+            ind,
+            &lab("L_f V + alpha(V)", format!("L_f {v} + \\alpha({v})")),
+            ld.lf_v_alpha,
+        );
+        for (j, &e) in jac.iter().enumerate() {
+            let t = format!("d(L_f V + alpha(V))/d{}", st.param(j));
+            let tex = format!(
+                "\\frac{{\\partial (L_f {v} + \\alpha({v}))}}{{\\partial {}}}",
+                st.param(j)
+            );
+            st.line(&mut s, ind, &lab(&t, tex), e);
+        }
+        if let Some(sp) = split {
+            st.split(
+                &mut s,
+                sp,
+                false,
+                "(15) of Vdot + alpha(V) = phi.theta + (rho u).theta + sigma + tau.u",
+            );
+        }
+    }
+    if latex {
+        // No line break after the last line of the environment.
+        if let Some(t) = s.strip_suffix(" \\\\\n") {
+            s = format!("{t}\n");
+        }
+        let _ = writeln!(s, "\\end{{align*}}");
+    }
+    Ok(s)
 }

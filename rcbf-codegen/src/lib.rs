@@ -3,7 +3,7 @@
 //! This crate is an implementation detail of `rcbf` and is exempt from semantic versioning. It is a normal
 //! library (not a proc-macro crate) so that it can be unit-tested and reused by the `rcbf` command-line tool.
 //! Pipeline: tokens → [`parse`] (spanned [`ast`]) → [`lower`] (validation, symbolic model) →
-//! `rcbf_symbolic::derive` → [`expand`] (Rust tokens).
+//! `rcbf_symbolic::derive` → [`mod@expand`] (Rust tokens).
 
 pub mod ast;
 pub mod expand;
@@ -15,7 +15,15 @@ use proc_macro2::TokenStream;
 /// Expand the body of one `rcbf_model!` invocation. Never fails: errors become `compile_error!` tokens,
 /// spanned at the offending part of the declaration, and a panic becomes an "internal error" message.
 pub fn expand(input: TokenStream) -> TokenStream {
-    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| try_expand(input)));
+    guarded(|| try_expand(input))
+}
+
+/// Run an expansion, turning its error into `compile_error!` tokens and a panic into one
+/// "internal error in rcbf_model! (please report)" error. (Public so that the panic handling can be tested
+/// without a panicking input.)
+#[doc(hidden)]
+pub fn guarded(f: impl FnOnce() -> syn::Result<TokenStream>) -> TokenStream {
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
     match result {
         Ok(Ok(ts)) => ts,
         Ok(Err(e)) => e.to_compile_error(),
@@ -51,10 +59,18 @@ pub fn try_expand(input: TokenStream) -> syn::Result<TokenStream> {
     }
 }
 
+/// Every message of a (combined) error, one per line (`syn::Error`'s `Display` shows only the first).
+fn messages(e: syn::Error) -> String {
+    e.into_iter()
+        .map(|e| e.to_string())
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
 /// Expand the body of an `rcbf_model!` invocation given as source text, and pretty-print the result.
 pub fn expand_to_string(src: &str) -> Result<String, String> {
     let ts: TokenStream = src.parse().map_err(|e| format!("{e}"))?;
-    let out = try_expand(ts).map_err(|e| e.to_string())?;
+    let out = try_expand(ts).map_err(messages)?;
     let file: syn::File = syn::parse2(out).map_err(|e| format!("internal error: {e}"))?;
     Ok(prettyplease::unparse(&file))
 }
@@ -66,6 +82,17 @@ pub fn derivations(src: &str) -> Result<Vec<String>, String> {
         .iter()
         .map(|(l, d)| expand::derivation_text_pub(l, d))
         .collect())
+}
+
+/// The full derivation report of each model in the source text of an `rcbf_model!` body (what `rcbf derive`
+/// prints; see [`expand::derivation_report`]): readable text, or LaTeX with `latex`.
+pub fn derivation_reports(src: &str, latex: bool) -> Result<Vec<String>, String> {
+    let ts: TokenStream = src.parse().map_err(|e| format!("{e}"))?;
+    let mut out = Vec::new();
+    for (mut l, d) in analyse(ts)? {
+        out.push(expand::derivation_report(&mut l, &d, latex).map_err(messages)?);
+    }
+    Ok(out)
 }
 
 /// The bodies of the `rcbf_model!` invocations at item level in a Rust source file (in any module).
@@ -106,10 +133,10 @@ pub fn model_names(body: &TokenStream) -> Result<Vec<String>, String> {
 /// Lower and derive every model of an invocation body: the symbolic model and its derived quantities, exactly
 /// as code generation sees them (used by the differential tests and by tools).
 pub fn analyse(body: TokenStream) -> Result<Vec<(lower::Lowered, rcbf_symbolic::Derived)>, String> {
-    let models: parse::Models = syn::parse2(body).map_err(|e| e.to_string())?;
+    let models: parse::Models = syn::parse2(body).map_err(messages)?;
     let mut out = Vec::new();
     for decl in models.0 {
-        let mut l = lower::lower(decl).map_err(|e| e.to_string())?;
+        let mut l = lower::lower(decl).map_err(messages)?;
         let d = rcbf_symbolic::derive(&mut l.sym, rcbf_symbolic::Limits::default());
         out.push((l, d));
     }

@@ -2,6 +2,14 @@
 //!
 //! Every mistake found here is a `syn::Error` spanned at the offending tokens; all of them are collected and
 //! reported together.
+//!
+//! # The exponent of `^`
+//!
+//! The exponent of `^` must be a number: a literal (`v^2`, `v^-1`, `v^1.5`) or an expression of literals alone
+//! (`v^(1/2)`, `2^3^2`). An integer exponent is an integer power (defined for every base); any other number is
+//! the real power exp(b ln a), defined for a > 0. An exponent that mentions a name or calls a function
+//! (`v^n`, `v^f0`, `v^sin(d)`) is an error at the exponent: a real power of a variable exponent is written
+//! `pow(a, b)`, which accepts any b and is also defined for a > 0 only (see [`exponent_is_a_number`]).
 
 use crate::ast::*;
 use rcbf_symbolic::{Func, Graph, Id, SymModel, Var};
@@ -92,7 +100,12 @@ fn lower_options(
             _ => errs.push(syn::Error::new(
                 o.key.span(),
                 format!(
-                    "unknown option `{k}`: expected `bound = ...`{}",
+                    "unknown option `{k}`: expected `bound = ...`{}{}",
+                    if allow_method {
+                        ", `method = mm | affine`"
+                    } else {
+                        ""
+                    },
                     if allow_rate {
                         " or `rate = joint | separate`"
                     } else {
@@ -133,6 +146,17 @@ const FUNCS2: [&str; 3] = ["min", "max", "pow"];
 
 fn is_function_name(s: &str) -> bool {
     Func::from_name(s).is_some() || FUNCS2.contains(&s)
+}
+
+/// Whether `e` may stand as the exponent of `^`: a number, or an expression built of numbers alone (unary
+/// minus, `+ - * / ^` and parentheses; no name, no function call). See the [module documentation](self).
+pub fn exponent_is_a_number(e: &Expr) -> bool {
+    match &e.kind {
+        ExprKind::Num(_) => true,
+        ExprKind::Neg(a) => exponent_is_a_number(a),
+        ExprKind::Bin(_, a, b) => exponent_is_a_number(a) && exponent_is_a_number(b),
+        ExprKind::Name(_) | ExprKind::Call(..) => false,
+    }
 }
 
 struct Scope {
@@ -177,6 +201,11 @@ impl Scope {
                 g.neg(a)
             }
             ExprKind::Bin(op, a, b) => {
+                if *op == BinOp::Pow && !exponent_is_a_number(b) {
+                    errs.push(b.span.error(
+                        "the exponent of `^` must be a number: write `pow(a, b)` for a real power (defined for a > 0)",
+                    ));
+                }
                 let x = self.lower(g, a, errs, extra);
                 let y = self.lower(g, b, errs, extra);
                 match op {
@@ -238,7 +267,28 @@ pub fn lower(decl: ModelDecl) -> Result<Lowered, syn::Error> {
     let mut errs = Errors::default();
     let mut names: HashMap<String, Var> = HashMap::new();
     let mut first_decl: HashMap<String, proc_macro2::Span> = HashMap::new();
+    // Raw identifiers (`r#type`) would need care everywhere a name is turned into generated identifiers
+    // (`{name}_enclosure`, `{NAME}_FORM`); they are rejected instead.
+    let raw = |id: &Ident, errs: &mut Errors| {
+        if id.to_string().starts_with("r#") {
+            errs.push(syn::Error::new(
+                id.span(),
+                format!("raw identifiers such as `{id}` cannot name a model's items: choose another name"),
+            ));
+        }
+    };
+    for id in decl
+        .barriers
+        .iter()
+        .chain(&decl.lyapunov)
+        .flat_map(|b| [&b.name, &b.alpha_arg])
+        .chain(decl.bounds.iter().map(|b| &b.name))
+        .chain(std::iter::once(&decl.name))
+    {
+        raw(id, &mut errs);
+    }
     let mut declare = |id: &Ident, v: Var, errs: &mut Errors| {
+        raw(id, errs);
         let s = id.to_string();
         if is_function_name(&s) {
             errs.push(syn::Error::new(

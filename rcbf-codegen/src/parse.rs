@@ -201,18 +201,21 @@ fn parse_item(input: ParseStream<'_>, m: &mut ModelDecl) -> syn::Result<()> {
         input.parse::<kw::f>()?;
         input.parse::<Token![=]>()?;
         let content;
-        bracketed!(content in input);
+        let br = bracketed!(content in input);
         let items = content.parse_terminated(parse_expr_top, Token![,])?;
         if m.f.is_some() {
             return Err(kw_span.error("`f` is declared twice"));
         }
-        m.f = Some((kw_span, items.into_iter().collect()));
+        m.f = Some((
+            SpanRange::single(br.span.join()),
+            items.into_iter().collect(),
+        ));
     } else if la.peek(kw::g) && input.peek2(Token![=]) {
         let kw_span = span_of(input);
         input.parse::<kw::g>()?;
         input.parse::<Token![=]>()?;
         let content;
-        bracketed!(content in input);
+        let outer = bracketed!(content in input);
         let mut rows = Vec::new();
         while !content.is_empty() {
             if !content.peek(syn::token::Bracket) {
@@ -235,7 +238,7 @@ fn parse_item(input: ParseStream<'_>, m: &mut ModelDecl) -> syn::Result<()> {
         if m.g.is_some() {
             return Err(kw_span.error("`g` is declared twice"));
         }
-        m.g = Some((kw_span, rows));
+        m.g = Some((SpanRange::single(outer.span.join()), rows));
     } else if la.peek(kw::barrier) {
         input.parse::<kw::barrier>()?;
         m.barriers.push(parse_fn_decl(input, "h")?);
@@ -323,6 +326,11 @@ fn peek_op(input: ParseStream<'_>) -> Option<BinOp> {
 
 /// Binding powers: `+ -` (1, 2), `* /` (3, 4), unary `-` 5, `^` (8, 7) right associative, so that `-v^2` is
 /// `-(v^2)` and `a^b^c` is `a^(b^c)`.
+///
+/// The parser accepts any expression as the exponent of `^`; lowering then requires it to be a number (a
+/// literal such as `2`, `-1`, `1.5`, or an expression of literals alone such as `(1/2)` or `3^2`) and reports
+/// any other exponent at its tokens, pointing to `pow(a, b)` for a real power with a variable exponent
+/// (`crate::lower::exponent_is_a_number`).
 fn binding(op: BinOp) -> (u8, u8) {
     match op {
         BinOp::Add | BinOp::Sub => (1, 2),

@@ -392,7 +392,7 @@ fn the_exponent_of_a_power_must_be_a_number() {
     one_error(&acc_with("f2*v^2", "f2*v^f0"), &[msg]);
     one_error(&acc_with("f2*v^2", "f2*v^(1 + f0)"), &[msg]);
     one_error(&acc_with("(v - vd)^2", "(v - vd)^tc"), &[msg]); // a constant is not a number: it may change
-    // Numbers, and expressions of numbers alone, are accepted; `pow` takes any exponent.
+                                                               // Numbers, and expressions of numbers alone, are accepted; `pow` takes any exponent.
     for (from, to) in [
         ("f2*v^2", "f2*v^-2"),
         ("f2*v^2", "f2*v^1.5"),

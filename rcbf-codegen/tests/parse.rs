@@ -124,7 +124,9 @@ fn the_exponent_of_a_power_must_be_a_number() {
         );
         let err = rcbf_codegen::derivations(&body).expect_err(src);
         assert!(
-            err.contains("the exponent of `^` must be a number: write `pow(a, b)` for a real power"),
+            err.contains(
+                "the exponent of `^` must be a number: write `pow(a, b)` for a real power"
+            ),
             "{src}: {err}"
         );
     }

@@ -46,6 +46,23 @@ impl Interval {
     /// Two products of points are rounded exactly (the sign of the FMA residual decides); otherwise the hull of
     /// the round-to-nearest products is moved one ulp outward, which is rigorous because each product errs by at
     /// most half an ulp and rounding is monotone. A product with an exactly zero factor is exactly zero.
+    ///
+    /// ```
+    /// use rcbf_interval::Interval;
+    ///
+    /// // 0.1 * 3 is not representable: the product of the two points is the pair of adjacent floats around
+    /// // the exact real product, and contains the f64 product computed in round-to-nearest.
+    /// let p = Interval::point(0.1) * Interval::point(3.0);
+    /// assert_eq!(p.hi, p.lo.next_up());
+    /// assert!(p.contains(0.1 * 3.0));
+    /// // An exact product stays a point.
+    /// assert_eq!(Interval::point(0.5) * Interval::point(3.0), Interval::point(1.5));
+    /// // A product of boxes: the hull of the endpoint products, moved outward by an ulp.
+    /// let q = Interval::new(-1.0, 2.0) * Interval::new(3.0, 4.0);
+    /// assert_eq!(q, Interval::new((-4.0f64).next_down(), 8.0f64.next_up()));
+    /// // A zero factor is exact, even against an unbounded interval (IEEE 1788).
+    /// assert_eq!(Interval::ZERO * Interval::ENTIRE, Interval::ZERO);
+    /// ```
     #[inline]
     pub fn mul(self, o: Interval) -> Interval {
         if self.is_nan() || o.is_nan() {

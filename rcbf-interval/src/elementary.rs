@@ -94,6 +94,19 @@ impl Interval {
     /// `sin(self)`: `[-1, 1]` if the interval is wider than about `2 pi`, unbounded, or beyond `1e6` in
     /// magnitude; otherwise the widened endpoint values, replaced by `1` (`-1`) if a maximum `pi/2 + 2 k pi`
     /// (minimum `-pi/2 + 2 k pi`) may lie inside, decided conservatively.
+    ///
+    /// ```
+    /// use rcbf_interval::Interval;
+    ///
+    /// // [1, 2] contains pi/2: the maximum 1 is attained inside, the minimum at an endpoint (widened outward).
+    /// let s = Interval::new(1.0, 2.0).sin();
+    /// assert_eq!(s.hi, 1.0);
+    /// assert!(s.lo < 1.0f64.sin() && 1.0f64.sin() - s.lo < 1e-15);
+    /// // Every sampled point value lies inside, to the bit.
+    /// assert!((0..=100).all(|k| s.contains((1.0 + k as f64 / 100.0).sin())));
+    /// // A box wider than a period gives [-1, 1].
+    /// assert_eq!(Interval::new(0.0, 7.0).sin(), Interval::new(-1.0, 1.0));
+    /// ```
     pub fn sin(self) -> Interval {
         let (a, b) = (self.lo, self.hi);
         if self.is_nan() {

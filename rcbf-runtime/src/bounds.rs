@@ -146,6 +146,35 @@ fn penalty_up(terms: impl Iterator<Item = (f64, f64)>) -> f64 {
 ///
 /// `out` (K) receives the intersection of the selected forms. A quantity whose natural enclosure is undefined
 /// (NaN) stays undefined; a Jacobian-based form that comes out undefined or infinite is simply not used.
+///
+/// A tiny example with closures in place of generated code: q(z) = z − z² over z ∈ [0, 1], whose true range
+/// is [0, 1/4]. The natural extension [0, 1] − [0, 1]² = [−1, 1] decouples the two occurrences of z; the
+/// centered and mixed forms give q(1/2) + [1 − 2z]·[−1/2, 1/2] = [−1/4, 3/4].
+///
+/// ```
+/// use rcbf_interval::Interval;
+/// use rcbf_runtime::bounds::{enclose, BoundForm, Scratch};
+///
+/// let q = |b: &[Interval], out: &mut [Interval]| out[0] = b[0] - b[0].sqr();
+/// let dq = |b: &[Interval], _j: usize, out: &mut [Interval]| {
+///     out[0] = Interval::ONE - Interval::point(2.0) * b[0]
+/// };
+/// let bx = [Interval::new(0.0, 1.0)];
+/// let (mut natural, mut jac) = ([Interval::ZERO], [Interval::ZERO]);
+/// q(&bx, &mut natural);
+/// dq(&bx, 0, &mut jac);
+/// assert_eq!(natural[0], Interval::new(-1.0, 1.0));
+///
+/// let mut out = [Interval::ZERO];
+/// let mut sc = [[Interval::ZERO]; 7];
+/// let [c, m, v, vl, col, acc, at] = &mut sc;
+/// let scratch = Scratch { corner: c, center: m, vals: v, vals_lo: vl, col, acc, at_center: at };
+/// enclose(BoundForm::Default, &bx, &natural, &[false], &jac, q, dq, scratch, &mut out);
+///
+/// // Rigorous: the true range [0, 1/4] is inside; and twice as tight as the natural extension.
+/// assert!(out[0].lo <= 0.0 && out[0].hi >= 0.25);
+/// assert!(out[0].lo >= -0.25 - 1e-12 && out[0].hi <= 0.75 + 1e-12);
+/// ```
 #[allow(clippy::too_many_arguments)]
 pub fn enclose<E, C>(
     form: BoundForm,

@@ -3,6 +3,84 @@
 //!
 //! This crate compiles no symbolic machinery (no egg, no syn): a control loop that uses rcbf links only this,
 //! the interval crate and Clarabel.
+//!
+//! # The robust conditions, as the runtime forms them
+//!
+//! The model is the control-affine system (1) of the paper, $\dot x = f(x, \theta) + g(x, \theta)\,u$, with
+//! $u \in \mathcal U$ (a finite box, or a polytope in [`qp_robust`]), the unknown parameter
+//! $\theta^*(t) \in \Theta$ and its rate $\dot\theta^*(t) \in \Theta_d$. For a barrier $h(x, \theta)$ with
+//! extended class-$\mathcal K$ function $\alpha$,
+//! $$\dot h + \alpha(h) = L_f h + L_g h\,u + \tfrac{\partial h}{\partial\theta}\dot\theta + \alpha(h),
+//! \qquad L_f h = \tfrac{\partial h}{\partial x} f,\quad L_g h = \tfrac{\partial h}{\partial x} g \in
+//! \mathbb R^{1 \times m},$$
+//! and robust safety asks $\dot h + \alpha(h) \ge 0$ for every $\theta \in \Theta$, $\dot\theta \in \Theta_d$ (paper
+//! (2)–(4)). Every condition below is formed at the measured state $x$, so each is linear in $u$. Notation:
+//! $\[a\] = [\underline a, \overline a]$ is an outward-rounded enclosure over $\Theta \times \Theta_d$ computed by the
+//! generated code ([`Model::barrier_row`], [`Model::barrier_enclosure`]) and tightened by the forms of
+//! [`bounds`] (natural ∩ remainder ∩ centered ∩ mixed, [`BoundForm`]).
+//!
+//! **rCBF-MM (5)**, implemented by [`filter`] (rows) and [`qp`] / [`qp_robust`] (solvers). With the split
+//! $u = u^+ - u^-$, $u^\pm \ge 0$, $u^+ - u^- \in \mathcal U$,
+//! $$\underline{L_g h}\,u^+ - \overline{L_g h}\,u^- \;\ge\; -\underline{q}, \qquad
+//! q = L_f h + \alpha(h) + \tfrac{\partial h}{\partial\theta}\dot\theta,$$
+//! where $\underline q$ is a lower bound of $q$ over $\Theta \times \Theta_d$: by default $q$ is bounded as one
+//! function of $(\theta, \dot\theta)$ (`rate = joint`); with `rate = separate`,
+//! $\underline q = \underline{(L_f h + \alpha(h))} + \underline{r}$ with the rate term
+//! $\[r\] = \sum_{i=1}^p \big[\tfrac{\partial h}{\partial\theta_i}\big]\,[\dot\theta_i]$, the interval dot product.
+//! Two corrections to the paper (algorithms.md §4.6 items 2–3): the paper's
+//! $\Delta = \min\{\tilde h_d \underline\theta_d, \tilde h_d \overline\theta_d, \dots\}$ is replaced by the
+//! interval dot product above (the minimum of four vector products is not a lower bound when $p > 1$), and
+//! instead of $\alpha(h_d(\underline\theta, \overline\theta))$, $\alpha$ is bounded over the enclosure $\[h\]$ of
+//! $h$ (so $\alpha$ need not be monotone, and $h$'s enclosure may reach below 0). At the minimal split the
+//! left-hand side is $\min_{G \in [L_g h]} G u$ (algorithms.md §4.1), so the row holds iff
+//! $$\min_{G \in [\underline{L_g h}, \overline{L_g h}]} G\,u \;\ge\; -\underline q \quad\Longrightarrow\quad
+//! \dot h + \alpha(h) \ge 0 \ \ \forall \theta \in \Theta,\ \dot\theta \in \Theta_d .$$
+//! [`SafetyFilter::margin`] returns $\min_G G u + \underline q$ for a given $u$.
+//!
+//! **rCBF-L (8)**, for barriers declared with `method = affine`: the macro derives the split (7),
+//! $\dot h + \alpha(h) = (\phi + \rho u)^\top\theta + \psi^\top\dot\theta + \sigma + \tau u$
+//! ([`Model::barrier_affine`]), and with polytopes $\Theta = \{P_\theta\theta \le q_\theta\}$,
+//! $\Theta_d = \{P_{\theta_d}\dot\theta \le q_{\theta_d}\}$ ([`polytope`], validated nonempty and bounded) the robust
+//! condition is, by LP duality (exact),
+//! $$\exists\, \mu_1, \mu_2 \ge 0:\quad P_\theta^\top\mu_1 = -(\phi + \rho u),\quad
+//! P_{\theta_d}^\top\mu_2 = -\psi,\quad -q_\theta^\top\mu_1 - q_{\theta_d}^\top\mu_2 + \sigma + \tau u \ge 0 .$$
+//! In [`qp_robust`] every L row has a dual block $\mu$ of its own; the $\mu_2$ block does not involve $u$ and is
+//! replaced by $\Psi_{\min} = \min_{\dot\theta \in \Theta_d}\psi^\top\dot\theta$, and a box $\Theta$ uses the
+//! reduction $t_i \le \underline\theta_i c_i$, $t_i \le \overline\theta_i c_i$, $\sum_i t_i + \sigma +
+//! \Psi_{\min} + \tau u \ge 0$ with $c = \phi + \rho u$ instead of $\mu$.
+//!
+//! **rCLF-MM (14)**, for a Lyapunov function $V$ with decay $\alpha_V$ (the paper's $\alpha_3(\|x\|)$, written as a
+//! function of $V$, algorithms.md §4.6 item 8), relaxed by $\delta$ as in (17b):
+//! $$\overline{L_g V}\,u^+ - \underline{L_g V}\,u^- \;\le\; -\overline{(L_f V + \alpha_V(V))} + \delta
+//! \quad\Longleftrightarrow\quad \max_{G \in [L_g V]} G\,u \le -\overline{(L_f V + \alpha_V(V))} + \delta,$$
+//! from [`Model::lyapunov_enclosure`] over $\Theta$.
+//!
+//! **rCLF-L (16)**, for `method = affine`: with the split (15)
+//! $\dot V + \alpha_V(V) = (\phi_V + \rho_V u)^\top\theta + \sigma_V + \tau_V u$ ([`Model::lyapunov_affine`]),
+//! $$\exists\, \mu_V \ge 0:\quad P_\theta^\top\mu_V = \phi_V + \rho_V u,\quad
+//! q_\theta^\top\mu_V + \sigma_V + \tau_V u \le \delta$$
+//! (the opposite signs of (8): a maximum over $\Theta$ instead of a minimum), with $\mu_V$ distinct from every
+//! barrier's $\mu$.
+//!
+//! **The safety filter (10)**, [`SafetyFilter`] (module [`filter`]), for a nominal input $k(x)$ and one row per
+//! barrier:
+//! $$u(x) = \arg\min_{u \in \mathcal U} \tfrac12\|u - k(x)\|^2 \quad\text{s.t. an rCBF-MM (5) or rCBF-L (8) row
+//! per barrier}$$
+//! (the squared norm: the paper's (10a) has none, §4.6 item 7). With MM rows only it is solved by
+//! [`qp::FilterQp`] over $z = (u^+, u^-)$ with the shared split above; with any L row by
+//! [`qp_robust::RobustQp`], which uses the split-free form of the MM rows: per row $t \in \mathbb R^m$,
+//! $t_j \le \underline{L_g h}_j u_j$, $t_j \le \overline{L_g h}_j u_j$, $\sum_j t_j \ge -\underline q$ (exact:
+//! the largest $\sum_j t_j$ is $\min_G G u$).
+//!
+//! **The CLF-CBF QP (17)**, [`qp_robust::RobustQp`] with CLF rows and [`qp_robust::RobustQpLayout::relax`]:
+//! $$(u, \delta) = \arg\min_{u \in \mathcal U,\ \delta \in \mathbb R} \tfrac12 (u - k)^\top H (u - k) + p\,\delta^2
+//! \quad\text{s.t. (14) or (16) relaxed by } \delta, \text{ and (5) or (8) for every barrier,}$$
+//! with $H \succ 0$, weight $p > 0$ and $k = 0$ for the paper's (17a); $\delta$ relaxes the CLF rows only, never
+//! a barrier row. (No controller in this crate forms the CLF rows from a model yet; [`qp_robust`] takes their
+//! data.)
+//!
+//! Both solvers scale the problem to order 1, check Clarabel's status (anything but `Solved` is an error, never
+//! an answer) and re-check every row of the returned $u$ in plain `f64`; [`sim`] runs the closed loop.
 #![warn(missing_docs)]
 
 pub mod bounds;

@@ -122,6 +122,20 @@ impl Polytope {
     /// [`PolytopeError::NonFinite`]; [`PolytopeError::Empty`] / [`PolytopeError::Unbounded`] when Clarabel
     /// certifies it (`PrimalInfeasible` / `DualInfeasible`, or their `Almost` forms) for a coordinate LP;
     /// [`PolytopeError::Solver`] for any other status.
+    ///
+    /// ```
+    /// use rcbf_runtime::{Polytope, PolytopeError};
+    ///
+    /// // The triangle z0 >= 0, z1 >= 0, z0 + z1 <= 1.
+    /// let t = Polytope::new(2, vec![-1.0, 0.0, 0.0, -1.0, 1.0, 1.0], vec![0.0, 0.0, 1.0]).unwrap();
+    /// assert_eq!(t.vertices().len(), 3);
+    /// assert!(t.contains(&[0.25, 0.25], 0.0) && !t.contains(&[0.75, 0.75], 0.0));
+    /// // The bounding box comes from LPs: it contains [0, 1] in each coordinate and is barely wider.
+    /// assert!(t.bounding_box().iter().all(|b| b.lo <= 0.0 && b.hi >= 1.0 && b.width() < 1.0 + 1e-5));
+    /// // Without z0 + z1 <= 1 the set is unbounded: an error, never a silently wrong row.
+    /// let open = Polytope::new(2, vec![-1.0, 0.0, 0.0, -1.0], vec![0.0, 0.0]);
+    /// assert!(matches!(open, Err(PolytopeError::Unbounded { .. })));
+    /// ```
     pub fn new(dim: usize, a: Vec<f64>, b: Vec<f64>) -> Result<Polytope, PolytopeError> {
         if dim == 0 {
             return Err(PolytopeError::Dimension {
@@ -175,6 +189,25 @@ impl Polytope {
     ///
     /// Errors: [`PolytopeError::Dimension`] for an empty slice, [`PolytopeError::NonFinite`] for a NaN endpoint,
     /// [`PolytopeError::Unbounded`] for an infinite endpoint, [`PolytopeError::Empty`] for `lo > hi`.
+    ///
+    /// ```
+    /// use rcbf_interval::Interval;
+    /// use rcbf_runtime::Polytope;
+    ///
+    /// let b = [Interval::new(0.0, 1.0), Interval::new(2.0, 3.0)];
+    /// let p = Polytope::from_box(&b).unwrap();
+    /// assert_eq!((p.dim(), p.rows()), (2, 4));
+    /// assert_eq!(p.is_box(), Some(&b[..]));
+    /// // Its vertices are the four corners.
+    /// let mut v = p.vertices();
+    /// v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    /// assert_eq!(v, vec![vec![0.0, 2.0], vec![0.0, 3.0], vec![1.0, 2.0], vec![1.0, 3.0]]);
+    /// // min of z0 - z1 over the box, in closed form: 0 - 3, as a rigorous (outward-rounded) lower bound.
+    /// let m = p.min_linear(&[1.0, -1.0]).unwrap();
+    /// assert!(m <= -3.0 && m > -3.0 - 1e-12);
+    /// // An inverted interval is an empty set, an error.
+    /// assert!(Polytope::from_box(&[Interval { lo: 1.0, hi: 0.0 }]).is_err());
+    /// ```
     pub fn from_box(b: &[Interval]) -> Result<Polytope, PolytopeError> {
         let n = b.len();
         if n == 0 {

@@ -553,6 +553,132 @@ impl Graph {
     }
 }
 
+impl Graph {
+    /// The expression as LaTeX (math mode, without delimiters), with the given variable names, which are
+    /// written as they are returned (so `names` may return `\dot{vl}` for a rate): `\frac{a}{b}` for a
+    /// quotient, `a^{b}` for a power, `a \cdot b` for a product, `\sin`, `\arctan`, `\sqrt{a}`, `|a|`,
+    /// `\operatorname{sign}`, `\min`, `\max`.
+    pub fn latex<'a>(&'a self, root: Id, names: &'a dyn Fn(Var) -> String) -> Latex<'a> {
+        Latex {
+            graph: self,
+            root,
+            names,
+        }
+    }
+}
+
+/// LaTeX rendering of an expression (see [`Graph::latex`]).
+pub struct Latex<'a> {
+    graph: &'a Graph,
+    root: Id,
+    names: &'a dyn Fn(Var) -> String,
+}
+
+/// Precedence in LaTeX: as in [`prec`], except that a fraction is an atom.
+fn latex_prec(node: &Node) -> u8 {
+    match node {
+        Node::Div(..) => 5,
+        _ => prec(node),
+    }
+}
+
+impl Latex<'_> {
+    fn write(&self, f: &mut fmt::Formatter<'_>, id: Id, min_prec: u8) -> fmt::Result {
+        let node = self.graph.node(id);
+        let paren = latex_prec(&node) < min_prec;
+        if paren {
+            f.write_str("\\left(")?;
+        }
+        match node {
+            Node::Num(b) => write!(f, "{}", f64::from_bits(b))?,
+            Node::Var(v) => f.write_str(&(self.names)(v))?,
+            Node::Neg(a) => {
+                f.write_str("-")?;
+                self.write(f, a, 4)?;
+            }
+            Node::Add(a, b) => {
+                self.write(f, a, 1)?;
+                f.write_str(" + ")?;
+                self.write(f, b, 2)?;
+            }
+            Node::Sub(a, b) => {
+                self.write(f, a, 1)?;
+                f.write_str(" - ")?;
+                self.write(f, b, 2)?;
+            }
+            Node::Mul(a, b) => {
+                self.write(f, a, 2)?;
+                f.write_str(" \\cdot ")?;
+                self.write(f, b, 3)?;
+            }
+            Node::Div(a, b) => {
+                f.write_str("\\frac{")?;
+                self.write(f, a, 0)?;
+                f.write_str("}{")?;
+                self.write(f, b, 0)?;
+                f.write_str("}")?;
+            }
+            Node::Powi(a, n) => {
+                self.write(f, a, 5)?;
+                write!(f, "^{{{n}}}")?;
+            }
+            Node::Pow(a, b) => {
+                self.write(f, a, 5)?;
+                f.write_str("^{")?;
+                self.write(f, b, 0)?;
+                f.write_str("}")?;
+            }
+            Node::Func(Func::Sqrt, a) => {
+                f.write_str("\\sqrt{")?;
+                self.write(f, a, 0)?;
+                f.write_str("}")?;
+            }
+            Node::Func(Func::Abs, a) => {
+                f.write_str("\\left|")?;
+                self.write(f, a, 0)?;
+                f.write_str("\\right|")?;
+            }
+            Node::Func(func, a) => {
+                f.write_str(match func {
+                    Func::Sin => "\\sin",
+                    Func::Cos => "\\cos",
+                    Func::Tan => "\\tan",
+                    Func::Atan => "\\arctan",
+                    Func::Exp => "\\exp",
+                    Func::Ln => "\\ln",
+                    Func::Sign => "\\operatorname{sign}",
+                    Func::Tanh => "\\tanh",
+                    Func::Sqrt | Func::Abs => unreachable!("written above"),
+                })?;
+                f.write_str("\\left(")?;
+                self.write(f, a, 0)?;
+                f.write_str("\\right)")?;
+            }
+            Node::Min(a, b) | Node::Max(a, b) => {
+                f.write_str(if matches!(node, Node::Min(..)) {
+                    "\\min\\left("
+                } else {
+                    "\\max\\left("
+                })?;
+                self.write(f, a, 0)?;
+                f.write_str(", ")?;
+                self.write(f, b, 0)?;
+                f.write_str("\\right)")?;
+            }
+        }
+        if paren {
+            f.write_str("\\right)")?;
+        }
+        Ok(())
+    }
+}
+
+impl fmt::Display for Latex<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.write(f, self.root, 0)
+    }
+}
+
 /// Infix display of an expression (see [`Graph::display`]).
 pub struct Display<'a> {
     graph: &'a Graph,
