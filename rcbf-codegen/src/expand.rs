@@ -430,7 +430,7 @@ fn names_array(names: impl Iterator<Item = String>) -> TokenStream {
     quote!(&[#(#v),*])
 }
 
-fn box_array(bounds: impl Iterator<Item = (f64, f64)>) -> (usize, TokenStream) {
+fn box_array(bounds: impl Iterator<Item = (f64, f64)>) -> TokenStream {
     let items: Vec<TokenStream> = bounds
         .map(|(lo, hi)| {
             let f = |v: f64| {
@@ -446,7 +446,7 @@ fn box_array(bounds: impl Iterator<Item = (f64, f64)>) -> (usize, TokenStream) {
             quote!(::rcbf::__private::Interval::new(#lo, #hi))
         })
         .collect();
-    (items.len(), quote!([#(#items),*]))
+    quote!([#(#items),*])
 }
 
 /// A human-readable account of what was derived, kept on the generated type as `DERIVATION`.
@@ -809,13 +809,13 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
     let input_names = names_array(decl.inputs.iter().map(|s| s.name.to_string()));
     let param_names = names_array(decl.params.iter().map(|s| s.name.to_string()));
     let barrier_names = names_array(decl.barriers.iter().map(|s| s.name.to_string()));
-    let (_, input_box) = box_array(decl.inputs.iter().map(|u| {
+    let input_box = box_array(decl.inputs.iter().map(|u| {
         u.bounds
             .map(|b| (b.lo, b.hi))
             .unwrap_or((f64::NEG_INFINITY, f64::INFINITY))
     }));
-    let (_, param_box) = box_array(decl.params.iter().map(|q| (q.bounds.lo, q.bounds.hi)));
-    let (_, rate_box) = box_array(
+    let param_box = box_array(decl.params.iter().map(|q| (q.bounds.lo, q.bounds.hi)));
+    let rate_box = box_array(
         decl.params
             .iter()
             .map(|q| q.rate.map(|b| (b.lo, b.hi)).unwrap_or((0.0, 0.0))),
@@ -898,7 +898,6 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
                 _ => kf.clone(),
             })
             .collect();
-        let pl = usize_lit(p);
         let z = {
             let th = (0..p).map(|j| {
                 let j = usize_lit(j);
@@ -910,7 +909,6 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
             });
             quote!([#(#th,)* #(#rt),*])
         };
-        let _ = pl;
         let prefix = format!("__rcbf_b{i}");
         helpers.push(em.form_helpers(&prefix, fs));
         let call = em.enclose_call(&prefix, fs, z, quote!(__rcbf_bounding.form), only, nat);

@@ -196,7 +196,8 @@ pub fn enclose<E, C>(
     if form == BoundForm::Natural || d == 0 || k_n > 64 || d > 64 {
         return;
     }
-    // Which quantities can use Jacobian-based forms at all, and which are already exact.
+    // Which quantities can use Jacobian-based forms at all (valid natural enclosure, not natural-only,
+    // dependent on a coordinate of nonzero width, finite Jacobian row).
     let mut active = [false; 64];
     let mut any = false;
     for k in 0..k_n {

@@ -290,7 +290,6 @@ pub struct SimplifyReport {
 /// Simplify one expression; the result is in the same graph.
 pub fn simplify(g: &mut Graph, root: Id, limits: Limits) -> (Id, SimplifyReport) {
     let rec = to_rec(g, root);
-    let size_before = rec.as_ref().len();
     let runner = Runner::<Math, ConstFold>::default()
         .with_iter_limit(limits.iterations)
         .with_node_limit(limits.nodes)
@@ -314,7 +313,6 @@ pub fn simplify(g: &mut Graph, root: Id, limits: Limits) -> (Id, SimplifyReport)
             );
         }
     }
-    let _ = size_before;
     (
         root,
         SimplifyReport {
