@@ -13,13 +13,17 @@
 //! $x$, with $\Theta = \{P_\theta\theta \le q_\theta\}$ and $\Theta_d$ polytopes, by LP duality (exact: necessary
 //! and sufficient). Its data are computed in `f64` (not outward-rounded), and the returned input is checked in
 //! `f64` against the exact robust minimum over the vertices of the sets (tolerance 1e-9 relative). MM rows
-//! use the bounding box of the polytopes (Assumption 1). With any L row the QP is solved by
-//! [`crate::qp_robust::RobustQp`]; with MM rows only, by [`crate::qp::FilterQp`].
+//! use the bounding box of the polytopes (Assumption 1).
+//!
+//! The filter is the [`RobustController`] without a CLF row (module [`crate::controller`]): the QP is solved
+//! by [`crate::qp_robust::RobustQp`], with the dense active-set solver of [`crate::dense`] by default and
+//! Clarabel selectable, and an infeasible step gets the controller's [`Fallback`].
 
+use crate::controller::{ControlStatus, Fallback, RobustController};
 use crate::model::{BarrierMethod, Bounding, Model};
 use crate::polytope::{Polytope, PolytopeError};
-use crate::qp::{FilterQp, MmRow, QpError};
-use crate::qp_robust::{l_margin, InputSet, LRowData, RobustQp, RobustQpError, RobustQpLayout};
+use crate::qp::MmRow;
+use crate::qp_robust::{LRowData, QpSolver, RobustQpError};
 use rcbf_interval::Interval;
 use std::fmt;
 
@@ -52,17 +56,24 @@ pub enum FilterError {
         /// The quantity (`L_g h`, `L_f h + alpha(h)`, `dh/dtheta * rate`).
         quantity: String,
     },
-    /// The QP failed: infeasible, or the solver did not report `Solved`.
-    Qp(QpError),
-    /// The QP with affine (rCBF-L) rows failed: infeasible, or not `Solved`, or its answer failed the check.
+    /// The QP failed: the solver did not report an optimum, or its answer failed the check, or its data were
+    /// invalid (e.g. a cost matrix that is not positive definite). Infeasibility is [`FilterError::Infeasible`]
+    /// or a fallback.
     RobustQp(RobustQpError),
     /// A parameter set is not a valid polytope (empty, unbounded, wrong dimension, not finite).
     Polytope(PolytopeError),
     /// The affine split of a barrier declared with `method = affine` has a non-finite entry at this state.
     NonFiniteSplit {
-        /// The barrier.
+        /// The barrier (`lyapunov` for the split of the Lyapunov function).
         barrier: &'static str,
     },
+    /// No input satisfies every robust barrier row (with [`Fallback::Fail`]); the conflicting rows, named.
+    Infeasible {
+        /// An infeasible subset of the rows, e.g. ``["barrier `ttc` (rCBF-MM)", "lower bound of input `u`"]``.
+        conflict: Vec<String>,
+    },
+    /// A CLF setting was given for a model without a Lyapunov function.
+    NoLyapunov,
 }
 
 impl fmt::Display for FilterError {
@@ -79,24 +90,23 @@ impl fmt::Display for FilterError {
                 f,
                 "the enclosure of {quantity} for barrier `{barrier}` over the parameter box is unbounded or undefined"
             ),
-            FilterError::Qp(e) => write!(f, "safety-filter QP failed: {e}"),
-            FilterError::RobustQp(e) => write!(f, "safety-filter QP (with affine rows) failed: {e}"),
+            FilterError::RobustQp(e) => write!(f, "robust QP failed: {e}"),
             FilterError::Polytope(e) => write!(f, "invalid parameter set: {e}"),
             FilterError::NonFiniteSplit { barrier } => write!(
                 f,
                 "the affine split of barrier `{barrier}` is not finite at this state"
             ),
+            FilterError::Infeasible { conflict } => write!(
+                f,
+                "no input satisfies the robust rows; an infeasible subset: {}",
+                conflict.join(", ")
+            ),
+            FilterError::NoLyapunov => write!(f, "the model declares no Lyapunov function"),
         }
     }
 }
 
 impl std::error::Error for FilterError {}
-
-impl From<QpError> for FilterError {
-    fn from(e: QpError) -> Self {
-        FilterError::Qp(e)
-    }
-}
 
 impl From<RobustQpError> for FilterError {
     fn from(e: RobustQpError) -> Self {
@@ -110,7 +120,12 @@ impl From<PolytopeError> for FilterError {
     }
 }
 
-fn check_box(b: &[Interval], what: &str, n: usize, need_finite: bool) -> Result<(), FilterError> {
+pub(crate) fn check_box(
+    b: &[Interval],
+    what: &str,
+    n: usize,
+    need_finite: bool,
+) -> Result<(), FilterError> {
     if b.len() != n {
         return Err(FilterError::InvalidBox {
             what: format!("{what} has {} entries, expected {n}", b.len()),
@@ -157,8 +172,25 @@ pub struct AffineRow {
     pub tau: Vec<f64>,
 }
 
+impl RobustRow {
+    pub(crate) fn view(&self) -> MmRow<'_> {
+        MmRow {
+            g_lo: &self.g_lo,
+            g_hi: &self.g_hi,
+            rhs: self.rhs,
+        }
+    }
+}
+
 impl AffineRow {
-    fn data(&self) -> LRowData<'_> {
+    pub(crate) fn is_finite(&self) -> bool {
+        self.sigma.is_finite()
+            && [&self.phi, &self.rho, &self.psi, &self.tau]
+                .iter()
+                .all(|v| v.iter().all(|x| x.is_finite()))
+    }
+
+    pub(crate) fn data(&self) -> LRowData<'_> {
         LRowData {
             phi: &self.phi,
             rho: &self.rho,
@@ -169,377 +201,155 @@ impl AffineRow {
     }
 }
 
-enum Backend {
-    Mm(Box<FilterQp>),
-    Mixed(Box<RobustQp>),
-}
-
-/// A robust safety filter for a model: (10) with rCBF-MM and rCBF-L rows.
+/// A robust safety filter for a model: (10) with rCBF-MM and rCBF-L rows, the input closest to a nominal input
+/// $k(x)$ that satisfies every robust row. It is the [`RobustController`] without the CLF row and with
+/// $H = I$: the same rows, the same solvers (the dense active-set solver by default, Clarabel selectable with
+/// [`SafetyFilter::set_solver`]) and the same infeasibility handling ([`Fallback`]).
+#[derive(Debug)]
 pub struct SafetyFilter<M: Model> {
-    model: M,
-    theta_box: Vec<Interval>,
-    rate_box: Vec<Interval>,
-    theta_set: Polytope,
-    rate_set: Polytope,
-    input_box: Vec<Interval>,
-    methods: Vec<BarrierMethod>,
-    backend: Backend,
-    bounding: Vec<Bounding>,
-    lg: Vec<Interval>,
-    rows: Vec<RobustRow>,
-    lrows: Vec<AffineRow>,
-    identity: Vec<f64>,
+    inner: RobustController<M>,
 }
 
 impl<M: Model> SafetyFilter<M> {
     /// A filter with the model's declared boxes. The input box must be finite.
     pub fn new(model: M) -> Result<Self, FilterError> {
-        let (m, p, nb) = (model.n_input(), model.n_param(), model.n_barrier());
-        let input_box = model.default_input_box().to_vec();
-        check_box(&input_box, "input box", m, true)?;
-        let theta_box = model.default_param_box().to_vec();
-        let rate_box = model.default_rate_box().to_vec();
-        check_box(&theta_box, "parameter box", p, true)?;
-        check_box(&rate_box, "rate box", p, true)?;
-        let theta_set = Polytope::from_box(&theta_box)?;
-        let rate_set = Polytope::from_box(&rate_box)?;
-        let bounding = (0..nb).map(|i| model.barrier_bounding(i)).collect();
-        let methods: Vec<BarrierMethod> = (0..nb).map(|i| model.barrier_method(i)).collect();
-        let mut identity = vec![0.0; m * m];
-        for k in 0..m {
-            identity[k * m + k] = 1.0;
-        }
-        let backend = Self::backend(&methods, m, &input_box, &theta_set, &rate_set)?;
         Ok(SafetyFilter {
-            bounding,
-            methods,
-            backend,
-            model,
-            theta_box,
-            rate_box,
-            theta_set,
-            rate_set,
-            input_box,
-            lg: vec![Interval::ZERO; m],
-            rows: vec![
-                RobustRow {
-                    g_lo: vec![0.0; m],
-                    g_hi: vec![0.0; m],
-                    rhs: 0.0
-                };
-                nb
-            ],
-            lrows: vec![
-                AffineRow {
-                    phi: vec![0.0; p],
-                    rho: vec![0.0; p * m],
-                    psi: vec![0.0; p],
-                    sigma: 0.0,
-                    tau: vec![0.0; m],
-                };
-                nb
-            ],
-            identity,
+            inner: RobustController::without_clf(model)?,
         })
     }
 
-    fn backend(
-        methods: &[BarrierMethod],
-        m: usize,
-        input_box: &[Interval],
-        theta: &Polytope,
-        rate: &Polytope,
-    ) -> Result<Backend, FilterError> {
-        let n_l = methods
-            .iter()
-            .filter(|&&k| k == BarrierMethod::Affine)
-            .count();
-        if n_l == 0 {
-            return Ok(Backend::Mm(Box::new(FilterQp::new(
-                m,
-                methods.len(),
-                input_box,
-            )?)));
-        }
-        let layout = RobustQpLayout {
-            n_input: m,
-            input_set: InputSet::Box(input_box.to_vec()),
-            mm_barriers: methods.len() - n_l,
-            mm_clfs: 0,
-            l_barriers: vec![(theta.clone(), rate.clone()); n_l],
-            l_clfs: vec![],
-            relax: None,
-        };
-        Ok(Backend::Mixed(Box::new(RobustQp::new(layout)?)))
-    }
-
-    fn rebuild(&mut self) -> Result<(), FilterError> {
-        if let Backend::Mixed(_) = self.backend {
-            self.backend = Self::backend(
-                &self.methods,
-                self.model.n_input(),
-                &self.input_box,
-                &self.theta_set,
-                &self.rate_set,
-            )?;
-        }
-        Ok(())
+    /// The controller underneath (for its accessors).
+    pub fn controller(&self) -> &RobustController<M> {
+        &self.inner
     }
 
     /// Replace the parameter box $\Theta$.
     pub fn set_param_box(&mut self, b: &[Interval]) -> Result<(), FilterError> {
-        check_box(b, "parameter box", self.model.n_param(), true)?;
-        self.theta_set = Polytope::from_box(b)?;
-        self.theta_box.copy_from_slice(b);
-        self.rebuild()
+        self.inner.set_param_box(b)
     }
 
     /// Replace the rate box $\Theta_d$.
     pub fn set_rate_box(&mut self, b: &[Interval]) -> Result<(), FilterError> {
-        check_box(b, "rate box", self.model.n_param(), true)?;
-        self.rate_set = Polytope::from_box(b)?;
-        self.rate_box.copy_from_slice(b);
-        self.rebuild()
+        self.inner.set_rate_box(b)
     }
 
     /// Replace $\Theta$ by a polytope $\{P_\theta \theta \le q_\theta\}$. Affine rows use it exactly; MM rows use its
     /// bounding box (Assumption 1 of the paper).
     pub fn set_param_polytope(&mut self, set: Polytope) -> Result<(), FilterError> {
-        if set.dim() != self.model.n_param() {
-            return Err(FilterError::Dimension {
-                what: "parameter polytope",
-                expected: self.model.n_param(),
-                found: set.dim(),
-            });
-        }
-        self.theta_box.copy_from_slice(set.bounding_box());
-        self.theta_set = set;
-        self.rebuild()
+        self.inner.set_param_polytope(set)
     }
 
     /// Replace $\Theta_d$ by a polytope; MM rows use its bounding box.
     pub fn set_rate_polytope(&mut self, set: Polytope) -> Result<(), FilterError> {
-        if set.dim() != self.model.n_param() {
-            return Err(FilterError::Dimension {
-                what: "rate polytope",
-                expected: self.model.n_param(),
-                found: set.dim(),
-            });
-        }
-        self.rate_box.copy_from_slice(set.bounding_box());
-        self.rate_set = set;
-        self.rebuild()
+        self.inner.set_rate_polytope(set)
     }
 
     /// Replace the input box $\mathcal U$.
     pub fn set_input_box(&mut self, b: &[Interval]) -> Result<(), FilterError> {
-        check_box(b, "input box", self.model.n_input(), true)?;
-        self.input_box.copy_from_slice(b);
-        match &mut self.backend {
-            Backend::Mm(qp) => qp.set_input_box(b)?,
-            Backend::Mixed(_) => self.rebuild()?,
-        }
-        Ok(())
+        self.inner.set_input_box(b)
+    }
+
+    /// Replace the input set by a bounded polytope.
+    pub fn set_input_polytope(&mut self, set: Polytope) -> Result<(), FilterError> {
+        self.inner.set_input_polytope(set)
+    }
+
+    /// Choose the QP solver.
+    pub fn set_solver(&mut self, solver: QpSolver) -> Result<(), FilterError> {
+        self.inner.set_solver(solver)
+    }
+
+    /// Choose the fallback for infeasible steps ([`Fallback::MaxMargin`] by default).
+    pub fn set_fallback(&mut self, fallback: Fallback) {
+        self.inner.set_fallback(fallback)
     }
 
     /// How barrier `i`'s row is bounded (the declared `bound = ...` and `rate = ...` by default).
     pub fn bounding(&self, i: usize) -> Bounding {
-        self.bounding[i]
+        self.inner.bounding(i)
     }
 
     /// Change how barrier `i`'s row is bounded.
     pub fn set_bounding(&mut self, i: usize, b: Bounding) {
-        self.bounding[i] = b;
+        self.inner.set_bounding(i, b)
     }
 
     /// The method of barrier `i`'s row (declared with `method = ...`).
     pub fn method(&self, i: usize) -> BarrierMethod {
-        self.methods[i]
+        self.inner.method(i)
     }
 
     /// The model (its constants can be changed through [`SafetyFilter::model_mut`]).
     pub fn model(&self) -> &M {
-        &self.model
+        self.inner.model()
     }
 
     /// Mutable access to the model's constants.
     pub fn model_mut(&mut self) -> &mut M {
-        &mut self.model
+        self.inner.model_mut()
     }
 
     /// The parameter box in use (for MM rows).
     pub fn param_box(&self) -> &[Interval] {
-        &self.theta_box
+        self.inner.param_box()
     }
 
     /// The rate box in use (for MM rows).
     pub fn rate_box(&self) -> &[Interval] {
-        &self.rate_box
+        self.inner.rate_box()
     }
 
     /// The parameter polytope in use (for affine rows).
     pub fn param_set(&self) -> &Polytope {
-        &self.theta_set
+        self.inner.param_set()
     }
 
     /// The rate polytope in use (for affine rows).
     pub fn rate_set(&self) -> &Polytope {
-        &self.rate_set
+        self.inner.rate_set()
     }
 
-    /// The input box in use.
+    /// The bounding box of the input set.
     pub fn input_box(&self) -> &[Interval] {
-        &self.input_box
+        self.inner.input_box()
     }
 
     /// The affine split of barrier `i` at the last assembled state (meaningful for affine barriers).
     pub fn affine_row(&self, i: usize) -> &AffineRow {
-        &self.lrows[i]
+        self.inner.affine_row(i)
     }
 
-    /// Assemble the robust rows at state `x` (also done by [`SafetyFilter::filter`]): the MM rows (returned)
-    /// and the affine splits of the affine barriers ([`SafetyFilter::affine_row`]).
-    pub fn assemble(&mut self, x: &[f64]) -> Result<&[RobustRow], FilterError> {
-        let n = self.model.n_state();
-        if x.len() != n {
-            return Err(FilterError::Dimension {
-                what: "x",
-                expected: n,
-                found: x.len(),
-            });
-        }
-        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
-            return Err(FilterError::NonFinite {
-                what: format!("state `{}` = {}", self.model.state_names()[i], x[i]),
-            });
-        }
-        for (i, row) in self.rows.iter_mut().enumerate() {
-            let name = self.model.barrier_names()[i];
-            if self.methods[i] == BarrierMethod::Affine {
-                let lr = &mut self.lrows[i];
-                let sigma = self
-                    .model
-                    .barrier_affine(i, x, &mut lr.phi, &mut lr.rho, &mut lr.psi, &mut lr.tau)
-                    .ok_or(FilterError::NonFiniteSplit { barrier: name })?;
-                lr.sigma = sigma;
-                let finite = sigma.is_finite()
-                    && [&lr.phi, &lr.rho, &lr.psi, &lr.tau]
-                        .iter()
-                        .all(|v| v.iter().all(|x| x.is_finite()));
-                if !finite {
-                    return Err(FilterError::NonFiniteSplit { barrier: name });
-                }
-                continue;
-            }
-            let q = self.model.barrier_row(
-                i,
-                x,
-                &self.theta_box,
-                &self.rate_box,
-                self.bounding[i],
-                &mut self.lg,
-            );
-            for (k, g) in self.lg.iter().enumerate() {
-                if !g.lo.is_finite() || !g.hi.is_finite() {
-                    return Err(FilterError::UnboundedEnclosure {
-                        barrier: name,
-                        quantity: format!("L_g h[{}]", self.model.input_names()[k]),
-                    });
-                }
-                row.g_lo[k] = g.lo;
-                row.g_hi[k] = g.hi;
-            }
-            // An undefined or unbounded bound must not reach the solver: check NaN and infinity explicitly.
-            if q.lo.is_nan() || !q.lo.is_finite() {
-                return Err(FilterError::UnboundedEnclosure {
-                    barrier: name,
-                    quantity: "L_f h + alpha(h) + dh/dtheta * rate".into(),
-                });
-            }
-            // The row asks L_g h·u ≥ −q.lo, with q.lo a rigorous lower bound of
-            // L_f h + α(h) + ∂h/∂θ·θ̇ over Θ × Θ_d.
-            row.rhs = -q.lo;
-        }
-        Ok(&self.rows)
+    /// Assemble the robust rows at state `x` (also done by [`SafetyFilter::filter`]); returns the MM row of
+    /// every barrier (meaningful for MM barriers; affine barriers: [`SafetyFilter::affine_row`]).
+    pub fn assemble(&mut self, x: &[f64]) -> Result<Vec<RobustRow>, FilterError> {
+        self.inner.assemble(x)?;
+        Ok((0..self.inner.model().n_barrier())
+            .map(|i| self.inner.mm_row(i).clone())
+            .collect())
     }
 
     /// The filtered input: the input closest to `u_nominal` (in the Euclidean norm) that satisfies every robust
-    /// row and the input box. Anything but a solved and checked QP is an error.
+    /// row and the input set; with no such input, the [`Fallback`] (by default the input that maximises the
+    /// smallest worst-case barrier margin, reported as [`ControlStatus::Fallback`]). Never an unchecked
+    /// solution.
     pub fn filter(
         &mut self,
         x: &[f64],
         u_nominal: &[f64],
         u_out: &mut [f64],
-    ) -> Result<(), FilterError> {
-        let m = self.model.n_input();
-        for (what, len) in [("u_nominal", u_nominal.len()), ("u_out", u_out.len())] {
-            if len != m {
-                return Err(FilterError::Dimension {
-                    what,
-                    expected: m,
-                    found: len,
-                });
-            }
-        }
-        if let Some(k) = u_nominal.iter().position(|v| !v.is_finite()) {
-            return Err(FilterError::NonFinite {
-                what: format!(
-                    "nominal input `{}` = {}",
-                    self.model.input_names()[k],
-                    u_nominal[k]
-                ),
-            });
-        }
-        self.assemble(x)?;
-        let methods = &self.methods;
-        let mm: Vec<MmRow<'_>> = self
-            .rows
-            .iter()
-            .zip(methods)
-            .filter(|(_, &k)| k == BarrierMethod::MixedMonotone)
-            .map(|(r, _)| MmRow {
-                g_lo: &r.g_lo,
-                g_hi: &r.g_hi,
-                rhs: r.rhs,
-            })
-            .collect();
-        match &mut self.backend {
-            Backend::Mm(qp) => {
-                let u = qp.solve(u_nominal, &mm)?;
-                u_out.copy_from_slice(u);
-            }
-            Backend::Mixed(qp) => {
-                let l: Vec<LRowData<'_>> = self
-                    .lrows
-                    .iter()
-                    .zip(methods)
-                    .filter(|(_, &k)| k == BarrierMethod::Affine)
-                    .map(|(r, _)| r.data())
-                    .collect();
-                let sol = qp.solve(&self.identity, u_nominal, &mm, &[], &l, &[])?;
-                u_out.copy_from_slice(sol.u);
-            }
-        }
-        Ok(())
+    ) -> Result<ControlStatus, FilterError> {
+        self.inner.control(x, u_nominal, u_out)
+    }
+
+    /// The conflicting rows of the last infeasible step, named (see [`RobustController::describe_conflict`]).
+    pub fn describe_conflict(&self) -> Vec<String> {
+        self.inner.describe_conflict()
     }
 
     /// A lower bound of $\min_{\theta, \dot\theta} \dot h_i + \alpha(h_i)$ at `(x, u)` from the rows of the last
     /// [`SafetyFilter::assemble`] or [`SafetyFilter::filter`] call: for an MM row $\min_G G u - \text{rhs}$
     /// (rigorous); for an affine row the exact minimum over the vertices of $\Theta \times \Theta_d$ (in `f64`).
     pub fn margin(&self, barrier: usize, u: &[f64]) -> f64 {
-        if self.methods[barrier] == BarrierMethod::Affine {
-            return l_margin(
-                &self.theta_set,
-                &self.rate_set,
-                &self.lrows[barrier].data(),
-                u,
-            );
-        }
-        let r = &self.rows[barrier];
-        let mut s = 0.0;
-        for (k, &uk) in u.iter().enumerate() {
-            s += (r.g_lo[k] * uk).min(r.g_hi[k] * uk);
-        }
-        s - r.rhs
+        self.inner.margin(barrier, u)
     }
 }

@@ -84,6 +84,8 @@
 #![warn(missing_docs)]
 
 pub mod bounds;
+pub mod controller;
+pub mod dense;
 pub mod filter;
 pub mod model;
 pub mod polytope;
@@ -91,13 +93,16 @@ pub mod qp;
 pub mod qp_robust;
 pub mod sim;
 pub use bounds::BoundForm;
+pub use controller::{ControlStatus, Cost, Fallback, RobustController};
+pub use dense::{DenseError, DenseQp, DenseStatus};
 pub use filter::{AffineRow, FilterError, RobustRow, SafetyFilter};
 pub use model::*;
 pub use polytope::{Polytope, PolytopeError};
 pub use qp::{FilterQp, MmRow, QpError};
 pub use qp_robust::{
-    l_clf_max, l_margin, robust_l_value, InputSet, LClfData, LRowData, RobustQp, RobustQpError,
-    RobustQpLayout, RobustSolution, RowKind,
+    l_clf_max, l_margin, robust_l_value, InputSet, LClfData, LRowData, MaxMarginSolution, QpSolver,
+    RobustQp, RobustQpError, RobustQpLayout, RobustSolution, RowKind, RowRef, DENSE_MAX_ROWS,
+    DENSE_MAX_VARS,
 };
 pub use rcbf_interval::{scalar, Interval, IntervalError};
 pub use sim::{simulate, Record, SimConfig, SimError, StepStatus, Trajectory};

@@ -78,8 +78,47 @@ use clarabel::solver::{
 };
 use rcbf_interval::Interval;
 
+use crate::dense::{DenseError, DenseStatus};
 use crate::polytope::Polytope;
 use crate::qp::MmRow;
+
+mod vertex;
+use vertex::{DensePath, MARGIN_REG};
+pub use vertex::{MAX_ROWS as DENSE_MAX_ROWS, MAX_VARS as DENSE_MAX_VARS};
+
+/// Which solver a [`RobustQp`] uses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum QpSolver {
+    /// The dense active-set solver ([`crate::dense`]) whenever it applies to the step (see the module
+    /// documentation, "Solvers"), Clarabel otherwise.
+    #[default]
+    Auto,
+    /// Only the dense solver: a step it cannot take is an error ([`RobustQpError::DenseNotApplicable`]).
+    Dense,
+    /// Only Clarabel (the dense solver still computes the conflict set of an infeasible step when it applies).
+    Clarabel,
+}
+
+impl fmt::Display for QpSolver {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            QpSolver::Auto => "auto",
+            QpSolver::Dense => "dense",
+            QpSolver::Clarabel => "clarabel",
+        })
+    }
+}
+
+/// A row of the QP, for conflict reports: its kind and its index among the rows of that kind. For
+/// [`RowKind::InputSet`] with a box, index `2 j` is the lower and `2 j + 1` the upper bound of input `j`; with a
+/// polytope, the row of $A_U u \le b_U$.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct RowRef {
+    /// The kind of row.
+    pub kind: RowKind,
+    /// Its index among the rows of that kind.
+    pub index: usize,
+}
 
 /// Margin (normalised units: the row divided by its largest coefficient in scaled units) by which every robust
 /// row is tightened, so that an answer within Clarabel's feasibility tolerance still satisfies the untightened
@@ -168,7 +207,7 @@ pub struct LClfData<'a> {
 }
 
 /// The kind of a row, for error reports.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum RowKind {
     /// A row of the input polytope.
     InputSet,
@@ -247,8 +286,9 @@ pub enum RobustQpError {
         /// The weight given.
         p: f64,
     },
-    /// The rows and the input set have no common point (Clarabel reported `PrimalInfeasible` or
-    /// `AlmostPrimalInfeasible`, also without the row margins).
+    /// The rows and the input set have no common point (the dense solver found an infeasible subset, or
+    /// Clarabel reported `PrimalInfeasible` or `AlmostPrimalInfeasible`; also without the row margins). The
+    /// conflicting rows are in [`RobustQp::conflict`].
     Infeasible,
     /// Clarabel ended with a status other than `Solved` (and not an infeasibility certificate), or refused the
     /// data; `status` is the status's `Debug` name or the setup/update error.
@@ -256,7 +296,18 @@ pub enum RobustQpError {
         /// Clarabel's status (or error) name.
         status: String,
     },
-    /// Clarabel reported `Solved` but the answer violates a row by more than the tolerance.
+    /// [`QpSolver::Dense`] was selected but the dense solver cannot take this layout or step (too many
+    /// variables or rows, or a polytopic $\Theta$ without enumerated vertices).
+    DenseNotApplicable {
+        /// Why.
+        reason: &'static str,
+    },
+    /// The dense solver stopped without an answer (its iteration limit: rounding made it cycle).
+    DenseFailed {
+        /// What happened.
+        reason: &'static str,
+    },
+    /// The solver reported an optimum but the answer violates a row by more than the tolerance.
     Inaccurate {
         /// The kind of the violated row.
         kind: RowKind,
@@ -304,6 +355,10 @@ impl fmt::Display for RobustQpError {
                 "invalid relaxation weight {p} (must be finite and positive)"
             ),
             RobustQpError::Infeasible => write!(f, "robust qp is infeasible"),
+            RobustQpError::DenseNotApplicable { reason } => {
+                write!(f, "the dense qp solver does not apply: {reason}")
+            }
+            RobustQpError::DenseFailed { reason } => write!(f, "dense qp solver failed: {reason}"),
             RobustQpError::SolverFailed { status } => {
                 write!(f, "robust qp solver failed: {status}")
             }
@@ -334,6 +389,22 @@ pub struct RobustSolution<'a> {
     pub l_barrier_margins: &'a [f64],
     /// $\mathrm{rhs} + \delta - \max_\theta [\dots]$ of (15) per L CLF row.
     pub l_clf_margins: &'a [f64],
+    /// The solver that produced the answer ([`QpSolver::Dense`] or [`QpSolver::Clarabel`]).
+    pub solver: QpSolver,
+}
+
+/// The answer of [`RobustQp::solve_max_margin`].
+#[derive(Clone, Copy, Debug)]
+pub struct MaxMarginSolution<'a> {
+    /// The input $u \in \mathcal U$.
+    pub u: &'a [f64],
+    /// The smallest normalised margin $t$ over the barrier rows at `u` (negative: no input satisfies every
+    /// row; see [`RobustQp::solve_max_margin`]).
+    pub t: f64,
+    /// The verified margin of every MM barrier row at `u`, in the rows' own units (may be negative).
+    pub mm_barrier_margins: &'a [f64],
+    /// The verified margin of every L barrier row at `u` (may be negative).
+    pub l_barrier_margins: &'a [f64],
 }
 
 // ----------------------------------------------------------------------------------------------------------
@@ -754,21 +825,22 @@ fn check_len(what: &'static str, v: &[f64], n: usize) -> Result<(), RobustQpErro
     }
 }
 
-fn check_finite(what: &str, i: usize, v: &[f64]) -> Result<(), RobustQpError> {
+/// `what` is `(collection, field)`, e.g. `("mm_barriers", "g_lo")`; the message is formatted only on error.
+fn check_finite(what: (&str, &str), i: usize, v: &[f64]) -> Result<(), RobustQpError> {
     match v.iter().position(|x| !x.is_finite()) {
         Some(j) => Err(RobustQpError::NonFinite {
-            what: format!("{what}[{i}][{j}]"),
+            what: format!("{}[{i}].{}[{j}]", what.0, what.1),
         }),
         None => Ok(()),
     }
 }
 
-fn check_scalar(what: &str, i: usize, v: f64) -> Result<(), RobustQpError> {
+fn check_scalar(what: (&str, &str), i: usize, v: f64) -> Result<(), RobustQpError> {
     if v.is_finite() {
         Ok(())
     } else {
         Err(RobustQpError::NonFinite {
-            what: format!("{what}[{i}]"),
+            what: format!("{}[{i}].{}", what.0, what.1),
         })
     }
 }
@@ -781,9 +853,9 @@ fn check_mm(kind: RowKind, rows: &[MmRow<'_>], m: usize) -> Result<(), RobustQpE
     for (i, row) in rows.iter().enumerate() {
         check_len("g_lo of an mm row", row.g_lo, m)?;
         check_len("g_hi of an mm row", row.g_hi, m)?;
-        check_finite(&format!("{name}.g_lo"), i, row.g_lo)?;
-        check_finite(&format!("{name}.g_hi"), i, row.g_hi)?;
-        check_scalar(&format!("{name}.rhs"), i, row.rhs)?;
+        check_finite((name, "g_lo"), i, row.g_lo)?;
+        check_finite((name, "g_hi"), i, row.g_hi)?;
+        check_scalar((name, "rhs"), i, row.rhs)?;
         for j in 0..m {
             if row.g_lo[j] > row.g_hi[j] {
                 return Err(RobustQpError::InvalidMmRow {
@@ -804,22 +876,22 @@ fn check_l_barrier(i: usize, row: &LRowData<'_>, p: usize, m: usize) -> Result<(
     check_len("rho of an l barrier row (p * m)", row.rho, p * m)?;
     check_len("psi of an l barrier row", row.psi, p)?;
     check_len("tau of an l barrier row", row.tau, m)?;
-    check_finite("l_barriers.phi", i, row.phi)?;
-    check_finite("l_barriers.rho", i, row.rho)?;
-    check_finite("l_barriers.psi", i, row.psi)?;
-    check_finite("l_barriers.tau", i, row.tau)?;
-    check_scalar("l_barriers.sigma", i, row.sigma)
+    check_finite(("l_barriers", "phi"), i, row.phi)?;
+    check_finite(("l_barriers", "rho"), i, row.rho)?;
+    check_finite(("l_barriers", "psi"), i, row.psi)?;
+    check_finite(("l_barriers", "tau"), i, row.tau)?;
+    check_scalar(("l_barriers", "sigma"), i, row.sigma)
 }
 
 fn check_l_clf(i: usize, row: &LClfData<'_>, p: usize, m: usize) -> Result<(), RobustQpError> {
     check_len("phi of an l clf row", row.phi, p)?;
     check_len("rho of an l clf row (p * m)", row.rho, p * m)?;
     check_len("tau of an l clf row", row.tau, m)?;
-    check_finite("l_clfs.phi", i, row.phi)?;
-    check_finite("l_clfs.rho", i, row.rho)?;
-    check_finite("l_clfs.tau", i, row.tau)?;
-    check_scalar("l_clfs.sigma", i, row.sigma)?;
-    check_scalar("l_clfs.rhs", i, row.rhs)
+    check_finite(("l_clfs", "phi"), i, row.phi)?;
+    check_finite(("l_clfs", "rho"), i, row.rho)?;
+    check_finite(("l_clfs", "tau"), i, row.tau)?;
+    check_scalar(("l_clfs", "sigma"), i, row.sigma)?;
+    check_scalar(("l_clfs", "rhs"), i, row.rhs)
 }
 
 // ----------------------------------------------------------------------------------------------------------
@@ -971,6 +1043,10 @@ pub struct RobustQp {
     margins: Vec<f64>,
     iterations: u32,
     solver: DefaultSolver<f64>,
+    choice: QpSolver,
+    dense: Option<Box<DensePath>>,
+    conflict: Vec<RowRef>,
+    used: QpSolver,
 }
 
 impl fmt::Debug for RobustQp {
@@ -993,6 +1069,16 @@ impl RobustQp {
     /// dimension `n_input`, matching dimensions of every `(Theta, Theta_d)`, a finite positive relaxation
     /// weight), enumerates the vertices of small polytopic $\Theta$ / $\Theta_d$ and sets up Clarabel.
     pub fn new(layout: RobustQpLayout) -> Result<RobustQp, RobustQpError> {
+        RobustQp::with_solver(layout, QpSolver::Auto)
+    }
+
+    /// [`RobustQp::new`] with a choice of solver. [`QpSolver::Dense`] fails here with
+    /// [`RobustQpError::DenseNotApplicable`] when the layout can never use the dense solver (more than
+    /// [`DENSE_MAX_VARS`] variables, or a polytopic $\Theta$ too large for vertex enumeration).
+    pub fn with_solver(
+        layout: RobustQpLayout,
+        choice: QpSolver,
+    ) -> Result<RobustQp, RobustQpError> {
         let m = layout.n_input;
         if m == 0 {
             return Err(RobustQpError::Dimension {
@@ -1212,7 +1298,17 @@ impl RobustQp {
             });
         }
         let n_rows_total = st.n_mm_b + st.n_mm_c + st.lsets.len();
+        let dense = DensePath::new(&st).map(Box::new);
+        if choice == QpSolver::Dense && dense.is_none() {
+            return Err(RobustQpError::DenseNotApplicable {
+                reason: "more variables than DENSE_MAX_VARS, or a polytopic theta without enumerated vertices",
+            });
+        }
         Ok(RobustQp {
+            choice,
+            dense,
+            conflict: Vec::with_capacity(DENSE_MAX_VARS + 2),
+            used: QpSolver::Clarabel,
             trip,
             pattern,
             perm,
@@ -1300,24 +1396,15 @@ impl RobustQp {
         Ok(c)
     }
 
-    /// Solves the QP for $H$ (`h`, full symmetric positive definite `m x m`, row-major), the reference `k`
-    /// (length $m$) and the rows (exactly as many of each kind as in the layout; L rows with the $p$ of their
-    /// sets).
-    ///
-    /// Errors: [`RobustQpError::Dimension`], [`RobustQpError::NonFinite`], [`RobustQpError::InvalidMmRow`],
-    /// [`RobustQpError::NotSymmetric`], [`RobustQpError::NotPositiveDefinite`] for bad data;
-    /// [`RobustQpError::Infeasible`]; [`RobustQpError::SolverFailed`] for any other Clarabel status than
-    /// `Solved`; [`RobustQpError::Inaccurate`] when the answer fails the `f64` check. Never an unverified $u$.
-    pub fn solve(
+    /// Checks the counts and data of the rows and `k`, and computes $\Psi_{min}$ of every L barrier row.
+    fn check_rows(
         &mut self,
-        h: &[f64],
         k: &[f64],
         mm_barriers: &[MmRow<'_>],
         mm_clfs: &[MmRow<'_>],
         l_barriers: &[LRowData<'_>],
         l_clfs: &[LClfData<'_>],
-    ) -> Result<RobustSolution<'_>, RobustQpError> {
-        self.iterations = 0;
+    ) -> Result<(), RobustQpError> {
         let m = self.st.m;
         let n_lb = self.st.dsets.len();
         check_len("k", k, m)?;
@@ -1349,25 +1436,196 @@ impl RobustQp {
         for (i, row) in l_clfs.iter().enumerate() {
             check_l_clf(i, row, self.st.lsets[n_lb + i].p, m)?;
         }
-        let c_obj = self.load_h(h)?;
         for (i, row) in l_barriers.iter().enumerate() {
             self.psi[i] = self.st.dsets[i].psi_min(row.psi)?;
         }
-        let ds = self.st.delta_scale(mm_clfs, l_clfs);
+        Ok(())
+    }
 
-        // Objective: P_uu = H~ (upper triangle, column-major), q_u = -(S H k)/c, P_dd = 2 p ds^2 / c.
+    /// The rows of the last infeasible solve that conflict: an infeasible subset of the rows, found by the
+    /// dense solver's certificate ([`crate::dense::DenseQp::conflict`]). Empty after a feasible solve, and
+    /// when the dense solver does not apply to the layout or step.
+    pub fn conflict(&self) -> &[RowRef] {
+        &self.conflict
+    }
+
+    /// The solver of the last successful solve.
+    pub fn last_solver(&self) -> QpSolver {
+        self.used
+    }
+
+    /// The solver choice made at construction.
+    pub fn solver_choice(&self) -> QpSolver {
+        self.choice
+    }
+
+    /// Solves the QP for $H$ (`h`, full symmetric positive definite `m x m`, row-major), the reference `k`
+    /// (length $m$) and the rows (exactly as many of each kind as in the layout; L rows with the $p$ of their
+    /// sets).
+    ///
+    /// Errors: [`RobustQpError::Dimension`], [`RobustQpError::NonFinite`], [`RobustQpError::InvalidMmRow`],
+    /// [`RobustQpError::NotSymmetric`], [`RobustQpError::NotPositiveDefinite`] for bad data;
+    /// [`RobustQpError::Infeasible`] (with [`RobustQp::conflict`]); [`RobustQpError::SolverFailed`] for any
+    /// other Clarabel status than `Solved`; [`RobustQpError::DenseNotApplicable`] and
+    /// [`RobustQpError::DenseFailed`] with [`QpSolver::Dense`]; [`RobustQpError::Inaccurate`] when the answer
+    /// fails the `f64` check. Never an unverified $u$.
+    ///
+    /// With the dense solver a solve allocates no memory (unless it fails: error messages are strings).
+    pub fn solve(
+        &mut self,
+        h: &[f64],
+        k: &[f64],
+        mm_barriers: &[MmRow<'_>],
+        mm_clfs: &[MmRow<'_>],
+        l_barriers: &[LRowData<'_>],
+        l_clfs: &[LClfData<'_>],
+    ) -> Result<RobustSolution<'_>, RobustQpError> {
+        self.iterations = 0;
+        self.conflict.clear();
+        let m = self.st.m;
+        let n_lb = self.st.dsets.len();
+        self.check_rows(k, mm_barriers, mm_clfs, l_barriers, l_clfs)?;
+        let c_obj = self.load_h(h)?;
+        let ds = self.st.delta_scale(mm_clfs, l_clfs);
+        // q_u = -(S H k)/c in scaled units.
         let s = &self.st.s;
-        for col in 0..m {
-            for row in 0..=col {
-                self.p_nz[col * (col + 1) / 2 + row] = self.hs[row * m + col];
-            }
-        }
         for i in 0..m {
             let mut v = 0.0;
             for j in 0..m {
                 v += self.hs[i * m + j] * k[j] / s[j];
             }
             self.q[i] = -v;
+        }
+        let mut delta = None;
+        if self.choice != QpSolver::Clarabel && self.dense.is_some() {
+            match self.solve_dense(mm_barriers, mm_clfs, l_barriers, l_clfs, ds, c_obj)? {
+                DenseOutcome::Solved(d) => delta = Some(d),
+                DenseOutcome::Infeasible => return Err(RobustQpError::Infeasible),
+                DenseOutcome::NotApplicable(reason) if self.choice == QpSolver::Dense => {
+                    return Err(RobustQpError::DenseNotApplicable { reason })
+                }
+                DenseOutcome::Failed(reason) if self.choice == QpSolver::Dense => {
+                    return Err(RobustQpError::DenseFailed { reason })
+                }
+                DenseOutcome::NotApplicable(_) | DenseOutcome::Failed(_) => {}
+            }
+        }
+        let delta = match delta {
+            Some(d) => {
+                self.used = QpSolver::Dense;
+                d
+            }
+            None => {
+                let d = self.solve_clarabel(mm_barriers, mm_clfs, l_barriers, l_clfs, ds, c_obj);
+                if matches!(d, Err(RobustQpError::Infeasible)) && self.dense.is_some() {
+                    // The conflict set from the dense solver's certificate, when it applies.
+                    let _ = self.solve_dense(mm_barriers, mm_clfs, l_barriers, l_clfs, ds, c_obj);
+                }
+                self.used = QpSolver::Clarabel;
+                d?
+            }
+        };
+        self.verify(mm_barriers, mm_clfs, l_barriers, l_clfs, delta, true)?;
+        let (nb, nc) = (self.st.n_mm_b, self.st.n_mm_c);
+        let (mmb, rest) = self.margins.split_at(nb);
+        let (mmc, rest) = rest.split_at(nc);
+        let (lb, lc) = rest.split_at(n_lb);
+        Ok(RobustSolution {
+            u: &self.u,
+            delta,
+            mm_barrier_margins: mmb,
+            mm_clf_margins: mmc,
+            l_barrier_margins: lb,
+            l_clf_margins: lc,
+            solver: self.used,
+        })
+    }
+
+    /// The dense path: on success `self.u` holds $u$ and the result is $\delta$.
+    fn solve_dense(
+        &mut self,
+        mm_b: &[MmRow<'_>],
+        mm_c: &[MmRow<'_>],
+        l_b: &[LRowData<'_>],
+        l_c: &[LClfData<'_>],
+        ds: f64,
+        c_obj: f64,
+    ) -> Result<DenseOutcome, RobustQpError> {
+        let Some(dp) = self.dense.as_mut() else {
+            return Ok(DenseOutcome::NotApplicable(
+                "the layout does not fit the dense solver",
+            ));
+        };
+        let m = self.st.m;
+        let n = m + usize::from(self.st.relax.is_some());
+        let (hs, q) = (&self.hs, &self.q);
+        let wd = self.st.relax.map(|p| 2.0 * p * ds * ds / c_obj);
+        dp.set_objective(n, |g, c| {
+            for i in 0..m {
+                for j in 0..m {
+                    g[i * n + j] = hs[i * m + j];
+                }
+                c[i] = q[i];
+            }
+            if let Some(w) = wd {
+                g[m * n + m] = w;
+            }
+        })
+        .map_err(dense_error)?;
+        let mut margin = ROW_MARGIN;
+        loop {
+            if dp
+                .fill_qp(&self.st, mm_b, mm_c, l_b, l_c, &self.psi, ds, margin)
+                .is_err()
+            {
+                return Ok(DenseOutcome::NotApplicable("more rows than DENSE_MAX_ROWS"));
+            }
+            match dp.solve().map_err(dense_error)? {
+                DenseStatus::Optimal => break,
+                DenseStatus::Infeasible if margin > 0.0 => margin = 0.0,
+                DenseStatus::Infeasible => {
+                    dp.conflict_owners(&mut self.conflict);
+                    return Ok(DenseOutcome::Infeasible);
+                }
+                DenseStatus::MaxIterations => {
+                    return Ok(DenseOutcome::Failed("iteration limit reached"))
+                }
+            }
+        }
+        let z = dp.z();
+        for j in 0..m {
+            let u = self.st.s[j] * z[j];
+            if !u.is_finite() {
+                return Ok(DenseOutcome::Failed("non-finite solution"));
+            }
+            self.u[j] = match self.st.input {
+                InputSet::Box(_) => u.clamp(self.st.lo[j], self.st.hi[j]),
+                InputSet::Polytope(_) => u,
+            };
+        }
+        let delta = match self.st.relax {
+            Some(_) => (ds * z[m]).max(0.0),
+            None => 0.0,
+        };
+        Ok(DenseOutcome::Solved(delta))
+    }
+
+    /// The Clarabel path: on success `self.u` holds $u$ and the result is $\delta$.
+    fn solve_clarabel(
+        &mut self,
+        mm_barriers: &[MmRow<'_>],
+        mm_clfs: &[MmRow<'_>],
+        l_barriers: &[LRowData<'_>],
+        l_clfs: &[LClfData<'_>],
+        ds: f64,
+        c_obj: f64,
+    ) -> Result<f64, RobustQpError> {
+        let m = self.st.m;
+        // Objective: P_uu = H~ (upper triangle, column-major), q_u = -(S H k)/c, P_dd = 2 p ds^2 / c.
+        for col in 0..m {
+            for row in 0..=col {
+                self.p_nz[col * (col + 1) / 2 + row] = self.hs[row * m + col];
+            }
         }
         if let Some(p) = self.st.relax {
             let last = self.p_nz.len() - 1;
@@ -1430,7 +1688,7 @@ impl RobustQp {
         }
         let x = &self.solver.solution.x;
         for j in 0..m {
-            let u = s[j] * x[j];
+            let u = self.st.s[j] * x[j];
             if !u.is_finite() {
                 return Err(RobustQpError::SolverFailed {
                     status: "Solved with a non-finite solution".to_string(),
@@ -1441,22 +1699,99 @@ impl RobustQp {
                 InputSet::Polytope(_) => u,
             };
         }
-        let delta = match self.st.delta_col() {
+        Ok(match self.st.delta_col() {
             Some(c) => (ds * x[c]).max(0.0),
             None => 0.0,
+        })
+    }
+
+    /// The fallback for an infeasible step: the input $u \in \mathcal U$ that maximises the smallest
+    /// normalised margin $t$ of the *barrier* rows (the CLF rows are ignored),
+    /// $$\max_{u \in \mathcal U,\ t \le 1} t \quad\text{s.t. every vertex row of every barrier} \ge t,$$
+    /// where each vertex row (module [`vertex`](self), "The dense path") is divided by its largest coefficient
+    /// in scaled inputs $\tilde u = u / s$. The LP is solved by the dense solver with the regularisation
+    /// $\tfrac{\epsilon}{2}(\|\tilde u - \tilde k\|^2 + t^2)$, $\epsilon = 10^{-6}$ (strictly convex, and
+    /// among near-optimal inputs it prefers the one closest to `k`); the $t$ it finds is within
+    /// $\tfrac{\epsilon}{2}(4m + 1)$ of the largest achievable. When the barrier rows are feasible this gives
+    /// $t \ge 0$ (up to that amount) and a $u$ that satisfies them all; otherwise $t < 0$ and $u$ is the
+    /// least-violating input. The returned margins are checked in plain `f64` (they are not required to be
+    /// non-negative).
+    ///
+    /// Errors: those of [`RobustQp::solve`] for bad data, and [`RobustQpError::DenseNotApplicable`] when the
+    /// dense solver does not apply (the fallback needs it).
+    pub fn solve_max_margin(
+        &mut self,
+        k: &[f64],
+        mm_barriers: &[MmRow<'_>],
+        mm_clfs: &[MmRow<'_>],
+        l_barriers: &[LRowData<'_>],
+        l_clfs: &[LClfData<'_>],
+    ) -> Result<MaxMarginSolution<'_>, RobustQpError> {
+        // The conflict set of the preceding infeasible solve is kept.
+        self.check_rows(k, mm_barriers, mm_clfs, l_barriers, l_clfs)?;
+        let m = self.st.m;
+        let n = m + 1;
+        let Some(dp) = self.dense.as_mut() else {
+            return Err(RobustQpError::DenseNotApplicable {
+                reason: "the max-margin fallback needs the dense solver",
+            });
         };
-        self.verify(mm_barriers, mm_clfs, l_barriers, l_clfs, delta)?;
-        let (nb, nc) = (self.st.n_mm_b, self.st.n_mm_c);
-        let (mmb, rest) = self.margins.split_at(nb);
-        let (mmc, rest) = rest.split_at(nc);
-        let (lb, lc) = rest.split_at(n_lb);
-        Ok(RobustSolution {
+        let s = &self.st.s;
+        dp.set_objective(n, |g, c| {
+            for j in 0..m {
+                g[j * n + j] = 1.0;
+                c[j] = -k[j] / s[j];
+            }
+            g[m * n + m] = 1.0;
+            c[m] = -1.0 / MARGIN_REG;
+        })
+        .map_err(dense_error)?;
+        if dp
+            .fill_max_margin(&self.st, mm_barriers, l_barriers, &self.psi)
+            .is_err()
+        {
+            return Err(RobustQpError::DenseNotApplicable {
+                reason: "more rows than DENSE_MAX_ROWS",
+            });
+        }
+        match dp.solve().map_err(dense_error)? {
+            DenseStatus::Optimal => {}
+            DenseStatus::Infeasible => {
+                // Only the input set can be empty here, and Polytope::new rules that out.
+                return Err(RobustQpError::DenseFailed {
+                    reason: "the max-margin problem is infeasible (empty input set?)",
+                });
+            }
+            DenseStatus::MaxIterations => {
+                return Err(RobustQpError::DenseFailed {
+                    reason: "iteration limit reached in the max-margin problem",
+                })
+            }
+        }
+        let z = dp.z();
+        let t = z[m];
+        for j in 0..m {
+            let u = self.st.s[j] * z[j];
+            if !u.is_finite() {
+                return Err(RobustQpError::DenseFailed {
+                    reason: "non-finite max-margin solution",
+                });
+            }
+            self.u[j] = match self.st.input {
+                InputSet::Box(_) => u.clamp(self.st.lo[j], self.st.hi[j]),
+                InputSet::Polytope(_) => u,
+            };
+        }
+        self.used = QpSolver::Dense;
+        self.verify(mm_barriers, mm_clfs, l_barriers, l_clfs, 0.0, false)?;
+        let nb = self.st.n_mm_b;
+        let n_lb = self.st.dsets.len();
+        let lb0 = nb + self.st.n_mm_c;
+        Ok(MaxMarginSolution {
             u: &self.u,
-            delta,
-            mm_barrier_margins: mmb,
-            mm_clf_margins: mmc,
-            l_barrier_margins: lb,
-            l_clf_margins: lc,
+            t,
+            mm_barrier_margins: &self.margins[..nb],
+            l_barrier_margins: &self.margins[lb0..lb0 + n_lb],
         })
     }
 
@@ -1468,6 +1803,7 @@ impl RobustQp {
         l_b: &[LRowData<'_>],
         l_c: &[LClfData<'_>],
         delta: f64,
+        strict: bool,
     ) -> Result<(), RobustQpError> {
         let m = self.st.m;
         let u = &self.u;
@@ -1506,7 +1842,7 @@ impl RobustQp {
                     row.rhs + delta - lhs
                 };
                 let tol = VERIFY_TOL * 1f64.max(row.rhs.abs()).max(mag).max(delta);
-                if margin < -tol {
+                if strict && margin < -tol {
                     return Err(RobustQpError::Inaccurate {
                         kind,
                         row: i,
@@ -1556,7 +1892,7 @@ impl RobustQp {
             };
             let tol = VERIFY_TOL * mag.max(1.0);
             match margin {
-                Some(v) if v < -tol => {
+                Some(v) if strict && v < -tol => {
                     return Err(RobustQpError::Inaccurate {
                         kind,
                         row,
@@ -1569,6 +1905,30 @@ impl RobustQp {
             idx += 1;
         }
         Ok(())
+    }
+}
+
+/// The result of the dense path of a solve.
+enum DenseOutcome {
+    /// Solved; $\delta$.
+    Solved(f64),
+    /// Infeasible; the conflict is in `RobustQp::conflict`.
+    Infeasible,
+    /// The dense path cannot take this step.
+    NotApplicable(&'static str),
+    /// The dense solver stopped without an answer.
+    Failed(&'static str),
+}
+
+fn dense_error(e: DenseError) -> RobustQpError {
+    match e {
+        DenseError::NotPositiveDefinite { .. } => RobustQpError::NotPositiveDefinite,
+        DenseError::NonFinite { what, index } => RobustQpError::NonFinite {
+            what: format!("dense qp {what} entry {index} (overflow in assembly)"),
+        },
+        other => RobustQpError::SolverFailed {
+            status: format!("dense qp: {other}"),
+        },
     }
 }
 
@@ -1660,7 +2020,7 @@ pub fn robust_l_value(
         });
     }
     check_l_barrier(0, row, p, m)?;
-    check_finite("u", 0, u)?;
+    check_finite(("u", "value"), 0, u)?;
     let set = LSet::new(theta);
     let psi = DotSet::new(theta_d).psi_min(row.psi)?;
     let s: Vec<f64> = u

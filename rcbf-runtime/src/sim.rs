@@ -30,8 +30,28 @@ pub struct SimConfig {
 pub enum StepStatus {
     /// The controller returned an input.
     Ok,
-    /// The controller failed (message of its error); the fallback input was applied.
+    /// The controller found no input satisfying its robust rows and applied its own fallback input
+    /// ([`crate::controller::ControlStatus::Fallback`]); the smallest normalised barrier margin it achieved.
+    Fallback(f64),
+    /// The controller failed (message of its error); the simulator's fallback input was applied.
     Failed(String),
+}
+
+impl From<()> for StepStatus {
+    fn from(_: ()) -> Self {
+        StepStatus::Ok
+    }
+}
+
+impl From<crate::controller::ControlStatus> for StepStatus {
+    fn from(s: crate::controller::ControlStatus) -> Self {
+        match s {
+            crate::controller::ControlStatus::Solved => StepStatus::Ok,
+            crate::controller::ControlStatus::Fallback { worst_margin } => {
+                StepStatus::Fallback(worst_margin)
+            }
+        }
+    }
 }
 
 /// One control instant of a trajectory.
@@ -77,6 +97,14 @@ impl Trajectory {
             .count()
     }
 
+    /// Number of records whose status is [`StepStatus::Fallback`].
+    pub fn fallbacks(&self) -> usize {
+        self.records
+            .iter()
+            .filter(|r| matches!(r.status, StepStatus::Fallback(_)))
+            .count()
+    }
+
     /// Minimum of $h_{\text{barrier}}(x(t), \theta^*(t))$ over every integration point (control instants and
     /// the end of every RK4 sub-step), not only the records. Panics if `barrier` is out of range.
     pub fn min_h(&self, barrier: usize) -> f64 {
@@ -106,6 +134,7 @@ impl Trajectory {
             line.push(',');
             let status = match &r.status {
                 StepStatus::Ok => "ok".to_string(),
+                StepStatus::Fallback(t) => format!("fallback: worst margin {t:e}"),
                 StepStatus::Failed(msg) => format!("failed: {msg}"),
             };
             line.push_str(&quote(&status));
@@ -245,8 +274,10 @@ impl Work {
 ///
 /// * `theta_star(t, theta)` writes the true parameter at time `t` (length `n_param`);
 /// * `controller(t, x, u)` writes the input at the control instant `t` for the state `x` (length `n_input`;
-///   `u` is pre-filled with `fallback`). On `Err(e)`, or if it writes a non-finite input, the step's status is
-///   [`StepStatus::Failed`] with the message and `fallback` is applied;
+///   `u` is pre-filled with `fallback`) and returns `Ok(status)` with `()` or a
+///   [`crate::controller::ControlStatus`] (recorded as [`StepStatus::Ok`] or [`StepStatus::Fallback`]). On
+///   `Err(e)`, or if it writes a non-finite input, the step's status is [`StepStatus::Failed`] with the message
+///   and `fallback` is applied;
 /// * `fallback` is the input applied when the controller fails (length `n_input`, finite).
 ///
 /// Errors: [`SimError::InvalidConfig`] for a bad `cfg`, [`SimError::Dimension`] for wrong lengths of `x0` or
@@ -254,7 +285,7 @@ impl Work {
 /// barrier value becomes non-finite (the error names the value and the time; the run stops there).
 // Index loops over several parallel slices (x, stages) read more clearly than zipped iterators here.
 #[allow(clippy::needless_range_loop)]
-pub fn simulate<M, T, C, E>(
+pub fn simulate<M, T, C, S, E>(
     model: &M,
     x0: &[f64],
     mut theta_star: T,
@@ -265,7 +296,8 @@ pub fn simulate<M, T, C, E>(
 where
     M: Model + ?Sized,
     T: FnMut(f64, &mut [f64]),
-    C: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
+    C: FnMut(f64, &[f64], &mut [f64]) -> Result<S, E>,
+    S: Into<StepStatus>,
     E: fmt::Display,
 {
     validate_config(cfg)?;
@@ -359,8 +391,8 @@ where
         eval_theta(t_k, &mut w.theta)?;
         u.copy_from_slice(fallback);
         let status = match controller(t_k, &x, &mut u) {
-            Ok(()) => match first_non_finite(&u) {
-                None => StepStatus::Ok,
+            Ok(st) => match first_non_finite(&u) {
+                None => st.into(),
                 Some(j) => {
                     let msg = format!("controller returned a non-finite input u[{j}] = {}", u[j]);
                     u.copy_from_slice(fallback);

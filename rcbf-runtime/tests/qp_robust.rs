@@ -655,7 +655,7 @@ fn errors() {
     bad.phi[2] = f64::NAN;
     assert!(matches!(
         qp.solve(&[1.0], &[0.0], &[mm], &[], &[bad.data()], &[]),
-        Err(RobustQpError::NonFinite { what }) if what == "l_barriers.phi[0][2]"
+        Err(RobustQpError::NonFinite { what }) if what == "l_barriers[0].phi[2]"
     ));
     assert!(matches!(
         qp.solve(&[1.0], &[f64::NAN], &[mm], &[], &[ok.data()], &[]),

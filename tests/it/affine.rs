@@ -4,7 +4,7 @@
 
 use rcbf::polytope::Polytope;
 use rcbf::qp_robust::{robust_l_value, LRowData};
-use rcbf::{Model, SafetyFilter};
+use rcbf::{ControlStatus, Model, SafetyFilter};
 use rcbf_models::rng::Rng;
 use rcbf_models::{AccKnownMass, AccKnownMassAffine};
 
@@ -241,11 +241,12 @@ fn mm_and_l_filters_agree_where_both_are_exact() {
         let r1 = mm.filter(&x, &k, &mut u1);
         let r2 = l.filter(&x, &k, &mut u2);
         match (r1, r2) {
-            (Ok(()), Ok(())) => assert!(
+            // Solved by both, or infeasible for both: then both apply the max-margin input, which must agree too.
+            (Ok(ControlStatus::Solved), Ok(ControlStatus::Solved))
+            | (Ok(ControlStatus::Fallback { .. }), Ok(ControlStatus::Fallback { .. })) => assert!(
                 (u1[0] - u2[0]).abs() <= 1e-5 * 4855.95,
                 "x={x:?}: MM {u1:?} vs L {u2:?}"
             ),
-            (Err(_), Err(_)) => {}
             (a, b) => panic!("x={x:?}: MM {a:?} vs L {b:?}"),
         }
     }

@@ -10,7 +10,7 @@
 //! lemma, h ≥ −L T / γ =: ε. `epsilon()` evaluates L at the worst case over the region the runs visit
 //! (v ≤ 30 m/s, so |v_l − v| ≤ 20 m/s).
 
-use rcbf::{simulate, Model, SafetyFilter, SimConfig};
+use rcbf::{simulate, ControlStatus, Model, QpSolver, SafetyFilter, SimConfig};
 use rcbf_models::rng::Rng;
 use rcbf_models::scenario::Scenario;
 use rcbf_models::{AccKnownMass, AccKnownMassAffine, CruiseController};
@@ -38,11 +38,18 @@ fn epsilon(acc: &AccKnownMass) -> f64 {
 
 struct Outcome {
     min_h: f64,
+    /// Failed steps plus fallback steps: either means that the robust row could not be met.
     failures: usize,
     max_v: f64,
+    /// (x, u) at every control instant.
+    states: Vec<(Vec<f64>, Vec<f64>)>,
 }
 
 fn run(seed: u64, mode: Mode) -> Outcome {
+    run_with(seed, mode, QpSolver::Auto)
+}
+
+fn run_with(seed: u64, mode: Mode, solver: QpSolver) -> Outcome {
     let acc = AccKnownMass::default();
     let mut rng = Rng::new(seed);
     let kind = (seed % 3) as usize;
@@ -63,6 +70,8 @@ fn run(seed: u64, mode: Mode) -> Outcome {
     let nominal = CruiseController::default();
     let mut filter = SafetyFilter::new(acc.clone()).expect("valid boxes");
     let mut filter_l = SafetyFilter::new(AccKnownMassAffine::default()).expect("valid boxes");
+    filter.set_solver(solver).expect("solver");
+    filter_l.set_solver(solver).expect("solver");
     let cfg = SimConfig {
         control_period: PERIOD,
         substeps: 4,
@@ -79,7 +88,7 @@ fn run(seed: u64, mode: Mode) -> Outcome {
                 Mode::Affine => filter_l.filter(x, &k, u),
                 Mode::Unfiltered => {
                     u[0] = k[0];
-                    Ok::<(), rcbf::FilterError>(())
+                    Ok::<_, rcbf::FilterError>(ControlStatus::Solved)
                 }
             }
         },
@@ -89,9 +98,40 @@ fn run(seed: u64, mode: Mode) -> Outcome {
     .expect("simulation runs");
     Outcome {
         min_h: traj.min_h(0),
-        failures: traj.failures(),
+        failures: traj.failures() + traj.fallbacks(),
         max_v: traj.records.iter().map(|r| r.x[0]).fold(f64::MIN, f64::max),
+        states: traj
+            .records
+            .iter()
+            .map(|r| (r.x.clone(), r.u.clone()))
+            .collect(),
     }
+}
+
+#[test]
+fn dense_and_clarabel_give_the_same_trajectories() {
+    // The dense active-set solver (the default) and Clarabel on the same 40 scenarios, MM and L rows: the
+    // closed loops must agree to 1e-6 (relative) in every state and input at every control instant.
+    let mut worst: f64 = 0.0;
+    for seed in 0..40 {
+        for mode in [Mode::Mm, Mode::Affine] {
+            let d = run_with(seed, mode, QpSolver::Dense);
+            let c = run_with(seed, mode, QpSolver::Clarabel);
+            assert_eq!(d.failures + c.failures, 0, "seed {seed}: failures");
+            assert_eq!(d.states.len(), c.states.len());
+            for (k, ((xd, ud), (xc, uc))) in d.states.iter().zip(&c.states).enumerate() {
+                for (a, b) in xd.iter().zip(xc) {
+                    let e = (a - b).abs() / (1.0 + b.abs());
+                    worst = worst.max(e);
+                    assert!(e <= 1e-6, "seed {seed} step {k}: x {xd:?} vs {xc:?}");
+                }
+                let e = (ud[0] - uc[0]).abs() / 4855.95;
+                worst = worst.max(e);
+                assert!(e <= 1e-6, "seed {seed} step {k}: u {ud:?} vs {uc:?}");
+            }
+        }
+    }
+    eprintln!("dense vs Clarabel: largest relative difference over 80 closed loops = {worst:e}");
 }
 
 #[test]

@@ -8,6 +8,7 @@ mod zoo {
 
 mod affine;
 mod closed_loop;
+mod controller;
 mod derivatives;
 mod differential;
 mod forms;

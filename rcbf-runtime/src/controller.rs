@@ -1,0 +1,777 @@
+//! The robust CLF-CBF controller, the QP (17) of the paper, and the core that the safety filter (10) shares.
+//!
+//! At a measured state $x$ the controller forms one robust row per barrier — rCBF-MM (5) or rCBF-L (8), as
+//! declared with `method = ...` — and, when the model declares a Lyapunov function, one robust CLF row —
+//! rCLF-MM (14) or rCLF-L (16) — relaxed by $\delta$, and solves
+//! $$(u, \delta) = \arg\min_{u \in \mathcal U,\ \delta} \tfrac12 (u - r)^\top H(x) (u - r) + p\,\delta^2$$
+//! with [`crate::qp_robust::RobustQp`] (dense active-set solver by default, Clarabel selectable:
+//! [`RobustController::set_solver`]). $r$ is the reference passed to [`RobustController::control`] (zero for the
+//! paper's (17a); the nominal input $k(x)$ for the safety filter), $H$ a [`Cost`], $p$ the CLF weight.
+//!
+//! **The CLF row.** $\alpha_V$ is the declared `alpha(V) = ...`, a function of $V$ (the paper's
+//! $\alpha_3(\|x\|)$ does not fit a target other than the origin, algorithms.md §4.6 item 8).
+//! * rCLF-MM (14): $\max_{G \in [L_g V]} G u \le -\overline{(L_f V + \alpha_V(V))} + \delta$, with the
+//!   enclosures of [`Model::lyapunov_enclosure`] over the parameter box; the upper bound is the smaller of the
+//!   bound of $L_f V + \alpha_V(V)$ as one expression and the sum of the two bounds.
+//! * rCLF-L (16): the split (15) of [`Model::lyapunov_affine`], $\max_{\theta \in \Theta} (\phi_V + \rho_V u)^\top
+//!   \theta + \sigma_V + \tau_V u \le \delta$.
+//!
+//! $V$ must not depend on $\theta$ (the macro rejects such a declaration): then $\dot V$ has no rate term.
+//!
+//! **Infeasibility.** $\delta$ relaxes only the CLF row. When no input in $\mathcal U$ satisfies every barrier
+//! row, the QP is infeasible; the controller records the conflicting rows ([`RobustController::conflict`],
+//! named by [`RobustController::describe_conflict`]: an infeasible subset from the dense solver's Farkas
+//! certificate) and applies its [`Fallback`]:
+//! * [`Fallback::MaxMargin`] (the default, the safest): the input of $\mathcal U$ that maximises the smallest
+//!   normalised worst-case barrier margin ([`RobustQp::solve_max_margin`]), reported as
+//!   [`ControlStatus::Fallback`] with that margin (negative);
+//! * [`Fallback::Fail`]: the step is an error, [`FilterError::Infeasible`].
+//!
+//! Either way the answer is never an unchecked solution: a solved step is verified row by row
+//! ([`RobustQp::solve`]), a fallback step's margins are recomputed in `f64`.
+//!
+//! **No allocation per step** with the dense solver: the rows are assembled into buffers allocated at
+//! construction, and the row views handed to the QP live on the stack (up to [`VIEW_CAPACITY`] barriers; more
+//! barriers use a vector per step).
+
+use std::fmt;
+
+use crate::filter::{check_box, AffineRow, FilterError, RobustRow};
+use crate::model::{BarrierMethod, Bounding, Model};
+use crate::polytope::Polytope;
+use crate::qp::MmRow;
+use crate::qp_robust::{
+    l_margin, InputSet, LClfData, LRowData, QpSolver, RobustQp, RobustQpError, RobustQpLayout,
+    RowKind, RowRef,
+};
+use rcbf_interval::Interval;
+
+/// Number of barrier rows whose views are built on the stack (more barriers allocate one vector per step).
+pub const VIEW_CAPACITY: usize = 16;
+
+/// A state-dependent cost matrix: writes $H(x)$ ($m \times m$, row-major) for the state.
+pub type CostFn = Box<dyn FnMut(&[f64], &mut [f64]) + Send>;
+
+/// The cost matrix $H$ of (17) (in the inputs' own units).
+pub enum Cost {
+    /// $H = I$.
+    Identity,
+    /// A constant symmetric positive definite $H$ ($m \times m$, row-major).
+    Constant(Vec<f64>),
+    /// $H(x)$, written by the function ($m \times m$, row-major) at every step. It must be symmetric positive
+    /// definite; the QP checks it.
+    State(CostFn),
+}
+
+impl fmt::Debug for Cost {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Cost::Identity => f.write_str("Identity"),
+            Cost::Constant(h) => f.debug_tuple("Constant").field(h).finish(),
+            Cost::State(_) => f.write_str("State(..)"),
+        }
+    }
+}
+
+/// What the controller does when no input satisfies every robust barrier row.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Fallback {
+    /// Apply the input that maximises the smallest normalised worst-case barrier margin over $\mathcal U$.
+    #[default]
+    MaxMargin,
+    /// Return [`FilterError::Infeasible`].
+    Fail,
+}
+
+/// How a control step ended (the errors are in [`FilterError`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ControlStatus {
+    /// The QP was solved and its answer verified.
+    Solved,
+    /// The robust barrier rows had no common point in $\mathcal U$; the [`Fallback::MaxMargin`] input was
+    /// applied. `worst_margin` is the smallest normalised margin it achieves (negative).
+    Fallback {
+        /// The smallest normalised barrier margin at the applied input.
+        worst_margin: f64,
+    },
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Clf {
+    method: BarrierMethod,
+    weight: f64,
+}
+
+/// The robust controller: the QP (17) with every barrier of the model and, if declared, its Lyapunov function
+/// (see the module documentation). The safety filter [`crate::SafetyFilter`] is this controller without the
+/// CLF row and with $H = I$.
+pub struct RobustController<M: Model> {
+    model: M,
+    theta_box: Vec<Interval>,
+    rate_box: Vec<Interval>,
+    theta_set: Polytope,
+    rate_set: Polytope,
+    input: InputSet,
+    input_box: Vec<Interval>,
+    methods: Vec<BarrierMethod>,
+    /// Barrier indices of the MM rows and of the L rows, in QP order.
+    mm_index: Vec<usize>,
+    l_index: Vec<usize>,
+    bounding: Vec<Bounding>,
+    clf: Option<Clf>,
+    cost: Cost,
+    h: Vec<f64>,
+    fallback: Fallback,
+    solver: QpSolver,
+    qp: RobustQp,
+    lg: Vec<Interval>,
+    rows: Vec<RobustRow>,
+    lrows: Vec<AffineRow>,
+    clf_row: RobustRow,
+    clf_lrow: AffineRow,
+    delta: f64,
+    status: Option<ControlStatus>,
+}
+
+impl<M: Model> fmt::Debug for RobustController<M> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("RobustController")
+            .field("model", &self.model.name())
+            .field("methods", &self.methods)
+            .field("clf", &self.clf)
+            .field("cost", &self.cost)
+            .field("fallback", &self.fallback)
+            .field("solver", &self.solver)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<M: Model> RobustController<M> {
+    /// The controller (17) for `model` with its declared boxes, its barriers and, if declared, its Lyapunov
+    /// function (CLF weight $p = 1$), $H = I$, [`Fallback::MaxMargin`] and [`QpSolver::Auto`]. The input box
+    /// must be finite.
+    pub fn new(model: M) -> Result<Self, FilterError> {
+        let with_clf = model.has_lyapunov();
+        Self::build(model, with_clf)
+    }
+
+    /// The controller without the CLF row: the safety filter (10) when the reference is the nominal input.
+    pub fn without_clf(model: M) -> Result<Self, FilterError> {
+        Self::build(model, false)
+    }
+
+    fn build(model: M, with_clf: bool) -> Result<Self, FilterError> {
+        let (n, m, p, nb) = (
+            model.n_state(),
+            model.n_input(),
+            model.n_param(),
+            model.n_barrier(),
+        );
+        let input_box = model.default_input_box().to_vec();
+        check_box(&input_box, "input box", m, true)?;
+        let theta_box = model.default_param_box().to_vec();
+        let rate_box = model.default_rate_box().to_vec();
+        check_box(&theta_box, "parameter box", p, true)?;
+        check_box(&rate_box, "rate box", p, true)?;
+        let theta_set = Polytope::from_box(&theta_box)?;
+        let rate_set = Polytope::from_box(&rate_box)?;
+        let bounding = (0..nb).map(|i| model.barrier_bounding(i)).collect();
+        let methods: Vec<BarrierMethod> = (0..nb).map(|i| model.barrier_method(i)).collect();
+        let clf = with_clf.then(|| {
+            // The split is generated only for `method = affine`; its presence is structural.
+            let (mut phi, mut rho, mut tau) = (vec![0.0; p], vec![0.0; p * m], vec![0.0; m]);
+            let affine = model
+                .lyapunov_affine(&vec![0.0; n], &mut phi, &mut rho, &mut tau)
+                .is_some();
+            Clf {
+                method: if affine {
+                    BarrierMethod::Affine
+                } else {
+                    BarrierMethod::MixedMonotone
+                },
+                weight: 1.0,
+            }
+        });
+        let mut h = vec![0.0; m * m];
+        for j in 0..m {
+            h[j * m + j] = 1.0;
+        }
+        let mm_index = (0..nb)
+            .filter(|&i| methods[i] == BarrierMethod::MixedMonotone)
+            .collect();
+        let l_index = (0..nb)
+            .filter(|&i| methods[i] == BarrierMethod::Affine)
+            .collect();
+        let empty_row = RobustRow {
+            g_lo: vec![0.0; m],
+            g_hi: vec![0.0; m],
+            rhs: 0.0,
+        };
+        let empty_split = AffineRow {
+            phi: vec![0.0; p],
+            rho: vec![0.0; p * m],
+            psi: vec![0.0; p],
+            sigma: 0.0,
+            tau: vec![0.0; m],
+        };
+        let input = InputSet::Box(input_box.clone());
+        let qp = Self::make_qp(
+            &methods,
+            clf,
+            m,
+            &input,
+            &theta_set,
+            &rate_set,
+            QpSolver::Auto,
+        )?;
+        Ok(RobustController {
+            lg: vec![Interval::ZERO; m],
+            rows: vec![empty_row.clone(); nb],
+            lrows: vec![empty_split.clone(); nb],
+            clf_row: empty_row,
+            clf_lrow: empty_split,
+            model,
+            theta_box,
+            rate_box,
+            theta_set,
+            rate_set,
+            input,
+            input_box,
+            methods,
+            mm_index,
+            l_index,
+            bounding,
+            clf,
+            cost: Cost::Identity,
+            h,
+            fallback: Fallback::default(),
+            solver: QpSolver::Auto,
+            qp,
+            delta: 0.0,
+            status: None,
+        })
+    }
+
+    fn make_qp(
+        methods: &[BarrierMethod],
+        clf: Option<Clf>,
+        m: usize,
+        input: &InputSet,
+        theta: &Polytope,
+        rate: &Polytope,
+        solver: QpSolver,
+    ) -> Result<RobustQp, FilterError> {
+        let n_l = methods
+            .iter()
+            .filter(|&&k| k == BarrierMethod::Affine)
+            .count();
+        let layout = RobustQpLayout {
+            n_input: m,
+            input_set: input.clone(),
+            mm_barriers: methods.len() - n_l,
+            mm_clfs: usize::from(
+                matches!(clf, Some(c) if c.method == BarrierMethod::MixedMonotone),
+            ),
+            l_barriers: vec![(theta.clone(), rate.clone()); n_l],
+            l_clfs: match clf {
+                Some(c) if c.method == BarrierMethod::Affine => vec![theta.clone()],
+                _ => vec![],
+            },
+            relax: clf.map(|c| c.weight),
+        };
+        Ok(RobustQp::with_solver(layout, solver)?)
+    }
+
+    fn rebuild(&mut self) -> Result<(), FilterError> {
+        self.qp = Self::make_qp(
+            &self.methods,
+            self.clf,
+            self.model.n_input(),
+            &self.input,
+            &self.theta_set,
+            &self.rate_set,
+            self.solver,
+        )?;
+        Ok(())
+    }
+
+    /// Replace the parameter box $\Theta$.
+    pub fn set_param_box(&mut self, b: &[Interval]) -> Result<(), FilterError> {
+        check_box(b, "parameter box", self.model.n_param(), true)?;
+        self.theta_set = Polytope::from_box(b)?;
+        self.theta_box.copy_from_slice(b);
+        self.rebuild()
+    }
+
+    /// Replace the rate box $\Theta_d$.
+    pub fn set_rate_box(&mut self, b: &[Interval]) -> Result<(), FilterError> {
+        check_box(b, "rate box", self.model.n_param(), true)?;
+        self.rate_set = Polytope::from_box(b)?;
+        self.rate_box.copy_from_slice(b);
+        self.rebuild()
+    }
+
+    /// Replace $\Theta$ by a polytope $\{P_\theta \theta \le q_\theta\}$. Affine rows use it exactly; MM rows use
+    /// its bounding box (Assumption 1 of the paper).
+    pub fn set_param_polytope(&mut self, set: Polytope) -> Result<(), FilterError> {
+        if set.dim() != self.model.n_param() {
+            return Err(FilterError::Dimension {
+                what: "parameter polytope",
+                expected: self.model.n_param(),
+                found: set.dim(),
+            });
+        }
+        self.theta_box.copy_from_slice(set.bounding_box());
+        self.theta_set = set;
+        self.rebuild()
+    }
+
+    /// Replace $\Theta_d$ by a polytope; MM rows use its bounding box.
+    pub fn set_rate_polytope(&mut self, set: Polytope) -> Result<(), FilterError> {
+        if set.dim() != self.model.n_param() {
+            return Err(FilterError::Dimension {
+                what: "rate polytope",
+                expected: self.model.n_param(),
+                found: set.dim(),
+            });
+        }
+        self.rate_box.copy_from_slice(set.bounding_box());
+        self.rate_set = set;
+        self.rebuild()
+    }
+
+    /// Replace the input set by a finite box.
+    pub fn set_input_box(&mut self, b: &[Interval]) -> Result<(), FilterError> {
+        check_box(b, "input box", self.model.n_input(), true)?;
+        self.input_box.copy_from_slice(b);
+        self.input = InputSet::Box(b.to_vec());
+        self.rebuild()
+    }
+
+    /// Replace the input set by a bounded polytope $\{A_U u \le b_U\}$ of dimension `n_input`.
+    pub fn set_input_polytope(&mut self, set: Polytope) -> Result<(), FilterError> {
+        if set.dim() != self.model.n_input() {
+            return Err(FilterError::Dimension {
+                what: "input polytope",
+                expected: self.model.n_input(),
+                found: set.dim(),
+            });
+        }
+        self.input_box.copy_from_slice(set.bounding_box());
+        self.input = InputSet::Polytope(set);
+        self.rebuild()
+    }
+
+    /// Choose the QP solver ([`QpSolver::Auto`] by default: the dense solver where it applies).
+    pub fn set_solver(&mut self, solver: QpSolver) -> Result<(), FilterError> {
+        self.solver = solver;
+        self.rebuild()
+    }
+
+    /// The solver choice.
+    pub fn solver(&self) -> QpSolver {
+        self.solver
+    }
+
+    /// The solver that answered the last step.
+    pub fn last_solver(&self) -> QpSolver {
+        self.qp.last_solver()
+    }
+
+    /// Set the cost matrix $H$. A constant matrix is checked here (length, finite; symmetry and definiteness
+    /// are checked by the QP at the next step).
+    pub fn set_cost(&mut self, cost: Cost) -> Result<(), FilterError> {
+        let m = self.model.n_input();
+        if let Cost::Constant(h) = &cost {
+            if h.len() != m * m {
+                return Err(FilterError::Dimension {
+                    what: "cost matrix (m * m)",
+                    expected: m * m,
+                    found: h.len(),
+                });
+            }
+            if let Some(i) = h.iter().position(|v| !v.is_finite()) {
+                return Err(FilterError::NonFinite {
+                    what: format!("cost matrix entry {i} = {}", h[i]),
+                });
+            }
+            self.h.copy_from_slice(h);
+        }
+        if let Cost::Identity = cost {
+            self.h.iter_mut().for_each(|v| *v = 0.0);
+            for j in 0..m {
+                self.h[j * m + j] = 1.0;
+            }
+        }
+        self.cost = cost;
+        Ok(())
+    }
+
+    /// Set the weight $p > 0$ of $\delta^2$ (an error without a CLF row, or for a weight that is not finite and
+    /// positive).
+    pub fn set_clf_weight(&mut self, p: f64) -> Result<(), FilterError> {
+        let Some(clf) = self.clf.as_mut() else {
+            return Err(FilterError::NoLyapunov);
+        };
+        if !(p.is_finite() && p > 0.0) {
+            return Err(FilterError::RobustQp(RobustQpError::InvalidRelax { p }));
+        }
+        clf.weight = p;
+        self.rebuild()
+    }
+
+    /// Choose the fallback for infeasible steps.
+    pub fn set_fallback(&mut self, fallback: Fallback) {
+        self.fallback = fallback;
+    }
+
+    /// The fallback for infeasible steps.
+    pub fn fallback(&self) -> Fallback {
+        self.fallback
+    }
+
+    /// How barrier `i`'s row is bounded (the declared `bound = ...` and `rate = ...` by default).
+    pub fn bounding(&self, i: usize) -> Bounding {
+        self.bounding[i]
+    }
+
+    /// Change how barrier `i`'s row is bounded.
+    pub fn set_bounding(&mut self, i: usize, b: Bounding) {
+        self.bounding[i] = b;
+    }
+
+    /// The method of barrier `i`'s row (declared with `method = ...`).
+    pub fn method(&self, i: usize) -> BarrierMethod {
+        self.methods[i]
+    }
+
+    /// The method of the CLF row, `None` without one.
+    pub fn clf_method(&self) -> Option<BarrierMethod> {
+        self.clf.map(|c| c.method)
+    }
+
+    /// The model.
+    pub fn model(&self) -> &M {
+        &self.model
+    }
+
+    /// Mutable access to the model's constants.
+    pub fn model_mut(&mut self) -> &mut M {
+        &mut self.model
+    }
+
+    /// The parameter box in use (for MM rows).
+    pub fn param_box(&self) -> &[Interval] {
+        &self.theta_box
+    }
+
+    /// The rate box in use (for MM rows).
+    pub fn rate_box(&self) -> &[Interval] {
+        &self.rate_box
+    }
+
+    /// The parameter polytope in use (for affine rows).
+    pub fn param_set(&self) -> &Polytope {
+        &self.theta_set
+    }
+
+    /// The rate polytope in use (for affine rows).
+    pub fn rate_set(&self) -> &Polytope {
+        &self.rate_set
+    }
+
+    /// The bounding box of the input set.
+    pub fn input_box(&self) -> &[Interval] {
+        &self.input_box
+    }
+
+    /// The input set.
+    pub fn input_set(&self) -> &InputSet {
+        &self.input
+    }
+
+    /// The affine split of barrier `i` at the last assembled state (meaningful for affine barriers).
+    pub fn affine_row(&self, i: usize) -> &AffineRow {
+        &self.lrows[i]
+    }
+
+    /// The MM row of barrier `i` at the last assembled state (meaningful for MM barriers).
+    pub fn mm_row(&self, i: usize) -> &RobustRow {
+        &self.rows[i]
+    }
+
+    /// The relaxation $\delta$ of the last solved step (0 without a CLF).
+    pub fn delta(&self) -> f64 {
+        self.delta
+    }
+
+    /// The status of the last step (`None` before the first and after a failed one).
+    pub fn last_status(&self) -> Option<ControlStatus> {
+        self.status
+    }
+
+    /// The conflicting rows of the last infeasible step (empty otherwise).
+    pub fn conflict(&self) -> &[RowRef] {
+        self.qp.conflict()
+    }
+
+    /// The conflicting rows of the last infeasible step, named: "barrier `ttc`", "upper bound of input `u`",
+    /// "row 2 of the input polytope", "the CLF row".
+    pub fn describe_conflict(&self) -> Vec<String> {
+        let names = self.model.barrier_names();
+        let inputs = self.model.input_names();
+        self.qp
+            .conflict()
+            .iter()
+            .map(|r| match r.kind {
+                RowKind::MmBarrier => {
+                    format!("barrier `{}` (rCBF-MM)", names[self.mm_index[r.index]])
+                }
+                RowKind::LBarrier => format!("barrier `{}` (rCBF-L)", names[self.l_index[r.index]]),
+                RowKind::MmClf | RowKind::LClf => "the CLF row".to_string(),
+                RowKind::InputSet => match self.input {
+                    InputSet::Box(_) => format!(
+                        "{} bound of input `{}`",
+                        if r.index % 2 == 0 { "lower" } else { "upper" },
+                        inputs[r.index / 2]
+                    ),
+                    InputSet::Polytope(_) => format!("row {} of the input polytope", r.index),
+                },
+            })
+            .collect()
+    }
+
+    /// Assemble the robust rows at state `x` (also done by [`RobustController::control`]): the MM rows
+    /// ([`RobustController::mm_row`]), the affine splits ([`RobustController::affine_row`]) and the CLF row.
+    pub fn assemble(&mut self, x: &[f64]) -> Result<(), FilterError> {
+        let n = self.model.n_state();
+        if x.len() != n {
+            return Err(FilterError::Dimension {
+                what: "x",
+                expected: n,
+                found: x.len(),
+            });
+        }
+        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+            return Err(FilterError::NonFinite {
+                what: format!("state `{}` = {}", self.model.state_names()[i], x[i]),
+            });
+        }
+        for i in 0..self.methods.len() {
+            let name = self.model.barrier_names()[i];
+            if self.methods[i] == BarrierMethod::Affine {
+                let lr = &mut self.lrows[i];
+                let sigma = self
+                    .model
+                    .barrier_affine(i, x, &mut lr.phi, &mut lr.rho, &mut lr.psi, &mut lr.tau)
+                    .ok_or(FilterError::NonFiniteSplit { barrier: name })?;
+                lr.sigma = sigma;
+                if !lr.is_finite() {
+                    return Err(FilterError::NonFiniteSplit { barrier: name });
+                }
+                continue;
+            }
+            let q = self.model.barrier_row(
+                i,
+                x,
+                &self.theta_box,
+                &self.rate_box,
+                self.bounding[i],
+                &mut self.lg,
+            );
+            let row = &mut self.rows[i];
+            for (k, g) in self.lg.iter().enumerate() {
+                if !g.lo.is_finite() || !g.hi.is_finite() {
+                    return Err(FilterError::UnboundedEnclosure {
+                        barrier: name,
+                        quantity: format!("L_g h[{}]", self.model.input_names()[k]),
+                    });
+                }
+                row.g_lo[k] = g.lo;
+                row.g_hi[k] = g.hi;
+            }
+            // An undefined or unbounded bound must not reach the solver: check NaN and infinity explicitly.
+            if !q.lo.is_finite() {
+                return Err(FilterError::UnboundedEnclosure {
+                    barrier: name,
+                    quantity: "L_f h + alpha(h) + dh/dtheta * rate".into(),
+                });
+            }
+            // The row asks L_g h·u ≥ −q.lo, with q.lo a rigorous lower bound of
+            // L_f h + α(h) + ∂h/∂θ·θ̇ over Θ × Θ_d.
+            row.rhs = -q.lo;
+        }
+        match self.clf.map(|c| c.method) {
+            None => {}
+            Some(BarrierMethod::MixedMonotone) => {
+                let e = self
+                    .model
+                    .lyapunov_enclosure(x, &self.theta_box, &mut self.lg)
+                    .ok_or(FilterError::NoLyapunov)?;
+                for (k, g) in self.lg.iter().enumerate() {
+                    if !g.lo.is_finite() || !g.hi.is_finite() {
+                        return Err(FilterError::UnboundedEnclosure {
+                            barrier: "lyapunov",
+                            quantity: format!("L_g V[{}]", self.model.input_names()[k]),
+                        });
+                    }
+                    self.clf_row.g_lo[k] = g.lo;
+                    self.clf_row.g_hi[k] = g.hi;
+                }
+                let upper = e.lf_v_alpha.hi.min((e.lf_v + e.alpha_v).hi);
+                if !upper.is_finite() {
+                    return Err(FilterError::UnboundedEnclosure {
+                        barrier: "lyapunov",
+                        quantity: "L_f V + alpha_V(V)".into(),
+                    });
+                }
+                // max_G G u <= -upper + delta.
+                self.clf_row.rhs = -upper;
+            }
+            Some(BarrierMethod::Affine) => {
+                let lr = &mut self.clf_lrow;
+                let sigma = self
+                    .model
+                    .lyapunov_affine(x, &mut lr.phi, &mut lr.rho, &mut lr.tau)
+                    .ok_or(FilterError::NoLyapunov)?;
+                lr.sigma = sigma;
+                if !lr.is_finite() {
+                    return Err(FilterError::NonFiniteSplit {
+                        barrier: "lyapunov",
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// One control step at state `x` with reference `reference` (length $m$): assembles the rows, solves the
+    /// QP and writes the input to `u_out`. See the module documentation for the fallback.
+    pub fn control(
+        &mut self,
+        x: &[f64],
+        reference: &[f64],
+        u_out: &mut [f64],
+    ) -> Result<ControlStatus, FilterError> {
+        self.status = None;
+        let m = self.model.n_input();
+        for (what, len) in [("reference", reference.len()), ("u_out", u_out.len())] {
+            if len != m {
+                return Err(FilterError::Dimension {
+                    what,
+                    expected: m,
+                    found: len,
+                });
+            }
+        }
+        if let Some(k) = reference.iter().position(|v| !v.is_finite()) {
+            return Err(FilterError::NonFinite {
+                what: format!(
+                    "reference input `{}` = {}",
+                    self.model.input_names()[k],
+                    reference[k]
+                ),
+            });
+        }
+        self.assemble(x)?;
+        if let Cost::State(f) = &mut self.cost {
+            f(x, &mut self.h);
+            if let Some(i) = self.h.iter().position(|v| !v.is_finite()) {
+                return Err(FilterError::NonFinite {
+                    what: format!("cost matrix H(x) entry {i} = {}", self.h[i]),
+                });
+            }
+        }
+        // Row views on the stack (see VIEW_CAPACITY).
+        let dummy_mm = MmRow {
+            g_lo: &[],
+            g_hi: &[],
+            rhs: 0.0,
+        };
+        let dummy_l = LRowData {
+            phi: &[],
+            rho: &[],
+            psi: &[],
+            sigma: 0.0,
+            tau: &[],
+        };
+        let mut mm_arr = [dummy_mm; VIEW_CAPACITY];
+        let mut l_arr = [dummy_l; VIEW_CAPACITY];
+        let (mut mm_vec, mut l_vec) = (Vec::new(), Vec::new());
+        let mm: &[MmRow<'_>] = if self.mm_index.len() <= VIEW_CAPACITY {
+            for (slot, &i) in mm_arr.iter_mut().zip(&self.mm_index) {
+                *slot = self.rows[i].view();
+            }
+            &mm_arr[..self.mm_index.len()]
+        } else {
+            mm_vec.extend(self.mm_index.iter().map(|&i| self.rows[i].view()));
+            &mm_vec
+        };
+        let l: &[LRowData<'_>] = if self.l_index.len() <= VIEW_CAPACITY {
+            for (slot, &i) in l_arr.iter_mut().zip(&self.l_index) {
+                *slot = self.lrows[i].data();
+            }
+            &l_arr[..self.l_index.len()]
+        } else {
+            l_vec.extend(self.l_index.iter().map(|&i| self.lrows[i].data()));
+            &l_vec
+        };
+        let clf_mm = [self.clf_row.view()];
+        let clf_l = [LClfData {
+            phi: &self.clf_lrow.phi,
+            rho: &self.clf_lrow.rho,
+            sigma: self.clf_lrow.sigma,
+            tau: &self.clf_lrow.tau,
+            rhs: 0.0,
+        }];
+        let (mm_c, l_c): (&[MmRow<'_>], &[LClfData<'_>]) = match self.clf.map(|c| c.method) {
+            None => (&[], &[]),
+            Some(BarrierMethod::MixedMonotone) => (&clf_mm, &[]),
+            Some(BarrierMethod::Affine) => (&[], &clf_l),
+        };
+        match self.qp.solve(&self.h, reference, mm, mm_c, l, l_c) {
+            Ok(sol) => {
+                u_out.copy_from_slice(sol.u);
+                self.delta = sol.delta;
+                self.status = Some(ControlStatus::Solved);
+                Ok(ControlStatus::Solved)
+            }
+            Err(RobustQpError::Infeasible) => match self.fallback {
+                Fallback::Fail => Err(FilterError::Infeasible {
+                    conflict: self.describe_conflict(),
+                }),
+                Fallback::MaxMargin => {
+                    let sol = self.qp.solve_max_margin(reference, mm, mm_c, l, l_c)?;
+                    u_out.copy_from_slice(sol.u);
+                    self.delta = 0.0;
+                    let st = ControlStatus::Fallback {
+                        worst_margin: sol.t,
+                    };
+                    self.status = Some(st);
+                    Ok(st)
+                }
+            },
+            Err(e) => Err(e.into()),
+        }
+    }
+
+    /// A lower bound of $\min_{\theta, \dot\theta} \dot h_i + \alpha(h_i)$ at `(x, u)` from the rows of the last
+    /// assembled state: for an MM row $\min_G G u - \text{rhs}$ (rigorous); for an affine row the exact minimum
+    /// over the vertices of $\Theta \times \Theta_d$ (in `f64`).
+    pub fn margin(&self, barrier: usize, u: &[f64]) -> f64 {
+        if self.methods[barrier] == BarrierMethod::Affine {
+            return l_margin(
+                &self.theta_set,
+                &self.rate_set,
+                &self.lrows[barrier].data(),
+                u,
+            );
+        }
+        let r = &self.rows[barrier];
+        let mut s = 0.0;
+        for (k, &uk) in u.iter().enumerate() {
+            s += (r.g_lo[k] * uk).min(r.g_hi[k] * uk);
+        }
+        s - r.rhs
+    }
+}

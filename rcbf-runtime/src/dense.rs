@@ -1,0 +1,664 @@
+//! A dense solver for small strictly convex QPs: the dual active-set method of Goldfarb and Idnani.
+//!
+//! [`DenseQp`] solves
+//! $$\min_z \tfrac12 z^\top G z + c^\top z \quad\text{s.t.}\quad a_i^\top z \ge b_i,\ i = 1, \dots, r,$$
+//! with $G$ symmetric positive definite, $z \in \mathbb R^n$. It is meant for the QPs of a safety filter or a
+//! CLF-CBF controller: a few inputs and a relaxation (n up to a few tens), a few dozen rows, solved at every
+//! control period. Every buffer is allocated by [`DenseQp::new`] for the largest `(n, r)` it will see; a solve
+//! allocates nothing.
+//!
+//! # Method
+//! Goldfarb & Idnani, "A numerically stable dual method for solving strictly convex quadratic programs",
+//! Math. Programming 27 (1983). With $G = L L^\top$ the method keeps $J = L^{-\top} Q$ and the upper triangular
+//! $R$ of the QR factorisation of $L^{-1} N$, where $N$ holds the normals of the active rows, so that
+//! $J^\top N = [R; 0]$. It starts at the unconstrained minimiser $-G^{-1}c$ (dual feasible, with no active row)
+//! and adds a violated row at a time; a row whose multiplier would turn negative is dropped on the way. Every
+//! iterate is dual feasible, so the primal objective increases monotonically, no row is ever added twice in a
+//! row and the method ends after finitely many steps (in exact arithmetic). When a violated row cannot be made
+//! feasible (its normal is a non-negative combination of the active normals, with no active multiplier to
+//! release), the problem is infeasible: the violated row and the active rows with non-zero weight in that
+//! combination form an infeasible subset ([`DenseQp::conflict`]), a Farkas certificate.
+//!
+//! Updates of $J$ and $R$ use Givens rotations, as in the paper; nothing is refactorised during a solve.
+//!
+//! **Warm start.** Among the violated rows, a row that was active at the previous solve is added first (then
+//! the most violated by normalised distance). For a control loop, where the active set changes rarely from one
+//! period to the next, the first additions are then usually the final active set.
+//!
+//! **Tolerances.** A row counts as violated when $a_i^\top z - b_i < -\epsilon_i$ with
+//! $\epsilon_i =$ [`FEAS_TOL`] $\cdot \max(1, |b_i|, \sum_k |a_{ik} z_k|)$; a direction counts as zero when
+//! $\|J_2^\top a\|^2 \le$ [`DEP_TOL`]$^2 \|J^\top a\|^2$ (the new normal is, to rounding, in the span of the
+//! active normals). Callers that need a row to hold exactly tighten it beforehand (the robust QP tightens every
+//! row by [`crate::qp_robust::ROW_MARGIN`] and re-checks the answer).
+//!
+//! The answer is primal and dual: [`DenseQp::z`], [`DenseQp::multipliers`] (one per row, zero for inactive
+//! rows), so that the KKT conditions $G z + c = \sum_i \lambda_i a_i$, $\lambda \ge 0$, $a_i^\top z \ge b_i$,
+//! $\lambda_i (a_i^\top z - b_i) = 0$ can be checked by the caller ([`DenseQp::kkt_residual`]).
+
+// The factor updates index several square buffers by row and column; index loops read more clearly there.
+#![allow(clippy::needless_range_loop)]
+
+use std::fmt;
+
+/// Relative feasibility tolerance of a row (see the module documentation).
+pub const FEAS_TOL: f64 = 1e-13;
+
+/// Relative tolerance below which the primal step direction counts as zero.
+pub const DEP_TOL: f64 = 1e-12;
+
+/// How a [`DenseQp::solve`] ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DenseStatus {
+    /// The optimum: [`DenseQp::z`] satisfies every row within [`FEAS_TOL`] and the multipliers are
+    /// non-negative.
+    Optimal,
+    /// No point satisfies every row; [`DenseQp::conflict`] lists an infeasible subset of rows.
+    Infeasible,
+    /// The iteration limit ([`DenseQp::max_iterations`]) was reached: rounding made the method cycle. Not an
+    /// answer.
+    MaxIterations,
+}
+
+/// Errors of [`DenseQp::set_objective`] and [`DenseQp::solve`] (bad data; the solve itself reports
+/// [`DenseStatus`]).
+#[derive(Clone, Debug, PartialEq)]
+pub enum DenseError {
+    /// More variables or rows than the capacity given to [`DenseQp::new`], or slices of the wrong length.
+    Dimension {
+        /// Which argument.
+        what: &'static str,
+        /// The length required (or the capacity).
+        expected: usize,
+        /// The length given.
+        found: usize,
+    },
+    /// A NaN or infinite entry.
+    NonFinite {
+        /// Which argument.
+        what: &'static str,
+        /// Index of the entry.
+        index: usize,
+    },
+    /// The Cholesky factorisation of $G$ met a pivot that is not positive (relative to the diagonal's scale).
+    NotPositiveDefinite {
+        /// The column of the failing pivot.
+        column: usize,
+    },
+    /// [`DenseQp::solve`] was called before [`DenseQp::set_objective`].
+    NoObjective,
+}
+
+impl fmt::Display for DenseError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            DenseError::Dimension {
+                what,
+                expected,
+                found,
+            } => write!(
+                f,
+                "dense qp: {what} has length {found}, expected {expected}"
+            ),
+            DenseError::NonFinite { what, index } => {
+                write!(f, "dense qp: non-finite entry {index} of {what}")
+            }
+            DenseError::NotPositiveDefinite { column } => write!(
+                f,
+                "dense qp: the objective matrix is not positive definite (pivot {column})"
+            ),
+            DenseError::NoObjective => write!(f, "dense qp: solve called before set_objective"),
+        }
+    }
+}
+
+impl std::error::Error for DenseError {}
+
+/// A reusable Goldfarb–Idnani solver with fixed capacity (see the module documentation).
+#[derive(Clone, Debug)]
+pub struct DenseQp {
+    cap_n: usize,
+    cap_r: usize,
+    n: usize,
+    has_objective: bool,
+    /// $G$ (row-major, stride `cap_n`), kept for [`DenseQp::kkt_residual`].
+    g: Vec<f64>,
+    c: Vec<f64>,
+    /// $J$, row-major with stride `cap_n`.
+    j: Vec<f64>,
+    /// $J$ at the unconstrained start, $L^{-\top}$.
+    j0: Vec<f64>,
+    /// $R$, upper triangular, row-major with stride `cap_n`.
+    r: Vec<f64>,
+    z: Vec<f64>,
+    z0: Vec<f64>,
+    d: Vec<f64>,
+    step: Vec<f64>,
+    rdir: Vec<f64>,
+    /// Multipliers of the active rows, plus one slot for the row being added.
+    u: Vec<f64>,
+    active: Vec<usize>,
+    q: usize,
+    is_active: Vec<bool>,
+    was_active: Vec<bool>,
+    lambda: Vec<f64>,
+    conflict: Vec<usize>,
+    iterations: u32,
+    max_iterations: u32,
+    rows: usize,
+}
+
+impl DenseQp {
+    /// A solver for up to `max_vars` variables and `max_rows` rows. All memory is allocated here.
+    pub fn new(max_vars: usize, max_rows: usize) -> DenseQp {
+        let n2 = max_vars * max_vars;
+        DenseQp {
+            cap_n: max_vars,
+            cap_r: max_rows,
+            n: 0,
+            has_objective: false,
+            g: vec![0.0; n2],
+            c: vec![0.0; max_vars],
+            j: vec![0.0; n2],
+            j0: vec![0.0; n2],
+            r: vec![0.0; n2],
+            z: vec![0.0; max_vars],
+            z0: vec![0.0; max_vars],
+            d: vec![0.0; max_vars],
+            step: vec![0.0; max_vars],
+            rdir: vec![0.0; max_vars],
+            u: vec![0.0; max_vars + 1],
+            active: vec![0; max_vars],
+            q: 0,
+            is_active: vec![false; max_rows],
+            was_active: vec![false; max_rows],
+            lambda: vec![0.0; max_rows],
+            conflict: Vec::with_capacity(max_vars + 1),
+            iterations: 0,
+            max_iterations: 0,
+            rows: 0,
+        }
+    }
+
+    /// The capacity `(max_vars, max_rows)`.
+    pub fn capacity(&self) -> (usize, usize) {
+        (self.cap_n, self.cap_r)
+    }
+
+    /// Sets $G$ (`n x n`, row-major, symmetric positive definite; only the lower triangle is read) and $c$
+    /// (length `n`), factorises $G$ and computes the unconstrained minimiser. The warm-start memory is kept
+    /// when `n` is unchanged.
+    pub fn set_objective(&mut self, g: &[f64], c: &[f64]) -> Result<(), DenseError> {
+        let n = c.len();
+        if n > self.cap_n {
+            return Err(DenseError::Dimension {
+                what: "number of variables (capacity)",
+                expected: self.cap_n,
+                found: n,
+            });
+        }
+        if g.len() != n * n {
+            return Err(DenseError::Dimension {
+                what: "objective matrix (n * n)",
+                expected: n * n,
+                found: g.len(),
+            });
+        }
+        if let Some(i) = g.iter().position(|v| !v.is_finite()) {
+            return Err(DenseError::NonFinite {
+                what: "objective matrix",
+                index: i,
+            });
+        }
+        if let Some(i) = c.iter().position(|v| !v.is_finite()) {
+            return Err(DenseError::NonFinite {
+                what: "linear term",
+                index: i,
+            });
+        }
+        self.has_objective = false;
+        if n != self.n {
+            self.was_active.iter_mut().for_each(|a| *a = false);
+        }
+        self.n = n;
+        let s = self.cap_n;
+        for i in 0..n {
+            for k in 0..n {
+                // Symmetrise from the lower triangle.
+                self.g[i * s + k] = if k <= i { g[i * n + k] } else { g[k * n + i] };
+            }
+            self.c[i] = c[i];
+        }
+        // Cholesky G = L L^T, L stored in `r` (lower) for the moment.
+        let scale = (0..n).fold(0.0f64, |a, i| a.max(self.g[i * s + i].abs()));
+        for col in 0..n {
+            let mut dgn = self.g[col * s + col];
+            for k in 0..col {
+                dgn -= self.r[col * s + k] * self.r[col * s + k];
+            }
+            if dgn.is_nan() || dgn <= 1e-15 * scale || dgn <= 0.0 {
+                return Err(DenseError::NotPositiveDefinite { column: col });
+            }
+            let l = dgn.sqrt();
+            self.r[col * s + col] = l;
+            for i in col + 1..n {
+                let mut v = self.g[i * s + col];
+                for k in 0..col {
+                    v -= self.r[i * s + k] * self.r[col * s + k];
+                }
+                self.r[i * s + col] = v / l;
+            }
+        }
+        // J0 = L^{-T}: solve L^T J0 = I column by column (J0 is upper triangular).
+        for col in 0..n {
+            for i in (0..n).rev() {
+                let mut v = if i == col { 1.0 } else { 0.0 };
+                for k in i + 1..n {
+                    // (L^T)[i][k] = L[k][i]
+                    v -= self.r[k * s + i] * self.j0[k * s + col];
+                }
+                self.j0[i * s + col] = v / self.r[i * s + i];
+            }
+        }
+        // z0 = -G^{-1} c = -J0 (J0^T c).
+        for k in 0..n {
+            let mut v = 0.0;
+            for i in 0..n {
+                v += self.j0[i * s + k] * c[i];
+            }
+            self.d[k] = v;
+        }
+        for i in 0..n {
+            let mut v = 0.0;
+            for k in 0..n {
+                v += self.j0[i * s + k] * self.d[k];
+            }
+            self.z0[i] = -v;
+        }
+        self.has_objective = true;
+        Ok(())
+    }
+
+    /// The iteration limit of the last solve: `10 * (n + rows) + 10` additions and drops.
+    pub fn max_iterations(&self) -> u32 {
+        self.max_iterations
+    }
+
+    /// Additions and drops of the last solve.
+    pub fn iterations(&self) -> u32 {
+        self.iterations
+    }
+
+    /// The solution of the last solve (length `n`; meaningful for [`DenseStatus::Optimal`]).
+    pub fn z(&self) -> &[f64] {
+        &self.z[..self.n]
+    }
+
+    /// The multiplier of every row of the last solve (zero for rows not active).
+    pub fn multipliers(&self) -> &[f64] {
+        &self.lambda[..self.rows]
+    }
+
+    /// The rows active at the last solve.
+    pub fn active_set(&self) -> &[usize] {
+        &self.active[..self.q]
+    }
+
+    /// After [`DenseStatus::Infeasible`]: an infeasible subset of the rows (the violated row that could not be
+    /// added, first, then the active rows in its certificate).
+    pub fn conflict(&self) -> &[usize] {
+        &self.conflict
+    }
+
+    /// Solves for the rows `a` (`rows x n`, row-major) and `b` (length `rows`).
+    pub fn solve(&mut self, a: &[f64], b: &[f64]) -> Result<DenseStatus, DenseError> {
+        if !self.has_objective {
+            return Err(DenseError::NoObjective);
+        }
+        let (n, rows, s) = (self.n, b.len(), self.cap_n);
+        if rows > self.cap_r {
+            return Err(DenseError::Dimension {
+                what: "number of rows (capacity)",
+                expected: self.cap_r,
+                found: rows,
+            });
+        }
+        if a.len() != rows * n {
+            return Err(DenseError::Dimension {
+                what: "row matrix (rows * n)",
+                expected: rows * n,
+                found: a.len(),
+            });
+        }
+        if let Some(i) = a.iter().position(|v| !v.is_finite()) {
+            return Err(DenseError::NonFinite {
+                what: "row matrix",
+                index: i,
+            });
+        }
+        if let Some(i) = b.iter().position(|v| !v.is_finite()) {
+            return Err(DenseError::NonFinite {
+                what: "right-hand side",
+                index: i,
+            });
+        }
+        if rows != self.rows {
+            self.was_active.iter_mut().for_each(|a| *a = false);
+        }
+        self.rows = rows;
+        self.iterations = 0;
+        self.max_iterations = 10 * (n + rows) as u32 + 10;
+        self.conflict.clear();
+        self.q = 0;
+        self.is_active[..rows].iter_mut().for_each(|a| *a = false);
+        self.lambda[..rows].iter_mut().for_each(|l| *l = 0.0);
+        self.j[..s * s].copy_from_slice(&self.j0[..s * s]);
+        self.z[..n].copy_from_slice(&self.z0[..n]);
+
+        let status = 'outer: loop {
+            // Step 1: the violated row to add (a previously active one first, then the most violated).
+            let mut pick: Option<(usize, bool, f64)> = None;
+            for i in 0..rows {
+                if self.is_active[i] {
+                    continue;
+                }
+                let row = &a[i * n..(i + 1) * n];
+                let (mut v, mut mag, mut nrm) = (0.0, 0.0, 0.0);
+                for k in 0..n {
+                    let t = row[k] * self.z[k];
+                    v += t;
+                    mag += t.abs();
+                    nrm += row[k] * row[k];
+                }
+                let slack = v - b[i];
+                let tol = FEAS_TOL * 1f64.max(b[i].abs()).max(mag);
+                if slack >= -tol || nrm == 0.0 {
+                    if slack < -tol {
+                        // 0 >= b_i > 0: a row that no point satisfies.
+                        self.conflict.push(i);
+                        break 'outer DenseStatus::Infeasible;
+                    }
+                    continue;
+                }
+                let viol = -slack / nrm.sqrt();
+                let warm = self.was_active[i];
+                let better = match pick {
+                    None => true,
+                    Some((_, w, best)) => (warm && !w) || (warm == w && viol > best),
+                };
+                if better {
+                    pick = Some((i, warm, viol));
+                }
+            }
+            let Some((p, _, _)) = pick else {
+                break DenseStatus::Optimal;
+            };
+            let ap = &a[p * n..(p + 1) * n];
+            self.u[self.q] = 0.0;
+            // Step 2: move towards the row p, dropping rows on the way.
+            loop {
+                self.iterations += 1;
+                if self.iterations > self.max_iterations {
+                    break 'outer DenseStatus::MaxIterations;
+                }
+                let q = self.q;
+                // d = J^T a_p.
+                let mut dn = 0.0;
+                for k in 0..n {
+                    let mut v = 0.0;
+                    for i in 0..n {
+                        v += self.j[i * s + k] * ap[i];
+                    }
+                    self.d[k] = v;
+                    dn += v * v;
+                }
+                // Primal direction z = J2 d2; its product with a_p is |d2|^2.
+                let mut zn = 0.0;
+                for k in q..n {
+                    zn += self.d[k] * self.d[k];
+                }
+                for i in 0..n {
+                    let mut v = 0.0;
+                    for k in q..n {
+                        v += self.j[i * s + k] * self.d[k];
+                    }
+                    self.step[i] = v;
+                }
+                // Dual direction r = R^{-1} d1.
+                for i in (0..q).rev() {
+                    let mut v = self.d[i];
+                    for k in i + 1..q {
+                        v -= self.r[i * s + k] * self.rdir[k];
+                    }
+                    self.rdir[i] = v / self.r[i * s + i];
+                }
+                // Partial step: the first active multiplier to reach zero.
+                let mut t1 = f64::INFINITY;
+                let mut drop = usize::MAX;
+                for jx in 0..q {
+                    if self.rdir[jx] > 0.0 {
+                        let ratio = self.u[jx] / self.rdir[jx];
+                        if ratio < t1 {
+                            t1 = ratio;
+                            drop = jx;
+                        }
+                    }
+                }
+                let dependent = zn <= DEP_TOL * DEP_TOL * dn;
+                let t2 = if dependent {
+                    f64::INFINITY
+                } else {
+                    let mut v = 0.0;
+                    for k in 0..n {
+                        v += ap[k] * self.z[k];
+                    }
+                    ((b[p] - v) / zn).max(0.0)
+                };
+                let t = t1.min(t2);
+                if t.is_infinite() {
+                    // a_p = N r with r <= 0: with the active rows, row p has no common point.
+                    self.conflict.push(p);
+                    for jx in 0..q {
+                        if self.rdir[jx] < 0.0 {
+                            self.conflict.push(self.active[jx]);
+                        }
+                    }
+                    break 'outer DenseStatus::Infeasible;
+                }
+                for jx in 0..q {
+                    self.u[jx] -= t * self.rdir[jx];
+                }
+                self.u[q] += t;
+                if !dependent {
+                    for i in 0..n {
+                        self.z[i] += t * self.step[i];
+                    }
+                }
+                if t2 <= t1 {
+                    self.add(p);
+                    break;
+                }
+                self.drop(drop);
+            }
+        };
+        match status {
+            DenseStatus::Optimal => {
+                self.was_active[..rows].iter_mut().for_each(|a| *a = false);
+                for jx in 0..self.q {
+                    let i = self.active[jx];
+                    self.lambda[i] = self.u[jx].max(0.0);
+                    self.was_active[i] = true;
+                }
+            }
+            _ => self.q = self.q.min(n),
+        }
+        Ok(status)
+    }
+
+    /// Adds row `p` (whose `d = J^T a_p` is in `self.d`) to the active set.
+    fn add(&mut self, p: usize) {
+        let (n, s, q) = (self.n, self.cap_n, self.q);
+        for k in (q + 1..n).rev() {
+            let (a, b) = (self.d[k - 1], self.d[k]);
+            if b == 0.0 {
+                continue;
+            }
+            let h = a.hypot(b);
+            let (cs, sn) = (a / h, b / h);
+            self.d[k - 1] = h;
+            self.d[k] = 0.0;
+            for i in 0..n {
+                let (x, y) = (self.j[i * s + k - 1], self.j[i * s + k]);
+                self.j[i * s + k - 1] = cs * x + sn * y;
+                self.j[i * s + k] = -sn * x + cs * y;
+            }
+        }
+        for i in 0..=q {
+            self.r[i * s + q] = self.d[i];
+        }
+        for i in q + 1..n {
+            self.r[i * s + q] = 0.0;
+        }
+        self.active[q] = p;
+        self.is_active[p] = true;
+        self.q = q + 1;
+    }
+
+    /// Drops the active row at position `l`; the multiplier of the row being added (at `u[q]`) moves with it.
+    fn drop(&mut self, l: usize) {
+        let (n, s, q) = (self.n, self.cap_n, self.q);
+        self.is_active[self.active[l]] = false;
+        for k in l..q - 1 {
+            self.active[k] = self.active[k + 1];
+            for i in 0..q {
+                self.r[i * s + k] = self.r[i * s + k + 1];
+            }
+        }
+        for k in l..=q - 1 {
+            self.u[k] = self.u[k + 1];
+        }
+        for i in 0..q {
+            self.r[i * s + q - 1] = 0.0;
+        }
+        // Restore the triangle: rotate rows k, k+1 of R (and columns k, k+1 of J).
+        for k in l..q - 1 {
+            let (a, b) = (self.r[k * s + k], self.r[(k + 1) * s + k]);
+            if b == 0.0 {
+                continue;
+            }
+            let h = a.hypot(b);
+            let (cs, sn) = (a / h, b / h);
+            for col in k..q - 1 {
+                let (x, y) = (self.r[k * s + col], self.r[(k + 1) * s + col]);
+                self.r[k * s + col] = cs * x + sn * y;
+                self.r[(k + 1) * s + col] = -sn * x + cs * y;
+            }
+            self.r[(k + 1) * s + k] = 0.0;
+            for i in 0..n {
+                let (x, y) = (self.j[i * s + k], self.j[i * s + k + 1]);
+                self.j[i * s + k] = cs * x + sn * y;
+                self.j[i * s + k + 1] = -sn * x + cs * y;
+            }
+        }
+        self.q = q - 1;
+    }
+
+    /// KKT residuals of the last solve for the rows `a`, `b`: `(stationarity, primal, complementarity)`, each the
+    /// largest absolute violation: $\|G z + c - \sum_i \lambda_i a_i\|_\infty$, $\max_i (b_i - a_i^\top z)^+$ and
+    /// $\max_i \lambda_i |a_i^\top z - b_i|$. (Dual feasibility $\lambda \ge 0$ holds by construction.)
+    pub fn kkt_residual(&self, a: &[f64], b: &[f64]) -> (f64, f64, f64) {
+        let (n, s) = (self.n, self.cap_n);
+        let mut stat = 0.0f64;
+        for i in 0..n {
+            let mut v = self.c[i];
+            for k in 0..n {
+                v += self.g[i * s + k] * self.z[k];
+            }
+            for (r, &l) in self.lambda[..b.len()].iter().enumerate() {
+                v -= l * a[r * n + i];
+            }
+            stat = stat.max(v.abs());
+        }
+        let (mut prim, mut comp) = (0.0f64, 0.0f64);
+        for (r, &br) in b.iter().enumerate() {
+            let v: f64 = (0..n).map(|k| a[r * n + k] * self.z[k]).sum::<f64>() - br;
+            prim = prim.max(-v);
+            comp = comp.max(self.lambda[r] * v.abs());
+        }
+        (stat, prim, comp)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn box_projection() {
+        // min 1/2 |z - (2, -3)|^2 s.t. -1 <= z <= 1.
+        let mut qp = DenseQp::new(2, 4);
+        qp.set_objective(&[1.0, 0.0, 0.0, 1.0], &[-2.0, 3.0])
+            .unwrap();
+        let a = [1.0, 0.0, -1.0, 0.0, 0.0, 1.0, 0.0, -1.0];
+        let b = [-1.0, -1.0, -1.0, -1.0];
+        assert_eq!(qp.solve(&a, &b).unwrap(), DenseStatus::Optimal);
+        assert_eq!(qp.z(), &[1.0, -1.0]);
+        assert_eq!(qp.multipliers(), &[0.0, 1.0, 2.0, 0.0]);
+        let (st, pr, co) = qp.kkt_residual(&a, &b);
+        assert!(st < 1e-15 && pr <= 0.0 && co < 1e-15, "{st} {pr} {co}");
+    }
+
+    #[test]
+    fn infeasible_pair_is_reported() {
+        // z >= 1 and -z >= 0 (z <= 0) plus an irrelevant row.
+        let mut qp = DenseQp::new(1, 3);
+        qp.set_objective(&[1.0], &[0.0]).unwrap();
+        let a = [1.0, -1.0, 1.0];
+        let b = [1.0, 0.0, -5.0];
+        assert_eq!(qp.solve(&a, &b).unwrap(), DenseStatus::Infeasible);
+        let mut c = qp.conflict().to_vec();
+        c.sort();
+        assert_eq!(c, vec![0, 1]);
+    }
+
+    #[test]
+    fn drop_then_add() {
+        // min 1/2 |z|^2 - z1 - z2 s.t. z1 + z2 >= 3 (active), z1 - z2 >= 2 (active), then the unique corner.
+        let mut qp = DenseQp::new(2, 2);
+        qp.set_objective(&[1.0, 0.0, 0.0, 1.0], &[-1.0, -1.0])
+            .unwrap();
+        let a = [1.0, 1.0, 1.0, -1.0];
+        let b = [3.0, 2.0];
+        assert_eq!(qp.solve(&a, &b).unwrap(), DenseStatus::Optimal);
+        let z = qp.z();
+        assert!(
+            (z[0] - 2.5).abs() < 1e-14 && (z[1] - 0.5).abs() < 1e-14,
+            "{z:?}"
+        );
+        let (st, pr, co) = qp.kkt_residual(&a, &b);
+        assert!(st < 1e-14 && pr < 1e-14 && co < 1e-14);
+    }
+
+    #[test]
+    fn bad_data_is_an_error() {
+        let mut qp = DenseQp::new(2, 2);
+        assert_eq!(qp.solve(&[], &[]), Err(DenseError::NoObjective));
+        assert!(matches!(
+            qp.set_objective(&[1.0, 2.0, 2.0, 1.0], &[0.0, 0.0]),
+            Err(DenseError::NotPositiveDefinite { column: 1 })
+        ));
+        assert!(matches!(
+            qp.set_objective(&[1.0; 9], &[0.0; 3]),
+            Err(DenseError::Dimension { .. })
+        ));
+        qp.set_objective(&[1.0, 0.0, 0.0, 1.0], &[0.0, 0.0])
+            .unwrap();
+        assert!(matches!(
+            qp.solve(&[f64::NAN, 0.0], &[0.0]),
+            Err(DenseError::NonFinite { .. })
+        ));
+        assert!(matches!(
+            qp.solve(&[0.0; 6], &[0.0; 3]),
+            Err(DenseError::Dimension { .. })
+        ));
+    }
+}

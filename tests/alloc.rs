@@ -1,0 +1,127 @@
+//! No heap allocation in a control step with the dense solver.
+//!
+//! A counting global allocator (this test binary only) counts every `alloc`, `alloc_zeroed` and `realloc` of
+//! the current thread. After one warm-up step, 2000 control steps of each controller must allocate nothing:
+//! the robust rows, the generated enclosures, the QP data, the dense solver and the verification all work in
+//! buffers allocated at construction.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use rcbf::{ControlStatus, Cost, Model, QpSolver, RobustController, SafetyFilter};
+use rcbf_models::{AccKnownMass, AccKnownMassAffine};
+
+struct Counting;
+
+thread_local! {
+    static COUNT: Cell<u64> = const { Cell::new(0) };
+}
+
+fn bump() {
+    // `try_with`: the thread-local may already be gone while the thread shuts down.
+    let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+}
+
+// SAFETY: every method forwards to the system allocator unchanged; counting has no effect on the memory.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        bump();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        bump();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        bump();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> u64 {
+    COUNT.with(|c| c.get())
+}
+
+/// Runs `steps` control steps along a deterministic sweep of states and returns the allocations counted.
+fn count_steps<M: Model>(
+    c: &mut RobustController<M>,
+    states: &[Vec<f64>],
+    reference: &[f64],
+) -> u64 {
+    let mut u = vec![0.0; c.model().n_input()];
+    // Warm-up (nothing is lazily allocated, but a first call must not hide behind the count either way).
+    c.control(&states[0], reference, &mut u)
+        .expect("warm-up step");
+    let before = allocations();
+    let mut solved = 0;
+    for x in states {
+        match c.control(x, reference, &mut u) {
+            Ok(ControlStatus::Solved) => solved += 1,
+            Ok(ControlStatus::Fallback { .. }) => {}
+            Err(e) => panic!("step failed at {x:?}: {e}"),
+        }
+    }
+    let n = allocations() - before;
+    assert!(solved > states.len() / 2, "too few solved steps ({solved})");
+    n
+}
+
+fn acc_states() -> Vec<Vec<f64>> {
+    (0..2000)
+        .map(|k| {
+            let s = k as f64 / 2000.0;
+            vec![10.0 + 14.0 * s, 20.0 + 60.0 * (7.0 * s).sin().abs()]
+        })
+        .collect()
+}
+
+#[test]
+fn control_steps_with_the_dense_solver_do_not_allocate() {
+    let states = acc_states();
+    let mut mm = RobustController::new(AccKnownMass::default()).unwrap();
+    mm.set_cost(Cost::Constant(vec![2.0 / (1650.0f64 * 1650.0)]))
+        .unwrap();
+    mm.set_solver(QpSolver::Dense).unwrap();
+    assert_eq!(
+        count_steps(&mut mm, &states, &[0.0]),
+        0,
+        "rCLF-MM + rCBF-MM"
+    );
+
+    let mut l = RobustController::new(AccKnownMassAffine::default()).unwrap();
+    l.set_solver(QpSolver::Dense).unwrap();
+    assert_eq!(count_steps(&mut l, &states, &[0.0]), 0, "rCLF-L + rCBF-L");
+
+    // The safety filter (10), with a state-dependent cost for the controller above.
+    let mut f = SafetyFilter::new(AccKnownMass::default()).unwrap();
+    let before = allocations();
+    let mut u = [0.0];
+    for x in &states {
+        f.filter(x, &[1000.0], &mut u).unwrap();
+    }
+    assert_eq!(allocations() - before, 0, "safety filter");
+
+    let mut s = RobustController::new(AccKnownMass::default()).unwrap();
+    s.set_cost(Cost::State(Box::new(|x, h| h[0] = 1.0 + x[0] * x[0])))
+        .unwrap();
+    assert_eq!(count_steps(&mut s, &states, &[0.0]), 0, "H(x)");
+}
+
+#[test]
+fn the_counter_counts() {
+    // The test above can fail: a step that allocates is seen.
+    let before = allocations();
+    let v: Vec<u8> = Vec::with_capacity(16);
+    drop(v);
+    assert_eq!(allocations() - before, 1);
+}
