@@ -3,8 +3,13 @@
 #![warn(missing_docs)]
 
 pub mod acc;
+pub mod acc_unknown;
 pub mod rng;
 pub mod scenario;
+pub mod shoulder;
+pub mod synthetic;
 pub mod zoo;
 
 pub use acc::{AccKnownMass, AccKnownMassAffine, CruiseController};
+pub use acc_unknown::{AccUnknownMass, AccUnknownMassAffine, AccUnknownMassPacejka};
+pub use shoulder::{Shoulder, ShoulderAffine};

@@ -10,9 +10,29 @@
 
 use crate::common::*;
 use crate::zoo::Zoo;
-use rcbf::Model;
+use rcbf::{Interval, Model};
 use rcbf_models::rng::Rng;
-use rcbf_models::AccKnownMass;
+use rcbf_models::{
+    AccKnownMass, AccUnknownMass, AccUnknownMassAffine, AccUnknownMassPacejka, Shoulder,
+    ShoulderAffine,
+};
+
+/// States at which the models are sampled: those of `common::state_box`, and the shoulder and unknown-mass
+/// ACC models (the ACC box of the known-mass model; joint angles ±1.5 rad, speeds ±5 rad/s).
+fn state_box(model: &dyn Model) -> Vec<Interval> {
+    match model.name() {
+        "Shoulder" | "ShoulderAffine" => [
+            vec![Interval::new(-1.5, 1.5); 3],
+            vec![Interval::new(-5.0, 5.0); 3],
+        ]
+        .concat(),
+        "AccKnownMassAffine"
+        | "AccUnknownMass"
+        | "AccUnknownMassPacejka"
+        | "AccUnknownMassAffine" => crate::common::state_box(&AccKnownMass::default()),
+        _ => crate::common::state_box(model),
+    }
+}
 
 fn fd(f: &mut dyn FnMut(&[f64]) -> f64, z: &[f64], j: usize) -> f64 {
     let eps = 1e-6 * z[j].abs().max(1.0);
@@ -28,6 +48,10 @@ fn close(d: f64, fdv: f64, scale: f64) -> bool {
 }
 
 fn near_kink(model: &dyn Model, x: &[f64], theta: &[f64]) -> bool {
+    if model.name().starts_with("Shoulder") {
+        // sign(w_i) in h_i jumps at w_i = 0.
+        return x[3..6].iter().any(|w| w.abs() < 1e-4);
+    }
     if model.name() != "Zoo" {
         return false;
     }
@@ -137,6 +161,19 @@ fn check_model(model: &dyn Model, seed: u64) {
 #[test]
 fn acc_derivatives_match_finite_differences() {
     check_model(&AccKnownMass::default(), 1);
+}
+
+#[test]
+fn acc_unknown_mass_derivatives_match_finite_differences() {
+    check_model(&AccUnknownMass::default(), 3);
+    check_model(&AccUnknownMassPacejka::default(), 4);
+    check_model(&AccUnknownMassAffine::default(), 5);
+}
+
+#[test]
+fn shoulder_derivatives_match_finite_differences() {
+    check_model(&Shoulder::default(), 6);
+    check_model(&ShoulderAffine::default(), 7);
 }
 
 #[test]

@@ -7,7 +7,27 @@ use crate::common::*;
 use crate::zoo::Zoo;
 use rcbf::{BoundForm, Bounding, Interval, Model};
 use rcbf_models::rng::Rng;
-use rcbf_models::AccKnownMass;
+use rcbf_models::{
+    AccKnownMass, AccUnknownMass, AccUnknownMassAffine, AccUnknownMassPacejka, Shoulder,
+    ShoulderAffine,
+};
+
+/// States at which the models are sampled: those of `common::state_box`, and the shoulder and unknown-mass
+/// ACC models (the ACC box of the known-mass model; joint angles ±1.5 rad, speeds ±5 rad/s).
+fn state_box(model: &dyn Model) -> Vec<Interval> {
+    match model.name() {
+        "Shoulder" | "ShoulderAffine" => [
+            vec![Interval::new(-1.5, 1.5); 3],
+            vec![Interval::new(-5.0, 5.0); 3],
+        ]
+        .concat(),
+        "AccKnownMassAffine"
+        | "AccUnknownMass"
+        | "AccUnknownMassPacejka"
+        | "AccUnknownMassAffine" => crate::common::state_box(&AccKnownMass::default()),
+        _ => crate::common::state_box(model),
+    }
+}
 
 fn check(model: &dyn Model, draws: usize, seed: u64) {
     let (n, m, p) = (model.n_state(), model.n_input(), model.n_param());
@@ -128,6 +148,19 @@ fn check(model: &dyn Model, draws: usize, seed: u64) {
 #[test]
 fn acc_enclosures_contain_every_sample() {
     check(&AccKnownMass::default(), 20_000, 21);
+}
+
+#[test]
+fn acc_unknown_mass_enclosures_contain_every_sample() {
+    check(&AccUnknownMass::default(), 20_000, 23);
+    check(&AccUnknownMassPacejka::default(), 20_000, 24);
+    check(&AccUnknownMassAffine::default(), 20_000, 25);
+}
+
+#[test]
+fn shoulder_enclosures_contain_every_sample() {
+    check(&Shoulder::default(), 20_000, 26);
+    check(&ShoulderAffine::default(), 20_000, 27);
 }
 
 #[test]
