@@ -193,7 +193,7 @@ pub fn enclose<E, C>(
     let k_n = natural.len();
     let d = bx.len();
     out.copy_from_slice(natural);
-    if form == BoundForm::Natural || d == 0 || k_n > 64 || d > 64 {
+    if form == BoundForm::Natural || d == 0 || k_n > 64 {
         return;
     }
     // Which quantities can use Jacobian-based forms at all (valid natural enclosure, not natural-only,
@@ -227,8 +227,9 @@ pub fn enclose<E, C>(
 
     // Remainder form, least-penalty pattern (and, for Tightest, every pattern of the mixed-sign entries).
     // The corner evaluated last for an upper and for a lower bound, as a bit mask of "upper end" coordinates:
-    // quantities with the same sign pattern share the evaluation.
-    let (mut last_up, mut last_lo) = (u64::MAX, u64::MAX);
+    // quantities with the same sign pattern share the evaluation. With more than 64 coordinates the mask does
+    // not fit and every corner is evaluated.
+    let (mut last_up, mut last_lo) = (None, None);
     if form.remainder() {
         for k in 0..k_n {
             if !active[k] {
@@ -262,15 +263,12 @@ pub fn enclose<E, C>(
                     }
                 };
                 let p = penalty_up((0..d).map(|j| (pen(j, s_of(j)), width(j))));
-                let mask = (0..d).fold(0u64, |m, j| m | (u64::from(s_of(j)) << j));
+                let mask =
+                    (d <= 64).then(|| (0..d).fold(0u64, |m, j| m | (u64::from(s_of(j)) << j)));
                 // Upper bound at c_up(s), lower bound at the opposite corner.
-                if mask != last_up {
+                if mask.is_none() || mask != last_up {
                     for (j, c) in s.corner.iter_mut().enumerate() {
-                        *c = Interval::point(if mask >> j & 1 == 1 {
-                            bx[j].hi
-                        } else {
-                            bx[j].lo
-                        });
+                        *c = Interval::point(if s_of(j) { bx[j].hi } else { bx[j].lo });
                     }
                     eval(s.corner, s.vals);
                     last_up = mask;
@@ -281,13 +279,9 @@ pub fn enclose<E, C>(
                 } else {
                     (s.vals[k].hi + p).next_up()
                 };
-                if mask != last_lo {
+                if mask.is_none() || mask != last_lo {
                     for (j, c) in s.corner.iter_mut().enumerate() {
-                        *c = Interval::point(if mask >> j & 1 == 1 {
-                            bx[j].lo
-                        } else {
-                            bx[j].hi
-                        });
+                        *c = Interval::point(if s_of(j) { bx[j].lo } else { bx[j].hi });
                     }
                     eval(s.corner, s.vals_lo);
                     last_lo = mask;

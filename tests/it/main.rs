@@ -13,3 +13,4 @@ mod derivatives;
 mod differential;
 mod forms;
 mod soundness;
+mod synthetic;

@@ -1,0 +1,136 @@
+//! Benchmarks of the full control step (robust rows from the generated enclosures or affine splits, QP data,
+//! solve and verification) with the dense active-set solver and with Clarabel.
+//!
+//! Run: `cargo bench --bench control`. Results and their reading are in `BENCHMARKS.md`.
+//!
+//! One iteration is one call of `RobustController::control` (or `SafetyFilter::filter`) at the next state of a
+//! fixed sweep of 256 states, so that the timing mixes steps where the barrier row is active with steps where
+//! it is not, as in a closed loop (the sweeps are the closed-loop region of each model; every state is checked
+//! to be solved before timing). The dense solver is warm-started from the previous step's active set, as in a
+//! control loop.
+//!
+//! * `acc_clf_cbf`: the known-mass ACC, rCLF-MM + rCBF-MM and rCLF-L + rCBF-L, QP (17).
+//! * `acc_filter`: the same ACC, safety filter (10) with the MM row.
+//! * `synthetic_mm`: the synthetic family of `models/build.rs` with p = 1, 4, 16, 64 uncertain parameters,
+//!   rCLF-MM + rCBF-MM, dense solver: the cost of the step against p.
+
+use divan::{black_box, Bencher};
+use rcbf::{ControlStatus, Cost, Model, QpSolver, RobustController, SafetyFilter};
+use rcbf_models::synthetic::{SyntheticP1, SyntheticP16, SyntheticP4, SyntheticP64};
+use rcbf_models::{AccKnownMass, AccKnownMassAffine};
+
+fn main() {
+    divan::main();
+}
+
+const SOLVERS: [QpSolver; 2] = [QpSolver::Dense, QpSolver::Clarabel];
+
+/// Speeds 10–20 m/s at a robust margin h_rob = d − T_c (v − 10) of 6–46 m: inside the region where the
+/// robust row can be met (v − 10 ≲ 4.5 + h_rob, see the model's docs), the barrier active at the small margins.
+fn acc_states() -> Vec<[f64; 2]> {
+    (0..256)
+        .map(|k| {
+            let s = k as f64 / 256.0;
+            let v = 10.0 + 10.0 * s;
+            let h = 6.0 + 40.0 * (7.0 * s).sin().abs();
+            [v, 1.8 * (v - 10.0) + h]
+        })
+        .collect()
+}
+
+/// Times `step` over the sweep `states` after checking that every state is solved.
+fn run_sweep<M: Model, const N: usize>(
+    bencher: Bencher,
+    mut c: RobustController<M>,
+    states: Vec<[f64; N]>,
+) {
+    let m = c.model().n_input();
+    let reference = vec![0.0; m];
+    let mut u = vec![0.0; m];
+    for x in &states {
+        let st = c
+            .control(x, &reference, &mut u)
+            .expect("every state solves");
+        assert_eq!(st, ControlStatus::Solved, "at {x:?}");
+    }
+    let mut k = 0;
+    bencher.bench_local(|| {
+        let x = &states[k];
+        k = (k + 1) % states.len();
+        black_box(&mut c)
+            .control(black_box(x), black_box(&reference), black_box(&mut u[..]))
+            .unwrap()
+    });
+}
+
+fn acc_controller<M: Model>(model: M, solver: QpSolver) -> RobustController<M> {
+    let mut c = RobustController::new(model).unwrap();
+    c.set_cost(Cost::Constant(vec![2.0 / (1650.0f64 * 1650.0)]))
+        .unwrap();
+    c.set_clf_weight(2e-2).unwrap();
+    c.set_solver(solver).unwrap();
+    c
+}
+
+/// ACC, rCLF-MM + rCBF-MM.
+#[divan::bench(args = SOLVERS, sample_size = 100)]
+fn acc_clf_cbf_mm(bencher: Bencher, solver: QpSolver) {
+    run_sweep(
+        bencher,
+        acc_controller(AccKnownMass::default(), solver),
+        acc_states(),
+    );
+}
+
+/// ACC, rCLF-L + rCBF-L.
+#[divan::bench(args = SOLVERS, sample_size = 100)]
+fn acc_clf_cbf_l(bencher: Bencher, solver: QpSolver) {
+    run_sweep(
+        bencher,
+        acc_controller(AccKnownMassAffine::default(), solver),
+        acc_states(),
+    );
+}
+
+/// ACC safety filter (10), rCBF-MM, nominal input 1000 N.
+#[divan::bench(args = SOLVERS, sample_size = 100)]
+fn acc_filter_mm(bencher: Bencher, solver: QpSolver) {
+    let mut f = SafetyFilter::new(AccKnownMass::default()).unwrap();
+    f.set_solver(solver).unwrap();
+    let states = acc_states();
+    let mut u = [0.0];
+    let mut k = 0;
+    bencher.bench_local(|| {
+        let x = &states[k];
+        k = (k + 1) % states.len();
+        black_box(&mut f)
+            .filter(black_box(x), black_box(&[1000.0]), black_box(&mut u[..]))
+            .unwrap()
+    });
+}
+
+fn synthetic_states() -> Vec<[f64; 2]> {
+    (0..256)
+        .map(|k| {
+            let s = k as f64 / 256.0;
+            [-1.0 + 2.0 * s, (13.0 * s).sin()]
+        })
+        .collect()
+}
+
+fn synthetic<M: Model>(bencher: Bencher, model: M) {
+    let mut c = RobustController::new(model).unwrap();
+    c.set_solver(QpSolver::Dense).unwrap();
+    run_sweep(bencher, c, synthetic_states());
+}
+
+/// The synthetic family, rCLF-MM + rCBF-MM, dense solver, against the number of parameters p.
+#[divan::bench(consts = [1, 4, 16, 64], sample_size = 100)]
+fn synthetic_mm<const P: usize>(bencher: Bencher) {
+    match P {
+        1 => synthetic(bencher, SyntheticP1::default()),
+        4 => synthetic(bencher, SyntheticP4::default()),
+        16 => synthetic(bencher, SyntheticP16::default()),
+        _ => synthetic(bencher, SyntheticP64::default()),
+    }
+}
