@@ -4,6 +4,7 @@
 
 pub mod acc;
 pub mod acc_unknown;
+pub mod baselines;
 pub mod rng;
 pub mod scenario;
 pub mod shoulder;
