@@ -11,13 +11,16 @@
 //!
 //! * `acc_clf_cbf`: the known-mass ACC, rCLF-MM + rCBF-MM and rCLF-L + rCBF-L, QP (17).
 //! * `acc_filter`: the same ACC, safety filter (10) with the MM row.
+//! * `shoulder_clf_cbf`: the three-joint shoulder exoskeleton (three inputs, three barriers, three
+//!   parameters), rCLF-MM + rCBF-MM and rCLF-L + rCBF-L, QP (17) with H = I and p = 1; the sweep keeps the states
+//!   of a grid in |φ_i| ≤ 0.8, |w_i| ≤ 1.5 where the QP is feasible (see the model's docs for where it is not).
 //! * `synthetic_mm`: the synthetic family of `models/build.rs` with p = 1, 4, 16, 64 uncertain parameters,
 //!   rCLF-MM + rCBF-MM, dense solver: the cost of the step against p.
 
 use divan::{black_box, Bencher};
 use rcbf::{ControlStatus, Cost, Model, QpSolver, RobustController, SafetyFilter};
 use rcbf_models::synthetic::{SyntheticP1, SyntheticP16, SyntheticP4, SyntheticP64};
-use rcbf_models::{AccKnownMass, AccKnownMassAffine};
+use rcbf_models::{AccKnownMass, AccKnownMassAffine, Shoulder, ShoulderAffine};
 
 fn main() {
     divan::main();
@@ -107,6 +110,50 @@ fn acc_filter_mm(bencher: Bencher, solver: QpSolver) {
             .filter(black_box(x), black_box(&[1000.0]), black_box(&mut u[..]))
             .unwrap()
     });
+}
+
+/// Grid states of the shoulder where `c` solves the QP.
+fn shoulder_states<M: Model>(c: &mut RobustController<M>) -> Vec<[f64; 6]> {
+    let mut out = Vec::new();
+    let mut u = [0.0; 3];
+    for k in 0..1024 {
+        let s = k as f64 / 1024.0;
+        let x = [
+            0.8 * (3.0 * s).sin(),
+            0.8 * (5.0 * s + 1.0).sin(),
+            0.8 * (7.0 * s + 2.0).sin(),
+            1.5 * (11.0 * s).cos(),
+            1.5 * (13.0 * s + 1.0).cos(),
+            1.5 * (17.0 * s + 2.0).cos(),
+        ];
+        if let Ok(ControlStatus::Solved) = c.control(&x, &[0.0; 3], &mut u) {
+            out.push(x);
+        }
+        if out.len() == 256 {
+            break;
+        }
+    }
+    assert_eq!(out.len(), 256, "too few feasible shoulder states");
+    out
+}
+
+fn shoulder<M: Model>(bencher: Bencher, model: M, solver: QpSolver) {
+    let mut c = RobustController::new(model).unwrap();
+    c.set_solver(solver).unwrap();
+    let states = shoulder_states(&mut c);
+    run_sweep(bencher, c, states);
+}
+
+/// Shoulder exoskeleton, rCLF-MM + rCBF-MM (three barriers, three inputs).
+#[divan::bench(args = SOLVERS, sample_size = 100)]
+fn shoulder_clf_cbf_mm(bencher: Bencher, solver: QpSolver) {
+    shoulder(bencher, Shoulder::default(), solver);
+}
+
+/// Shoulder exoskeleton, rCLF-L + rCBF-L.
+#[divan::bench(args = SOLVERS, sample_size = 100)]
+fn shoulder_clf_cbf_l(bencher: Bencher, solver: QpSolver) {
+    shoulder(bencher, ShoulderAffine::default(), solver);
 }
 
 fn synthetic_states() -> Vec<[f64; 2]> {

@@ -481,6 +481,15 @@ pub fn lower(decl: ModelDecl) -> Result<Lowered, syn::Error> {
             lyapunov_opts = Some(o);
         }
         let (v, a) = lower_fn(l, &mut errs, &mut sym.graph);
+        let is_param = |v: Var| v.kind == rcbf_symbolic::VarKind::Param;
+        if sym.graph.depends_on(v, &is_param) {
+            // V̇ would have a rate term ∂V/∂θ·θ̇, which the CLF rows (14), (16) do not contain.
+            errs.push(l.expr.span.error(format!(
+                "the Lyapunov function `{}` must not depend on a parameter: V(x) only (the robust CLF rows \
+                 have no rate term ∂V/∂θ·θ̇)",
+                l.name
+            )));
+        }
         if k > 0 {
             errs.push(syn::Error::new(
                 l.name.span(),

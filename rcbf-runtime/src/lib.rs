@@ -1,5 +1,5 @@
-//! Runtime of rcbf: the traits that generated models implement, the robust safety filter over Clarabel, and
-//! a closed-loop simulator.
+//! Runtime of rcbf: the traits that generated models implement, the robust safety filter and CLF-CBF
+//! controller with a dense QP solver (and Clarabel), and a closed-loop simulator.
 //!
 //! This crate compiles no symbolic machinery (no egg, no syn): a control loop that uses rcbf links only this,
 //! the interval crate and Clarabel.
@@ -19,7 +19,8 @@
 //! generated code ([`Model::barrier_row`], [`Model::barrier_enclosure`]) and tightened by the forms of
 //! [`bounds`] (natural ∩ remainder ∩ centered ∩ mixed, [`BoundForm`]).
 //!
-//! **rCBF-MM (5)**, implemented by [`filter`] (rows) and [`qp`] / [`qp_robust`] (solvers). With the split
+//! **rCBF-MM (5)**, implemented by [`controller`] (rows) and [`qp_robust`] (solvers; [`qp`] keeps the shared-split
+//! form of the paper as a standalone Clarabel QP). With the split
 //! $u = u^+ - u^-$, $u^\pm \ge 0$, $u^+ - u^- \in \mathcal U$,
 //! $$\underline{L_g h}\,u^+ - \overline{L_g h}\,u^- \;\ge\; -\underline{q}, \qquad
 //! q = L_f h + \alpha(h) + \tfrac{\partial h}{\partial\theta}\dot\theta,$$
@@ -66,21 +67,27 @@
 //! barrier:
 //! $$u(x) = \arg\min_{u \in \mathcal U} \tfrac12\|u - k(x)\|^2 \quad\text{s.t. an rCBF-MM (5) or rCBF-L (8) row
 //! per barrier}$$
-//! (the squared norm: the paper's (10a) has none, §4.6 item 7). With MM rows only it is solved by
-//! [`qp::FilterQp`] over $z = (u^+, u^-)$ with the shared split above; with any L row by
-//! [`qp_robust::RobustQp`], which uses the split-free form of the MM rows: per row $t \in \mathbb R^m$,
-//! $t_j \le \underline{L_g h}_j u_j$, $t_j \le \overline{L_g h}_j u_j$, $\sum_j t_j \ge -\underline q$ (exact:
-//! the largest $\sum_j t_j$ is $\min_G G u$).
+//! (the squared norm: the paper's (10a) has none, §4.6 item 7).
 //!
-//! **The CLF-CBF QP (17)**, [`qp_robust::RobustQp`] with CLF rows and [`qp_robust::RobustQpLayout::relax`]:
-//! $$(u, \delta) = \arg\min_{u \in \mathcal U,\ \delta \in \mathbb R} \tfrac12 (u - k)^\top H (u - k) + p\,\delta^2
+//! **The CLF-CBF QP (17)**, [`RobustController`] (module [`controller`]): the rows of every barrier and, when
+//! the model declares a Lyapunov function, its rCLF-MM (14) or rCLF-L (16) row relaxed by $\delta$:
+//! $$(u, \delta) = \arg\min_{u \in \mathcal U,\ \delta \in \mathbb R} \tfrac12 (u - r)^\top H(x) (u - r) + p\,\delta^2
 //! \quad\text{s.t. (14) or (16) relaxed by } \delta, \text{ and (5) or (8) for every barrier,}$$
-//! with $H \succ 0$, weight $p > 0$ and $k = 0$ for the paper's (17a); $\delta$ relaxes the CLF rows only, never
-//! a barrier row. (No controller in this crate forms the CLF rows from a model yet; [`qp_robust`] takes their
-//! data.)
+//! with $H \succ 0$ a [`Cost`] (constant or a function of $x$), weight $p > 0$ and a reference $r$ ($r = 0$ for the
+//! paper's (17a)); $\delta$ relaxes the CLF row only, never a barrier row. The safety filter is this controller
+//! without the CLF row, with $H = I$ and $r = k(x)$.
 //!
-//! Both solvers scale the problem to order 1, check Clarabel's status (anything but `Solved` is an error, never
-//! an answer) and re-check every row of the returned $u$ in plain `f64`; [`sim`] runs the closed loop.
+//! **Solvers** ([`qp_robust::RobustQp`]). Every robust row is the minimum of finitely many linear functions of
+//! $u$ (over the vertices of the box $[L_g h]$, or of $\Theta$ for the parameters that multiply $u$), so the QP is
+//! written exactly as a small dense QP in $(u, \delta)$ and solved by the Goldfarb–Idnani dual active-set method
+//! of [`dense`] (no allocation, warm-started); Clarabel, with auxiliary variables per row and dual blocks
+//! $\mu$ for polytopic sets, is used where the dense form does not apply and can be selected
+//! ([`QpSolver`]). When no input satisfies the barrier rows, the controller reports the conflicting rows (a
+//! Farkas certificate from the dense solver) and applies its [`Fallback`]: by default the input that maximises
+//! the smallest worst-case barrier margin.
+//!
+//! Both solvers scale the problem to order 1, check their status (anything but an optimum is an error, never an
+//! answer) and re-check every row of the returned $u$ in plain `f64`; [`sim`] runs the closed loop.
 #![warn(missing_docs)]
 
 pub mod bounds;

@@ -57,6 +57,20 @@
 //! entry that can be non-zero is explicit) and the solver are built once; each solve updates $P$, $q$, $A$, $b$
 //! in place.
 //!
+//! # Solvers
+//! [`QpSolver::Auto`] (the default) solves with the dense active-set solver of [`crate::dense`] whenever it
+//! applies, and with Clarabel (the formulation above) otherwise; [`QpSolver::Dense`] and [`QpSolver::Clarabel`]
+//! force one. The dense path (module `vertex`) writes each robust row as the linear rows of its vertices — an MM
+//! row with $k$ uncertain entries of $L_g h$ as $2^k$ rows, an L row over a box as $2^{|K|}$ rows for the
+//! parameters $K$ whose $\rho$ row is non-zero (the others are reduced in closed form), an L row over a polytope
+//! as one row per vertex — exact, like the auxiliary-variable form, in only $m$ (+1 for $\delta$) variables. It
+//! applies with at most [`DENSE_MAX_VARS`] variables, enumerated vertices for every polytopic $\Theta$ and at most
+//! [`DENSE_MAX_ROWS`] rows in a step. Its rows are scaled and tightened like Clarabel's, its answer goes through
+//! the same check, and a solve allocates nothing. An infeasible step leaves the conflicting rows in
+//! [`RobustQp::conflict`] (the dense solver's Farkas certificate, also computed after a Clarabel solve when the
+//! dense path applies), and [`RobustQp::solve_max_margin`] gives the input that maximises the smallest
+//! normalised barrier margin (the controllers' fallback).
+//!
 //! # Guarantees
 //! Every Clarabel status other than `Solved` is an error (after one retry at Clarabel's default tolerances, as
 //! in [`crate::qp`]). A returned $u$ lies in $\mathcal U$ (box: clamped; polytope: checked within
