@@ -435,9 +435,11 @@ impl<M: Model> RobustController<M> {
         self.bounding[i]
     }
 
-    /// Change how barrier `i`'s row is bounded.
-    pub fn set_bounding(&mut self, i: usize, b: Bounding) {
+    /// Change how barrier `i`'s row is bounded (an error for an index out of range).
+    pub fn set_bounding(&mut self, i: usize, b: Bounding) -> Result<(), FilterError> {
+        self.check_barrier(i)?;
         self.bounding[i] = b;
+        Ok(())
     }
 
     /// The method of barrier `i`'s row (declared with `method = ...`).
@@ -579,23 +581,34 @@ impl<M: Model> RobustController<M> {
                 self.bounding[i],
                 &mut self.lg,
             );
+            // An undefined or unbounded bound must not reach the solver: check NaN and infinity explicitly.
+            if let Some(k) = self
+                .lg
+                .iter()
+                .position(|g| !(g.lo.is_finite() && g.hi.is_finite()))
+            {
+                let b = self.bounding[i];
+                return Err(self.unbounded(
+                    name,
+                    format!("L_g h[{}]", self.model.input_names()[k]),
+                    |m, t, r, lg| {
+                        m.barrier_row(i, x, t, r, b, lg);
+                        lg[k].lo.is_finite() && lg[k].hi.is_finite()
+                    },
+                ));
+            }
+            if !q.lo.is_finite() {
+                let b = self.bounding[i];
+                return Err(self.unbounded(
+                    name,
+                    "L_f h + alpha(h) + dh/dtheta * rate".into(),
+                    |m, t, r, lg| m.barrier_row(i, x, t, r, b, lg).lo.is_finite(),
+                ));
+            }
             let row = &mut self.rows[i];
             for (k, g) in self.lg.iter().enumerate() {
-                if !g.lo.is_finite() || !g.hi.is_finite() {
-                    return Err(FilterError::UnboundedEnclosure {
-                        barrier: name,
-                        quantity: format!("L_g h[{}]", self.model.input_names()[k]),
-                    });
-                }
                 row.g_lo[k] = g.lo;
                 row.g_hi[k] = g.hi;
-            }
-            // An undefined or unbounded bound must not reach the solver: check NaN and infinity explicitly.
-            if !q.lo.is_finite() {
-                return Err(FilterError::UnboundedEnclosure {
-                    barrier: name,
-                    quantity: "L_f h + alpha(h) + dh/dtheta * rate".into(),
-                });
             }
             // The row asks L_g h·u ≥ −q.lo, with q.lo a rigorous lower bound of
             // L_f h + α(h) + ∂h/∂θ·θ̇ over Θ × Θ_d.
@@ -608,22 +621,36 @@ impl<M: Model> RobustController<M> {
                     .model
                     .lyapunov_enclosure(x, &self.theta_box, &mut self.lg)
                     .ok_or(FilterError::NoLyapunov)?;
+                if let Some(k) = self
+                    .lg
+                    .iter()
+                    .position(|g| !(g.lo.is_finite() && g.hi.is_finite()))
+                {
+                    return Err(self.unbounded(
+                        "lyapunov",
+                        format!("L_g V[{}]", self.model.input_names()[k]),
+                        |m, t, _, lg| {
+                            m.lyapunov_enclosure(x, t, lg).is_some()
+                                && lg[k].lo.is_finite()
+                                && lg[k].hi.is_finite()
+                        },
+                    ));
+                }
                 for (k, g) in self.lg.iter().enumerate() {
-                    if !g.lo.is_finite() || !g.hi.is_finite() {
-                        return Err(FilterError::UnboundedEnclosure {
-                            barrier: "lyapunov",
-                            quantity: format!("L_g V[{}]", self.model.input_names()[k]),
-                        });
-                    }
                     self.clf_row.g_lo[k] = g.lo;
                     self.clf_row.g_hi[k] = g.hi;
                 }
                 let upper = e.lf_v_alpha.hi.min((e.lf_v + e.alpha_v).hi);
                 if !upper.is_finite() {
-                    return Err(FilterError::UnboundedEnclosure {
-                        barrier: "lyapunov",
-                        quantity: "L_f V + alpha_V(V)".into(),
-                    });
+                    return Err(self.unbounded(
+                        "lyapunov",
+                        "L_f V + alpha_V(V)".into(),
+                        |m, t, _, lg| {
+                            m.lyapunov_enclosure(x, t, lg).is_some_and(|e| {
+                                e.lf_v_alpha.hi.min((e.lf_v + e.alpha_v).hi).is_finite()
+                            })
+                        },
+                    ));
                 }
                 // max_G G u <= -upper + delta.
                 self.clf_row.rhs = -upper;
@@ -643,6 +670,53 @@ impl<M: Model> RobustController<M> {
             }
         }
         Ok(())
+    }
+
+    /// The error for a non-finite enclosure, with the parameters responsible: each parameter's interval (then
+    /// each rate's) is collapsed to its midpoint in turn, the others kept, and `finite` re-evaluates the
+    /// quantity (error path only: it allocates).
+    fn unbounded(
+        &self,
+        barrier: &'static str,
+        quantity: String,
+        finite: impl Fn(&M, &[Interval], &[Interval], &mut [Interval]) -> bool,
+    ) -> FilterError {
+        let names = self.model.param_names();
+        let mut lg = vec![Interval::ZERO; self.model.n_input()];
+        let (mut t, mut r) = (self.theta_box.clone(), self.rate_box.clone());
+        let mut responsible = Vec::new();
+        for i in 0..t.len() {
+            if !t[i].is_point() {
+                let keep = t[i];
+                t[i] = Interval::point(keep.mid());
+                if finite(&self.model, &t, &r, &mut lg) {
+                    responsible.push(format!("`{}` in [{}, {}]", names[i], keep.lo, keep.hi));
+                }
+                t[i] = keep;
+            }
+        }
+        for i in 0..r.len() {
+            if !r[i].is_point() {
+                let keep = r[i];
+                r[i] = Interval::point(keep.mid());
+                if finite(&self.model, &t, &r, &mut lg) {
+                    responsible.push(format!(
+                        "the rate of `{}` in [{}, {}]",
+                        names[i], keep.lo, keep.hi
+                    ));
+                }
+                r[i] = keep;
+            }
+        }
+        let tm: Vec<Interval> = t.iter().map(|iv| Interval::point(iv.mid())).collect();
+        let rm: Vec<Interval> = r.iter().map(|iv| Interval::point(iv.mid())).collect();
+        let at_midpoint_finite = finite(&self.model, &tm, &rm, &mut lg);
+        FilterError::UnboundedEnclosure {
+            barrier,
+            quantity,
+            responsible,
+            at_midpoint_finite,
+        }
     }
 
     /// One control step at state `x` with reference `reference` (length $m$): assembles the rows, solves the
@@ -757,21 +831,49 @@ impl<M: Model> RobustController<M> {
 
     /// A lower bound of $\min_{\theta, \dot\theta} \dot h_i + \alpha(h_i)$ at `(x, u)` from the rows of the last
     /// assembled state: for an MM row $\min_G G u - \text{rhs}$ (rigorous); for an affine row the exact minimum
-    /// over the vertices of $\Theta \times \Theta_d$ (in `f64`).
-    pub fn margin(&self, barrier: usize, u: &[f64]) -> f64 {
+    /// over the vertices of $\Theta \times \Theta_d$ (in `f64`). Errors: a barrier index out of range or a `u` of
+    /// the wrong length or not finite.
+    pub fn margin(&self, barrier: usize, u: &[f64]) -> Result<f64, FilterError> {
+        self.check_barrier(barrier)?;
+        let m = self.model.n_input();
+        if u.len() != m {
+            return Err(FilterError::Dimension {
+                what: "u",
+                expected: m,
+                found: u.len(),
+            });
+        }
+        if let Some(k) = u.iter().position(|v| !v.is_finite()) {
+            return Err(FilterError::NonFinite {
+                what: format!("input `{}` = {}", self.model.input_names()[k], u[k]),
+            });
+        }
         if self.methods[barrier] == BarrierMethod::Affine {
-            return l_margin(
+            return Ok(l_margin(
                 &self.theta_set,
                 &self.rate_set,
                 &self.lrows[barrier].data(),
                 u,
-            );
+            ));
         }
         let r = &self.rows[barrier];
         let mut s = 0.0;
         for (k, &uk) in u.iter().enumerate() {
             s += (r.g_lo[k] * uk).min(r.g_hi[k] * uk);
         }
-        s - r.rhs
+        Ok(s - r.rhs)
+    }
+
+    fn check_barrier(&self, i: usize) -> Result<(), FilterError> {
+        let nb = self.methods.len();
+        if i < nb {
+            Ok(())
+        } else {
+            Err(FilterError::Dimension {
+                what: "barrier index (number of barriers)",
+                expected: nb,
+                found: i,
+            })
+        }
     }
 }

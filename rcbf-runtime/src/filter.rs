@@ -49,12 +49,21 @@ pub enum FilterError {
         /// Which box and entry.
         what: String,
     },
-    /// An enclosure was unbounded or undefined (NaN), e.g. a division by an interval containing zero.
+    /// An enclosure was unbounded or undefined (NaN), e.g. a division by an interval containing zero. It is
+    /// never handed to a solver.
     UnboundedEnclosure {
-        /// The barrier.
+        /// The barrier (`lyapunov` for the Lyapunov function).
         barrier: &'static str,
-        /// The quantity (`L_g h`, `L_f h + alpha(h)`, `dh/dtheta * rate`).
+        /// The quantity (`L_g h[u]`, `L_f h + alpha(h) + dh/dtheta * rate`, `L_g V[u]`, `L_f V + alpha_V(V)`).
         quantity: String,
+        /// The parameters (or rates) responsible: those whose interval, collapsed to its midpoint with every
+        /// other interval kept, makes the enclosure finite, each as ``"`m` in [-1, 1]"`` or
+        /// ``"the rate of `vl` in [-0.5, 0.5]"``. Empty when no single parameter is responsible; then
+        /// `at_midpoint_finite` says whether the enclosure is finite with every parameter at its midpoint.
+        responsible: Vec<String>,
+        /// Whether the quantity is finite at the midpoint of Θ × Θ_d (false: the state itself is outside the
+        /// quantity's domain, whatever the parameters).
+        at_midpoint_finite: bool,
     },
     /// The QP failed: the solver did not report an optimum, or its answer failed the check, or its data were
     /// invalid (e.g. a cost matrix that is not positive definite). Infeasibility is [`FilterError::Infeasible`]
@@ -86,10 +95,36 @@ impl fmt::Display for FilterError {
             } => write!(f, "`{what}` has length {found}, expected {expected}"),
             FilterError::NonFinite { what } => write!(f, "{what} is not finite"),
             FilterError::InvalidBox { what } => write!(f, "invalid box: {what}"),
-            FilterError::UnboundedEnclosure { barrier, quantity } => write!(
-                f,
-                "the enclosure of {quantity} for barrier `{barrier}` over the parameter box is unbounded or undefined"
-            ),
+            FilterError::UnboundedEnclosure {
+                barrier,
+                quantity,
+                responsible,
+                at_midpoint_finite,
+            } => {
+                write!(
+                    f,
+                    "the enclosure of {quantity} for `{barrier}` over the parameter box is unbounded or undefined"
+                )?;
+                if !responsible.is_empty() {
+                    write!(
+                        f,
+                        ": it is finite when the interval of {} is collapsed to its midpoint (for example, a \
+                         division by an interval that contains 0)",
+                        responsible.join(", or of ")
+                    )
+                } else if *at_midpoint_finite {
+                    write!(
+                        f,
+                        ": no single parameter is responsible (it is finite with every parameter at its \
+                         midpoint); shrink the box"
+                    )
+                } else {
+                    write!(
+                        f,
+                        ": it is undefined at this state even at the midpoint of the parameter box"
+                    )
+                }
+            }
             FilterError::RobustQp(e) => write!(f, "robust QP failed: {e}"),
             FilterError::Polytope(e) => write!(f, "invalid parameter set: {e}"),
             FilterError::NonFiniteSplit { barrier } => write!(
@@ -269,8 +304,8 @@ impl<M: Model> SafetyFilter<M> {
         self.inner.bounding(i)
     }
 
-    /// Change how barrier `i`'s row is bounded.
-    pub fn set_bounding(&mut self, i: usize, b: Bounding) {
+    /// Change how barrier `i`'s row is bounded (an error for an index out of range).
+    pub fn set_bounding(&mut self, i: usize, b: Bounding) -> Result<(), FilterError> {
         self.inner.set_bounding(i, b)
     }
 
@@ -349,7 +384,8 @@ impl<M: Model> SafetyFilter<M> {
     /// A lower bound of $\min_{\theta, \dot\theta} \dot h_i + \alpha(h_i)$ at `(x, u)` from the rows of the last
     /// [`SafetyFilter::assemble`] or [`SafetyFilter::filter`] call: for an MM row $\min_G G u - \text{rhs}$
     /// (rigorous); for an affine row the exact minimum over the vertices of $\Theta \times \Theta_d$ (in `f64`).
-    pub fn margin(&self, barrier: usize, u: &[f64]) -> f64 {
+    /// Errors: a barrier index out of range, or a `u` of the wrong length or not finite.
+    pub fn margin(&self, barrier: usize, u: &[f64]) -> Result<f64, FilterError> {
         self.inner.margin(barrier, u)
     }
 }

@@ -160,8 +160,8 @@ fn every_input_admitted_by_mm_is_admitted_by_l() {
         l.assemble(&x).expect("rows");
         for k in 0..=100 {
             let u = -4855.95 + 2.0 * 4855.95 * f64::from(k) / 100.0;
-            let in_mm = mm.margin(0, &[u]) >= 0.0;
-            let lm = l.margin(0, &[u]);
+            let in_mm = mm.margin(0, &[u]).unwrap() >= 0.0;
+            let lm = l.margin(0, &[u]).unwrap();
             let in_l = lm >= -1e-9 * (1.0 + lm.abs());
             match (in_mm, in_l) {
                 (true, true) => both += 1,
@@ -215,7 +215,7 @@ fn mm_and_l_rows_in_one_qp() {
         let k = [rng.uniform(0.0, 4855.95)];
         let mut u = [0.0];
         f.filter(&x, &k, &mut u).expect("feasible here");
-        let (m0, m1) = (f.margin(0, &u), f.margin(1, &u));
+        let (m0, m1) = (f.margin(0, &u).unwrap(), f.margin(1, &u).unwrap());
         assert!(
             m0 >= -1e-9 && m1 >= -1e-9 * (1.0 + m1.abs()),
             "x={x:?}: margins {m0} {m1}"

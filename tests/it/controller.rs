@@ -157,7 +157,7 @@ fn check_fallback<M: Model>(mut c: RobustController<M>) {
             && names.iter().any(|n| n == "lower bound of input `u`"),
         "{names:?}"
     );
-    assert!(c.margin(0, &u) < 0.0);
+    assert!(c.margin(0, &u).unwrap() < 0.0);
     // With Fallback::Fail the same step is a typed error that names the rows.
     c.set_fallback(Fallback::Fail);
     match c.control(&[30.0, 0.0], &[1000.0], &mut u) {

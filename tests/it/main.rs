@@ -11,6 +11,7 @@ mod closed_loop;
 mod controller;
 mod derivatives;
 mod differential;
+mod errors;
 mod forms;
 mod soundness;
 mod synthetic;

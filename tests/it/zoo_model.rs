@@ -1,6 +1,7 @@
 // A model that uses every function of the declaration language, two inputs, three parameters (two of them
 // time-varying) and two barriers, so that the tests exercise more than the ACC model does. Included both as
-// code (`include!`) and as text (`include_str!`, for the differential test against the IR evaluator).
+// code (`include!`) and as text (`include_str!`, for the differential test against the IR evaluator). V depends
+// on x only (the macro rejects a V of the parameters); its Lie derivatives still depend on θ through f and g.
 rcbf::rcbf_model! {
     /// Test model: every function, two inputs, two barriers.
     pub model Zoo {
@@ -16,6 +17,6 @@ rcbf::rcbf_model! {
 
         barrier one = 1 - x1^2 - (x2 - b)^2/c + a*tan(0.3*x3), alpha(h) = k*h + h^3;
         barrier two = min(x1, c) - abs(x2)*a + pow(c, 0.5)*x3 + max(x3, b), alpha(h) = 2*h;
-        lyapunov en = x1^2 + a*x2^2 + x3^4 - sign(x1)*b, alpha(V) = V;
+        lyapunov en = x1^2 + k*x2^2 + x3^4 - sign(x1)*k, alpha(V) = V;
     }
 }

@@ -1,0 +1,244 @@
+//! Every run-time error of the filter and the controller is typed and names its cause: unbounded enclosures with
+//! the parameter responsible, NaN and infinite data, bad boxes, polytopes, weights, indices and dimensions.
+
+use rcbf::{
+    Cost, FilterError, Interval, Model, Polytope, PolytopeError, RobustController, SafetyFilter,
+    SimConfig, SimError,
+};
+use rcbf_models::AccKnownMass;
+
+rcbf::rcbf_model! {
+    /// 1/m over a box of m that contains 0: L_g h is unbounded; q stays finite.
+    pub model DivByParam {
+        state x;
+        input u in [-1.0, 1.0];
+        param m in [-1.0, 2.0];
+        param c in [0.5, 1.0];
+        f = [-c*x];
+        g = [[1/m]];
+        barrier b = 1 - x, alpha(h) = h;
+    }
+}
+
+rcbf::rcbf_model! {
+    /// ln(c - 1) is undefined for c ∈ [0.5, 1): q's enclosure is NaN, and collapsing c to 0.75 does not help.
+    pub model LogOfParam {
+        state x;
+        input u in [-1.0, 1.0];
+        param c in [0.5, 1.0];
+        f = [-x + ln(c - 1)];
+        g = [[1]];
+        barrier b = 1 - x, alpha(h) = h;
+    }
+}
+
+rcbf::rcbf_model! {
+    /// sqrt(x) with a state below 0: undefined at this state whatever the parameters.
+    pub model SqrtOfState {
+        state x;
+        input u in [-1.0, 1.0];
+        param c in [0.5, 1.0];
+        f = [-c*sqrt(x)];
+        g = [[1]];
+        barrier b = 1 - x, alpha(h) = h;
+    }
+}
+
+rcbf::rcbf_model! {
+    /// A Lyapunov function whose L_g V divides by a parameter interval containing 0.
+    pub model ClfDiv {
+        state x;
+        input u in [-1.0, 1.0];
+        param m in [-1.0, 2.0];
+        f = [-x];
+        g = [[1/m]];
+        barrier b = 2 - x, alpha(h) = h, bound = natural;
+        lyapunov v = x^2, alpha(V) = V;
+    }
+}
+
+#[test]
+fn unbounded_enclosure_names_the_quantity_and_the_parameter() {
+    let mut f = SafetyFilter::new(DivByParam::default()).unwrap();
+    let mut u = [0.0];
+    let e = f.filter(&[0.5], &[0.0], &mut u).unwrap_err();
+    match &e {
+        FilterError::UnboundedEnclosure {
+            barrier,
+            quantity,
+            responsible,
+            ..
+        } => {
+            assert_eq!(*barrier, "b");
+            assert_eq!(quantity, "L_g h[u]");
+            assert_eq!(responsible, &vec!["`m` in [-1, 2]".to_string()]);
+        }
+        other => panic!("{other:?}"),
+    }
+    let msg = e.to_string();
+    assert!(
+        msg.contains("L_g h[u]") && msg.contains("`m` in [-1, 2]") && msg.contains("contains 0"),
+        "{msg}"
+    );
+    // With m away from 0 the same filter works.
+    f.set_param_box(&[Interval::new(0.5, 2.0), Interval::new(0.5, 1.0)])
+        .unwrap();
+    f.filter(&[0.5], &[0.0], &mut u).unwrap();
+    // The controller's CLF row is checked the same way.
+    let mut c = RobustController::new(ClfDiv::default()).unwrap();
+    match c.control(&[0.5], &[0.0], &mut u) {
+        Err(FilterError::UnboundedEnclosure {
+            barrier,
+            responsible,
+            ..
+        }) => {
+            // The barrier row comes first and has the same L_g h.
+            assert_eq!(barrier, "b");
+            assert_eq!(responsible, vec!["`m` in [-1, 2]".to_string()]);
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn undefined_enclosures_say_whether_a_parameter_is_to_blame() {
+    let mut u = [0.0];
+    let mut f = SafetyFilter::new(LogOfParam::default()).unwrap();
+    match f.filter(&[0.0], &[0.0], &mut u).unwrap_err() {
+        FilterError::UnboundedEnclosure {
+            quantity,
+            responsible,
+            at_midpoint_finite,
+            ..
+        } => {
+            assert_eq!(quantity, "L_f h + alpha(h) + dh/dtheta * rate");
+            assert!(responsible.is_empty());
+            assert!(!at_midpoint_finite);
+        }
+        other => panic!("{other:?}"),
+    }
+    let mut s = SafetyFilter::new(SqrtOfState::default()).unwrap();
+    let e = s.filter(&[-1.0], &[0.0], &mut u).unwrap_err();
+    assert!(e.to_string().contains("undefined at this state"), "{e}");
+    // At a state in the domain it works.
+    s.filter(&[0.25], &[0.0], &mut u).unwrap();
+}
+
+#[test]
+fn bad_numbers_are_typed_errors() {
+    let mut f = SafetyFilter::new(AccKnownMass::default()).unwrap();
+    let mut u = [0.0];
+    for x in [
+        [f64::NAN, 10.0],
+        [10.0, f64::INFINITY],
+        [f64::NEG_INFINITY, 0.0],
+    ] {
+        assert!(matches!(
+            f.filter(&x, &[0.0], &mut u),
+            Err(FilterError::NonFinite { .. })
+        ));
+    }
+    assert!(matches!(
+        f.filter(&[10.0, 50.0], &[f64::NAN], &mut u),
+        Err(FilterError::NonFinite { .. })
+    ));
+    assert!(matches!(
+        f.filter(&[10.0, 50.0], &[0.0, 1.0], &mut u),
+        Err(FilterError::Dimension { .. })
+    ));
+    assert!(matches!(
+        f.filter(&[10.0, 50.0], &[0.0], &mut []),
+        Err(FilterError::Dimension { .. })
+    ));
+    // Inverted, NaN, unbounded and mis-sized boxes.
+    let good = AccKnownMass::default().default_param_box().to_vec();
+    let mut inverted = good.clone();
+    inverted[1] = Interval::new(6.0, 4.0);
+    let mut nan = good.clone();
+    nan[0] = Interval::new(f64::NAN, 1.0);
+    let mut unbounded = good.clone();
+    unbounded[3] = Interval::new(10.0, f64::INFINITY);
+    for b in [&inverted, &nan, &unbounded, &good[..3].to_vec()] {
+        assert!(
+            matches!(f.set_param_box(b), Err(FilterError::InvalidBox { .. })),
+            "{b:?}"
+        );
+        assert!(matches!(
+            f.set_rate_box(b),
+            Err(FilterError::InvalidBox { .. })
+        ));
+    }
+    assert!(matches!(
+        f.set_input_box(&[Interval::new(-1.0, f64::INFINITY)]),
+        Err(FilterError::InvalidBox { .. })
+    ));
+    // A failed setter leaves the filter as it was.
+    f.filter(&[10.0, 50.0], &[0.0], &mut u).unwrap();
+    // Empty and unbounded polytopes are rejected where they are built, and a wrong dimension by the filter.
+    assert!(matches!(
+        Polytope::new(1, vec![1.0, -1.0], vec![0.0, -1.0]),
+        Err(PolytopeError::Empty)
+    ));
+    assert!(matches!(
+        Polytope::new(2, vec![1.0, 0.0], vec![1.0]),
+        Err(PolytopeError::Unbounded { .. })
+    ));
+    let square = Polytope::from_box(&[Interval::new(0.0, 1.0); 2]).unwrap();
+    assert!(matches!(
+        f.set_param_polytope(square.clone()),
+        Err(FilterError::Dimension { .. })
+    ));
+    assert!(matches!(
+        f.set_input_polytope(square),
+        Err(FilterError::Dimension { .. })
+    ));
+    // Indices and dimensions through the dynamic API.
+    assert!(matches!(
+        f.margin(3, &[0.0]),
+        Err(FilterError::Dimension { .. })
+    ));
+    assert!(matches!(
+        f.margin(0, &[0.0, 0.0]),
+        Err(FilterError::Dimension { .. })
+    ));
+    assert!(matches!(
+        f.margin(0, &[f64::NAN]),
+        Err(FilterError::NonFinite { .. })
+    ));
+    assert!(f.set_bounding(7, rcbf::Bounding::default()).is_err());
+    // Weights and costs.
+    let mut c = RobustController::new(AccKnownMass::default()).unwrap();
+    for p in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        assert!(c.set_clf_weight(p).is_err(), "{p}");
+    }
+    assert!(matches!(
+        c.set_cost(Cost::Constant(vec![f64::NAN])),
+        Err(FilterError::NonFinite { .. })
+    ));
+    // Non-positive step sizes of the simulator.
+    let acc = AccKnownMass::default();
+    for (period, substeps, duration) in [
+        (0.0, 1, 1.0),
+        (-0.01, 1, 1.0),
+        (0.01, 0, 1.0),
+        (0.01, 1, f64::NAN),
+    ] {
+        let cfg = SimConfig {
+            control_period: period,
+            substeps,
+            duration,
+        };
+        let r = rcbf::simulate(
+            &acc,
+            &[10.0, 50.0],
+            |_t, th: &mut [f64]| th.copy_from_slice(&[0.1, 5.0, 0.25, 13.0]),
+            |_t, _x: &[f64], u: &mut [f64]| {
+                u[0] = 0.0;
+                Ok::<(), String>(())
+            },
+            &[0.0],
+            &cfg,
+        );
+        assert!(matches!(r, Err(SimError::InvalidConfig { .. })), "{cfg:?}");
+    }
+}
