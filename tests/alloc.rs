@@ -9,7 +9,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use rcbf::{ControlStatus, Cost, Model, QpSolver, RobustController, SafetyFilter};
-use rcbf_models::{AccKnownMass, AccKnownMassAffine};
+use rcbf_models::{AccKnownMass, AccKnownMassAffine, Shoulder, ShoulderAffine};
 
 struct Counting;
 
@@ -115,6 +115,35 @@ fn control_steps_with_the_dense_solver_do_not_allocate() {
     s.set_cost(Cost::State(Box::new(|x, h| h[0] = 1.0 + x[0] * x[0])))
         .unwrap();
     assert_eq!(count_steps(&mut s, &states, &[0.0]), 0, "H(x)");
+
+    // Three inputs, three barriers (the shoulder exoskeleton), MM and L, with the CLF row.
+    let shoulder_states: Vec<Vec<f64>> = (0..2000)
+        .map(|k| {
+            let s = k as f64 / 2000.0;
+            vec![
+                0.5 * (3.0 * s).sin(),
+                0.5 * (5.0 * s).sin(),
+                0.5 * (7.0 * s).sin(),
+                1.2 * (11.0 * s).cos(),
+                1.2 * (13.0 * s).cos(),
+                1.2 * (17.0 * s).cos(),
+            ]
+        })
+        .collect();
+    let mut sh = RobustController::new(Shoulder::default()).unwrap();
+    sh.set_solver(QpSolver::Dense).unwrap();
+    assert_eq!(
+        count_steps(&mut sh, &shoulder_states, &[0.0; 3]),
+        0,
+        "shoulder MM"
+    );
+    let mut sl = RobustController::new(ShoulderAffine::default()).unwrap();
+    sl.set_solver(QpSolver::Dense).unwrap();
+    assert_eq!(
+        count_steps(&mut sl, &shoulder_states, &[0.0; 3]),
+        0,
+        "shoulder L"
+    );
 }
 
 #[test]

@@ -180,4 +180,6 @@ pub struct ModelDecl {
     pub lyapunov: Vec<FnDecl>,
     /// Bounded quantities.
     pub bounds: Vec<BoundDecl>,
+    /// `cost = [[...], ...]`: the cost matrix H(x) of the CLF-CBF QP (17), m rows of m entries.
+    pub cost: Option<(SpanRange, Vec<Row>)>,
 }

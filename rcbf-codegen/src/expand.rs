@@ -834,6 +834,20 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
     let f_writes = writes(&f_outs, quote!(__rcbf_out));
     let (g_stmts, g_outs) = em.block(&d.g, Mode::Point);
     let g_writes = writes(&g_outs, quote!(__rcbf_out));
+    // The declared cost H(x), if any (the trait's default says "not declared").
+    let cost_fn = match &l.cost {
+        Some(ids) => {
+            let (st, outs) = em.block(ids, Mode::Point);
+            let w = writes(&outs, quote!(__rcbf_out));
+            quote! {
+                fn cost(&self, __rcbf_x: &[f64], __rcbf_out: &mut [f64]) -> bool {
+                    #st #w
+                    true
+                }
+            }
+        }
+        None => TokenStream::new(),
+    };
 
     // barriers
     let mut helpers = Vec::new();
@@ -1180,6 +1194,7 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
             fn g(&self, __rcbf_x: &[f64], __rcbf_theta: &[f64], __rcbf_out: &mut [f64]) {
                 #g_stmts #g_writes
             }
+            #cost_fn
             fn barrier(&self, __rcbf_i: usize, __rcbf_x: &[f64], __rcbf_theta: &[f64]) -> f64 {
                 match __rcbf_i {
                     #(#h_arms)*

@@ -51,6 +51,8 @@ pub struct Lowered {
     pub bounds: Vec<(Id, BoundOpts)>,
     /// The Lyapunov function's options.
     pub lyapunov_opts: Option<BoundOpts>,
+    /// The declared cost matrix H(x), row-major `m x m` (states and constants only), if any.
+    pub cost: Option<Vec<Id>>,
 }
 
 fn lower_options(
@@ -504,10 +506,51 @@ pub fn lower(decl: ModelDecl) -> Result<Lowered, syn::Error> {
             });
         }
     }
+    let mut cost = None;
+    if let Some((span, rows)) = &decl.cost {
+        if rows.len() != m {
+            errs.push(span.error(format!(
+                "`cost` has {} row{} but the model has {m} input{}: H is m x m",
+                rows.len(),
+                if rows.len() == 1 { "" } else { "s" },
+                if m == 1 { "" } else { "s" }
+            )));
+        }
+        let not_x = |v: Var| {
+            matches!(
+                v.kind,
+                rcbf_symbolic::VarKind::Input
+                    | rcbf_symbolic::VarKind::Param
+                    | rcbf_symbolic::VarKind::Rate
+            )
+        };
+        let mut ids = Vec::new();
+        for (rs, row) in rows {
+            if row.len() != m {
+                errs.push(rs.error(format!(
+                    "this row of `cost` has {} entr{} but the model has {m} input{}",
+                    row.len(),
+                    if row.len() == 1 { "y" } else { "ies" },
+                    if m == 1 { "" } else { "s" }
+                )));
+            }
+            for e in row {
+                let id = scope.lower(&mut sym.graph, e, &mut errs, None);
+                if sym.graph.depends_on(id, &not_x) {
+                    errs.push(e.span.error(
+                        "`cost` may depend on the states and constants only: H(x) must be known at each step",
+                    ));
+                }
+                ids.push(id);
+            }
+        }
+        cost = Some(ids);
+    }
     if let Some(e) = errs.combine() {
         return Err(e);
     }
     Ok(Lowered {
+        cost,
         decl,
         sym,
         barrier_opts,

@@ -17,6 +17,7 @@ mod kw {
     syn::custom_keyword!(f);
     syn::custom_keyword!(g);
     syn::custom_keyword!(bound);
+    syn::custom_keyword!(cost);
 }
 
 /// All models of one macro invocation.
@@ -124,6 +125,7 @@ impl Parse for ModelDecl {
             g: None,
             barriers: vec![],
             lyapunov: vec![],
+            cost: None,
             bounds: vec![],
         };
         while !body.is_empty() {
@@ -131,6 +133,30 @@ impl Parse for ModelDecl {
         }
         Ok(m)
     }
+}
+
+/// `[[a, b], [c, d], ...]`: the span of the outer brackets and the rows; `row_error` when an entry is not a row.
+fn parse_rows(input: ParseStream<'_>, row_error: &str) -> syn::Result<(SpanRange, Vec<Row>)> {
+    let content;
+    let outer = bracketed!(content in input);
+    let mut rows = Vec::new();
+    while !content.is_empty() {
+        if !content.peek(syn::token::Bracket) {
+            return Err(content.error(row_error));
+        }
+        let row;
+        let br = bracketed!(row in content);
+        let items = row.parse_terminated(parse_expr_top, Token![,])?;
+        rows.push((
+            SpanRange::single(br.span.join()),
+            items.into_iter().collect(),
+        ));
+        if content.is_empty() {
+            break;
+        }
+        content.parse::<Token![,]>()?;
+    }
+    Ok((SpanRange::single(outer.span.join()), rows))
 }
 
 fn parse_item(input: ParseStream<'_>, m: &mut ModelDecl) -> syn::Result<()> {
@@ -214,31 +240,26 @@ fn parse_item(input: ParseStream<'_>, m: &mut ModelDecl) -> syn::Result<()> {
         let kw_span = span_of(input);
         input.parse::<kw::g>()?;
         input.parse::<Token![=]>()?;
-        let content;
-        let outer = bracketed!(content in input);
-        let mut rows = Vec::new();
-        while !content.is_empty() {
-            if !content.peek(syn::token::Bracket) {
-                return Err(content.error(
-                    "expected a row `[g_i1, ..., g_im]`: `g` is written as rows, `g = [[...], [...]]`, one row per state",
-                ));
-            }
-            let row;
-            let br = bracketed!(row in content);
-            let items = row.parse_terminated(parse_expr_top, Token![,])?;
-            rows.push((
-                SpanRange::single(br.span.join()),
-                items.into_iter().collect(),
-            ));
-            if content.is_empty() {
-                break;
-            }
-            content.parse::<Token![,]>()?;
-        }
+        let rows = parse_rows(
+            input,
+            "expected a row `[g_i1, ..., g_im]`: `g` is written as rows, `g = [[...], [...]]`, one row per state",
+        )?;
         if m.g.is_some() {
             return Err(kw_span.error("`g` is declared twice"));
         }
-        m.g = Some((SpanRange::single(outer.span.join()), rows));
+        m.g = Some(rows);
+    } else if la.peek(kw::cost) && input.peek2(Token![=]) {
+        let kw_span = span_of(input);
+        input.parse::<kw::cost>()?;
+        input.parse::<Token![=]>()?;
+        let rows = parse_rows(
+            input,
+            "expected a row `[H_i1, ..., H_im]`: `cost` is written as rows, `cost = [[...], [...]]`, one row per input",
+        )?;
+        if m.cost.is_some() {
+            return Err(kw_span.error("`cost` is declared twice"));
+        }
+        m.cost = Some(rows);
     } else if la.peek(kw::barrier) {
         input.parse::<kw::barrier>()?;
         m.barriers.push(parse_fn_decl(input, "h")?);

@@ -23,8 +23,9 @@
 //! named by [`RobustController::describe_conflict`]: an infeasible subset from the dense solver's Farkas
 //! certificate) and applies its [`Fallback`]:
 //! * [`Fallback::MaxMargin`] (the default, the safest): the input of $\mathcal U$ that maximises the smallest
-//!   normalised worst-case barrier margin ([`RobustQp::solve_max_margin`]), reported as
-//!   [`ControlStatus::Fallback`] with that margin (negative);
+//!   normalised worst-case barrier margin, then the next smallest, lexicographically
+//!   ([`RobustQp::solve_max_margin`]), reported as [`ControlStatus::Fallback`] with the smallest margin
+//!   (negative);
 //! * [`Fallback::Fail`]: the step is an error, [`FilterError::Infeasible`].
 //!
 //! Either way the answer is never an unchecked solution: a solved step is verified row by row
@@ -61,6 +62,9 @@ pub enum Cost {
     /// $H(x)$, written by the function ($m \times m$, row-major) at every step. It must be symmetric positive
     /// definite; the QP checks it.
     State(CostFn),
+    /// The $H(x)$ declared in the model (`cost = [[...], ...]`, [`Model::cost`]), evaluated at every step; the
+    /// default of [`RobustController::new`] for a model that declares one.
+    Declared,
 }
 
 impl fmt::Debug for Cost {
@@ -69,6 +73,7 @@ impl fmt::Debug for Cost {
             Cost::Identity => f.write_str("Identity"),
             Cost::Constant(h) => f.debug_tuple("Constant").field(h).finish(),
             Cost::State(_) => f.write_str("State(..)"),
+            Cost::Declared => f.write_str("Declared"),
         }
     }
 }
@@ -148,8 +153,8 @@ impl<M: Model> fmt::Debug for RobustController<M> {
 
 impl<M: Model> RobustController<M> {
     /// The controller (17) for `model` with its declared boxes, its barriers and, if declared, its Lyapunov
-    /// function (CLF weight $p = 1$), $H = I$, [`Fallback::MaxMargin`] and [`QpSolver::Auto`]. The input box
-    /// must be finite.
+    /// function (CLF weight $p = 1$), the declared cost ([`Cost::Declared`]) or else $H = I$,
+    /// [`Fallback::MaxMargin`] and [`QpSolver::Auto`]. The input box must be finite.
     pub fn new(model: M) -> Result<Self, FilterError> {
         let with_clf = model.has_lyapunov();
         Self::build(model, with_clf)
@@ -196,6 +201,7 @@ impl<M: Model> RobustController<M> {
         for j in 0..m {
             h[j * m + j] = 1.0;
         }
+        let declared = model.cost(&vec![0.0; n], &mut vec![0.0; m * m]);
         let mm_index = (0..nb)
             .filter(|&i| methods[i] == BarrierMethod::MixedMonotone)
             .collect();
@@ -242,7 +248,11 @@ impl<M: Model> RobustController<M> {
             l_index,
             bounding,
             clf,
-            cost: Cost::Identity,
+            cost: if declared && with_clf {
+                Cost::Declared
+            } else {
+                Cost::Identity
+            },
             h,
             fallback: Fallback::default(),
             solver: QpSolver::Auto,
@@ -396,6 +406,14 @@ impl<M: Model> RobustController<M> {
                 });
             }
             self.h.copy_from_slice(h);
+        }
+        if let Cost::Declared = cost {
+            if !self
+                .model
+                .cost(&vec![0.0; self.model.n_state()], &mut self.h)
+            {
+                return Err(FilterError::NoCost);
+            }
         }
         if let Cost::Identity = cost {
             self.h.iter_mut().for_each(|v| *v = 0.0);
@@ -748,8 +766,14 @@ impl<M: Model> RobustController<M> {
             });
         }
         self.assemble(x)?;
-        if let Cost::State(f) = &mut self.cost {
-            f(x, &mut self.h);
+        match &mut self.cost {
+            Cost::State(f) => f(x, &mut self.h),
+            Cost::Declared => {
+                self.model.cost(x, &mut self.h);
+            }
+            Cost::Identity | Cost::Constant(_) => {}
+        }
+        if matches!(self.cost, Cost::State(_) | Cost::Declared) {
             if let Some(i) = self.h.iter().position(|v| !v.is_finite()) {
                 return Err(FilterError::NonFinite {
                     what: format!("cost matrix H(x) entry {i} = {}", self.h[i]),

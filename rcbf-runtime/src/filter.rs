@@ -83,6 +83,8 @@ pub enum FilterError {
     },
     /// A CLF setting was given for a model without a Lyapunov function.
     NoLyapunov,
+    /// [`crate::controller::Cost::Declared`] was chosen for a model that declares no `cost`.
+    NoCost,
 }
 
 impl fmt::Display for FilterError {
@@ -137,6 +139,7 @@ impl fmt::Display for FilterError {
                 conflict.join(", ")
             ),
             FilterError::NoLyapunov => write!(f, "the model declares no Lyapunov function"),
+            FilterError::NoCost => write!(f, "the model declares no `cost`"),
         }
     }
 }

@@ -165,6 +165,14 @@ pub trait Model {
     /// The input matrix $g(x, \theta)$, row-major $n \times m$, written to `out`.
     fn g(&self, x: &[f64], theta: &[f64], out: &mut [f64]);
 
+    /// The declared cost matrix $H(x)$ of the CLF-CBF QP (17) (`cost = [[...], ...]` in the declaration),
+    /// written to `out` ($m \times m$, row-major); returns whether a cost was declared (the default: none, and
+    /// `out` is left untouched).
+    fn cost(&self, x: &[f64], out: &mut [f64]) -> bool {
+        let _ = (x, out);
+        false
+    }
+
     /// $h_i(x, \theta)$.
     fn barrier(&self, i: usize, x: &[f64], theta: &[f64]) -> f64;
     /// Point values of the pieces of $\dot h_i + \alpha(h_i)$; `lg_h` has length $m$, `dh_dtheta` length $p$.

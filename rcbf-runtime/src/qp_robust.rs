@@ -1014,10 +1014,12 @@ impl Structure {
     }
 
     /// $d_s$: the largest normalisation of the CLF rows (1 without CLF rows).
-    fn delta_scale(&self, mm_c: &[MmRow<'_>], l_c: &[LClfData<'_>]) -> f64 {
+    fn delta_scale(&self, mm_c: &[MmRow<'_>], l_c: &[LClfData<'_>], c_obj: f64) -> f64 {
+        // Each CLF row's own scale: its largest coefficient in scaled inputs, or its right-hand side when L_g V
+        // (nearly) vanishes, where the row reads δ ≥ −rhs.
         let mut ds = 0.0f64;
         for row in mm_c {
-            ds = ds.max(mm_norm(&self.s, row));
+            ds = ds.max(mm_norm(&self.s, row)).max(row.rhs.abs());
         }
         for (i, row) in l_c.iter().enumerate() {
             let g = LGen {
@@ -1027,13 +1029,23 @@ impl Structure {
                 sign: -1.0,
                 k: 0.0,
             };
-            ds = ds.max(l_norms(&self.lsets[self.dsets.len() + i], &self.s, &g).1);
+            let (_, ns) = l_norms(&self.lsets[self.dsets.len() + i], &self.s, &g);
+            ds = ds.max(ns).max((row.rhs - row.sigma).abs());
         }
-        if ds > 0.0 {
-            ds
-        } else {
-            1.0
+        if !(ds.is_finite() && ds > 0.0) {
+            ds = 1.0;
         }
+        // Keep the weight of δ̃² within 1e-8..1e8 of the (normalised, order-one) input block, so that the
+        // objective stays well conditioned whatever the size of the CLF data.
+        if let Some(p) = self.relax {
+            let w = 2.0 * p * ds * ds / c_obj;
+            if w < 1e-8 {
+                ds = (1e-8 * c_obj / (2.0 * p)).sqrt();
+            } else if w > 1e8 {
+                ds = (1e8 * c_obj / (2.0 * p)).sqrt();
+            }
+        }
+        ds
     }
 }
 
@@ -1059,6 +1071,9 @@ pub struct RobustQp {
     solver: DefaultSolver<f64>,
     choice: QpSolver,
     dense: Option<Box<DensePath>>,
+    /// Max-margin stages: the level of each fixed barrier, and which barriers block (MM first, then L).
+    fixed: Vec<Option<f64>>,
+    block: Vec<bool>,
     conflict: Vec<RowRef>,
     used: QpSolver,
 }
@@ -1321,6 +1336,8 @@ impl RobustQp {
         Ok(RobustQp {
             choice,
             dense,
+            fixed: vec![None; st.n_mm_b + st.dsets.len()],
+            block: vec![false; st.n_mm_b + st.dsets.len()],
             conflict: Vec::with_capacity(DENSE_MAX_VARS + 2),
             used: QpSolver::Clarabel,
             trip,
@@ -1500,7 +1517,7 @@ impl RobustQp {
         let n_lb = self.st.dsets.len();
         self.check_rows(k, mm_barriers, mm_clfs, l_barriers, l_clfs)?;
         let c_obj = self.load_h(h)?;
-        let ds = self.st.delta_scale(mm_clfs, l_clfs);
+        let ds = self.st.delta_scale(mm_clfs, l_clfs, c_obj);
         // q_u = -(S H k)/c in scaled units.
         let s = &self.st.s;
         for i in 0..m {
@@ -1731,6 +1748,12 @@ impl RobustQp {
     /// least-violating input. The returned margins are checked in plain `f64` (they are not required to be
     /// non-negative).
     ///
+    /// The maximisation is lexicographic (progressive filling): after the first stage, the barriers whose rows
+    /// block $t$ (positive multipliers) are held at that level and the smallest margin of the others is
+    /// maximised again, until every barrier is held or the remaining ones all reach $t \ge 0$. With decoupled
+    /// barriers (one per joint of a robot, say) a barrier that cannot be saved then does not pull the inputs of
+    /// the others away from what keeps them safe. The returned `t` is the first stage's (the smallest margin).
+    ///
     /// Errors: those of [`RobustQp::solve`] for bad data, and [`RobustQpError::DenseNotApplicable`] when the
     /// dense solver does not apply (the fallback needs it).
     pub fn solve_max_margin(
@@ -1760,32 +1783,67 @@ impl RobustQp {
             c[m] = -1.0 / MARGIN_REG;
         })
         .map_err(dense_error)?;
-        if dp
-            .fill_max_margin(&self.st, mm_barriers, l_barriers, &self.psi)
-            .is_err()
-        {
-            return Err(RobustQpError::DenseNotApplicable {
-                reason: "more rows than DENSE_MAX_ROWS",
-            });
-        }
-        match dp.solve().map_err(dense_error)? {
-            DenseStatus::Optimal => {}
-            DenseStatus::Infeasible => {
-                // Only the input set can be empty here, and Polytope::new rules that out.
-                return Err(RobustQpError::DenseFailed {
-                    reason: "the max-margin problem is infeasible (empty input set?)",
+        // Lexicographic max-min (progressive filling): maximise the smallest margin t; fix the barriers whose
+        // rows block it at that level; maximise the smallest margin of the others; and so on, until every
+        // barrier is fixed or the free ones all reach t >= 0. A barrier that cannot be saved thus does not drag
+        // the inputs of the others away from what keeps them safe.
+        let nbar = self.st.n_mm_b + self.st.dsets.len();
+        self.fixed.iter_mut().for_each(|f| *f = None);
+        let mut t_first = f64::NAN;
+        for stage in 0..=nbar {
+            if dp
+                .fill_max_margin(&self.st, mm_barriers, l_barriers, &self.psi, &self.fixed)
+                .is_err()
+            {
+                return Err(RobustQpError::DenseNotApplicable {
+                    reason: "more rows than DENSE_MAX_ROWS",
                 });
             }
-            DenseStatus::MaxIterations => {
-                return Err(RobustQpError::DenseFailed {
-                    reason: "iteration limit reached in the max-margin problem",
-                })
+            match dp.solve().map_err(dense_error)? {
+                DenseStatus::Optimal => {}
+                DenseStatus::Infeasible if stage > 0 => {
+                    // Rounding made the held levels inconsistent: keep the previous stage's answer.
+                    break;
+                }
+                DenseStatus::Infeasible => {
+                    // Only the input set can be empty here, and Polytope::new rules that out.
+                    return Err(RobustQpError::DenseFailed {
+                        reason: "the max-margin problem is infeasible (empty input set?)",
+                    });
+                }
+                DenseStatus::MaxIterations => {
+                    return Err(RobustQpError::DenseFailed {
+                        reason: "iteration limit reached in the max-margin problem",
+                    })
+                }
+            }
+            let z = dp.z();
+            let t = z[m];
+            if stage == 0 {
+                t_first = t;
+            }
+            for j in 0..m {
+                self.u[j] = self.st.s[j] * z[j];
+            }
+            if t >= 0.0 {
+                break;
+            }
+            self.block.iter_mut().for_each(|b| *b = false);
+            dp.blocking(self.st.n_mm_b, &mut self.block);
+            let mut any = false;
+            for b in 0..nbar {
+                if self.fixed[b].is_none() && self.block[b] {
+                    self.fixed[b] = Some(t);
+                    any = true;
+                }
+            }
+            if !any || self.fixed.iter().all(|f| f.is_some()) {
+                break;
             }
         }
-        let z = dp.z();
-        let t = z[m];
+        let t = t_first;
         for j in 0..m {
-            let u = self.st.s[j] * z[j];
+            let u = self.u[j];
             if !u.is_finite() {
                 return Err(RobustQpError::DenseFailed {
                     reason: "non-finite max-margin solution",

@@ -226,3 +226,146 @@ fn bad_input_is_a_typed_error() {
         ControlStatus::Solved
     );
 }
+
+rcbf::rcbf_model! {
+    /// The known-mass ACC with the cost declared in the model: H = 2/m² (a constant) — and a state-dependent
+    /// variant below.
+    pub model AccWithCost {
+        state v, d;
+        input u in [-4855.95, 4855.95];
+        param f0 in [0.05, 0.15];
+        param f1 in [4.0, 6.0];
+        param f2 in [0.2, 0.3];
+        param vl in [10.0, 16.0], rate in [-0.5, 0.5];
+        const m = 1650.0;
+        const tc = 1.8;
+        const vd = 24.0;
+        const gamma = 1.0;
+
+        f = [-(f0 + f1*v + f2*v^2)/m, vl - v];
+        g = [[1/m], [0]];
+        cost = [[2/m^2]];
+
+        barrier ttc = d - tc*(v - vl), alpha(h) = gamma*h;
+        lyapunov speed = (v - vd)^2, alpha(V) = 5*V;
+    }
+
+    /// H(x) = (1 + v²)/m²: a declared cost that depends on the state.
+    pub model AccStateCost {
+        state v, d;
+        input u in [-4855.95, 4855.95];
+        param f0 in [0.05, 0.15];
+        param f1 in [4.0, 6.0];
+        param f2 in [0.2, 0.3];
+        param vl in [10.0, 16.0], rate in [-0.5, 0.5];
+        const m = 1650.0;
+        const tc = 1.8;
+        const vd = 24.0;
+        const gamma = 1.0;
+
+        f = [-(f0 + f1*v + f2*v^2)/m, vl - v];
+        g = [[1/m], [0]];
+        cost = [[(1 + v^2)/m^2]];
+
+        barrier ttc = d - tc*(v - vl), alpha(h) = gamma*h;
+        lyapunov speed = (v - vd)^2, alpha(V) = 5*V;
+    }
+}
+
+#[test]
+fn declared_cost_is_used_by_default_and_matches_the_runtime_cost() {
+    let mut declared = RobustController::new(AccWithCost::default()).unwrap();
+    let mut h = [0.0];
+    assert!(declared.model().cost(&[10.0, 5.0], &mut h));
+    assert_eq!(h[0], 2.0 / (1650.0f64 * 1650.0));
+    let mut constant = RobustController::new(AccKnownMass::default()).unwrap();
+    constant
+        .set_cost(Cost::Constant(vec![2.0 / (1650.0f64 * 1650.0)]))
+        .unwrap();
+    let mut state = RobustController::new(AccStateCost::default()).unwrap();
+    let mut state_rt = RobustController::new(AccKnownMass::default()).unwrap();
+    state_rt
+        .set_cost(Cost::State(Box::new(|x, h| {
+            h[0] = (1.0 + x[0] * x[0]) / (1650.0 * 1650.0)
+        })))
+        .unwrap();
+    let mut rng = Rng::new(77);
+    for _ in 0..200 {
+        let v = rng.uniform(10.0, 20.0);
+        let x = [v, 1.8 * (v - 10.0) + rng.uniform(6.0, 40.0)];
+        let (mut a, mut b, mut c, mut d) = ([0.0], [0.0], [0.0], [0.0]);
+        declared.control(&x, &[0.0], &mut a).unwrap();
+        constant.control(&x, &[0.0], &mut b).unwrap();
+        state.control(&x, &[0.0], &mut c).unwrap();
+        state_rt.control(&x, &[0.0], &mut d).unwrap();
+        assert_eq!(a, b, "x = {x:?}");
+        assert_eq!(c, d, "x = {x:?}");
+    }
+    // A model without a declared cost cannot use Cost::Declared.
+    assert!(matches!(
+        constant.set_cost(Cost::Declared),
+        Err(FilterError::NoCost)
+    ));
+}
+
+#[test]
+fn three_inputs_three_barriers_with_an_input_polytope() {
+    // The shoulder exoskeleton: three damping inputs, three joint barriers, the CLF (23). The input set is the
+    // box |br_i| <= 20 cut by a total-damping budget |br1| + |br2| + |br3| <= 30 (a polytope).
+    let mut c = RobustController::new(rcbf_models::Shoulder::default()).unwrap();
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for signs in 0..8u32 {
+        let s: Vec<f64> = (0..3)
+            .map(|k| if signs >> k & 1 == 1 { 1.0 } else { -1.0 })
+            .collect();
+        a.extend(&s);
+        b.push(30.0);
+    }
+    for k in 0..3 {
+        let mut e = [0.0; 3];
+        e[k] = 1.0;
+        a.extend(e);
+        b.push(20.0);
+        e[k] = -1.0;
+        a.extend(e);
+        b.push(20.0);
+    }
+    let budget = rcbf::Polytope::new(3, a, b).unwrap();
+    c.set_input_polytope(budget.clone()).unwrap();
+    let mut rng = Rng::new(5);
+    let (mut solved, mut active) = (0, 0);
+    for _ in 0..300 {
+        let x: Vec<f64> = (0..6)
+            .map(|k| {
+                if k < 3 {
+                    rng.uniform(-0.6, 0.6)
+                } else {
+                    rng.uniform(-1.5, 1.5)
+                }
+            })
+            .collect();
+        let mut u = [0.0; 3];
+        match c.control(&x, &[0.0; 3], &mut u) {
+            Ok(ControlStatus::Solved) => {
+                solved += 1;
+                assert!(
+                    budget.contains(&u, 1e-9),
+                    "u = {u:?} outside the input polytope"
+                );
+                for i in 0..3 {
+                    assert!(
+                        c.margin(i, &u).unwrap() >= -1e-9 * 20.0,
+                        "barrier {i} at {x:?}"
+                    );
+                }
+                if u.iter().map(|v| v.abs()).sum::<f64>() > 30.0 - 1e-6 {
+                    active += 1;
+                }
+            }
+            Ok(ControlStatus::Fallback { .. }) => {}
+            Err(e) => panic!("{e}"),
+        }
+    }
+    assert!(solved >= 250, "only {solved}/300 solved");
+    assert!(active > 0, "the budget row was never active");
+}

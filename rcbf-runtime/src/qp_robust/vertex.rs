@@ -345,21 +345,28 @@ impl DensePath {
         Ok(())
     }
 
-    /// The rows of the max-margin problem: input set, every *barrier* row with $-t$ on the last column
-    /// (normalised like the QP rows, so $t$ is the smallest normalised margin), and $t \le 1$.
+    /// The rows of one stage of the max-margin problem: input set, every *barrier* row with $-t$ on the last
+    /// column (normalised like the QP rows, so $t$ is the smallest normalised margin), and $t \le 1$. A barrier
+    /// `b` with `fixed[b] = Some(level)` (MM barriers first, then L barriers) is held at its level instead: its rows
+    /// are $\ge$ level (less $10^{-9}$ relative, so that the previous stage's optimum stays feasible) and do not
+    /// involve $t$.
     pub(super) fn fill_max_margin(
         &mut self,
         st: &Structure,
         mm_b: &[MmRow<'_>],
         l_b: &[LRowData<'_>],
         psi: &[f64],
+        fixed: &[Option<f64>],
     ) -> Result<(), NotDense> {
         let n = st.m + 1;
         self.rows = 0;
         self.input_rows(st, n)?;
         for (i, row) in mm_b.iter().enumerate() {
-            self.mm_rows_t(st, n, row, i)?;
+            let first = self.rows;
+            self.mm_rows(st, n, row, 1.0, 0.0, 0.0, (RowKind::MmBarrier, i))?;
+            self.set_t_column(n, first, fixed[i]);
         }
+        let nb = mm_b.len();
         for (i, row) in l_b.iter().enumerate() {
             let k = row.sigma + psi[i];
             let first = self.rows;
@@ -374,7 +381,7 @@ impl DensePath {
                 0.0,
                 (RowKind::LBarrier, i),
             )?;
-            self.set_t_column(n, first);
+            self.set_t_column(n, first, fixed[nb + i]);
         }
         self.coef.iter_mut().for_each(|c| *c = 0.0);
         self.push(n, -1.0, -1.0, 0.0, (RowKind::InputSet, usize::MAX))?;
@@ -382,24 +389,33 @@ impl DensePath {
         Ok(())
     }
 
-    fn mm_rows_t(
-        &mut self,
-        st: &Structure,
-        n: usize,
-        row: &MmRow<'_>,
-        i: usize,
-    ) -> Result<(), NotDense> {
-        let first = self.rows;
-        self.mm_rows(st, n, row, 1.0, 0.0, 0.0, (RowKind::MmBarrier, i))?;
-        self.set_t_column(n, first);
-        Ok(())
+    /// Which barriers block $t$ at the last stage's optimum: those with a row of positive multiplier (MM
+    /// barriers first, then L barriers, as in `fill_max_margin`); `out[b]` is set, the others are left alone.
+    pub(super) fn blocking(&self, n_mm: usize, out: &mut [bool]) {
+        let lambda = self.qp.multipliers();
+        for r in 0..self.rows {
+            if lambda[r] > 0.0 {
+                match self.owner[r] {
+                    (RowKind::MmBarrier, i) => out[i] = true,
+                    (RowKind::LBarrier, i) => out[n_mm + i] = true,
+                    _ => {}
+                }
+            }
+        }
     }
 
-    /// Puts $-1$ on the $t$ column of the (normalised) rows `first..`.
-    fn set_t_column(&mut self, n: usize, first: usize) {
+    /// Puts $-1$ on the $t$ column of the (normalised) rows `first..`, or, for a barrier fixed at `level`,
+    /// raises their right-hand side to the level instead.
+    fn set_t_column(&mut self, n: usize, first: usize, fixed: Option<f64>) {
         let m = self.m;
         for r in first..self.rows {
-            self.a[r * n + m] = -1.0;
+            match fixed {
+                None => self.a[r * n + m] = -1.0,
+                Some(level) => {
+                    self.a[r * n + m] = 0.0;
+                    self.b[r] += level - 1e-9 * (1.0 + level.abs());
+                }
+            }
         }
     }
 
