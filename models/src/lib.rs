@@ -5,6 +5,8 @@
 pub mod acc;
 pub mod acc_unknown;
 pub mod baselines;
+pub mod campaign;
+pub mod paper;
 pub mod rng;
 pub mod scenario;
 pub mod shoulder;

@@ -7,6 +7,7 @@ mod zoo {
 }
 
 mod affine;
+mod claims;
 mod closed_loop;
 mod controller;
 mod derivatives;
