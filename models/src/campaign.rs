@@ -35,9 +35,16 @@
 //!   ≈ 3.75 − γ h_rob m/s (the braking authority plus the 0.9 m/s of the rate term minus the decay of h_rob),
 //!   positive for h_rob ≤ 3.
 //! - Shoulder: per joint, with probability 1/4 at rest (w = 0) at φ ∈ [−φ_max, φ_max], otherwise
-//!   φ ∈ [−φ_max, φ_max], w ∈ [−3, 3] rad/s; the state is redrawn until every h_i(x0) ≥ 0 and every robust row
-//!   of every given model is met by full damping br = 20 ([`shoulder_start`]). Starts at rest rely on
-//!   sign(0) = 0 (h_i = φ_max there, see the model's docs).
+//!   φ ∈ [−φ_max, φ_max], w ∈ [−3, 3] rad/s; the state is redrawn until every h_i(x0) ≥
+//!   [`SHOULDER_START_MARGIN`] = 0.02 and every robust row of every given model is met by full damping br = 20
+//!   ([`shoulder_start`]). Starts at rest rely on sign(0) = 0 (h_i = φ_max there, see the model's docs). The
+//!   margin keeps the starts out of the band near φ_max where the robust row cannot be met at all (h_i ≲
+//!   (1.022 w − 4.4 w²)/γ ≤ 0.006 for small w > 0, `shoulder.rs`); with h_i(x0) ≥ 0 one start (seed 744)
+//!   began inside it. Many runs still reach states where a row cannot be met: the spring accelerates a joint
+//!   at up to about 190 rad/s², far beyond the φ̈_max = 10 rad/s² that the stopping term of (22) assumes
+//!   (algorithms.md §4.6 item 12), so h_i is a robust CBF only on part of the safe set. The summary therefore
+//!   separates violations before the first step that could not be solved (a failure of the guarantee) from
+//!   those after it (outside the region where the guarantee applies).
 
 use std::cell::Cell;
 
@@ -362,8 +369,12 @@ pub fn acc_start(rng: &mut Rng, tc: f64, mut met: impl FnMut(&[f64]) -> bool) ->
     (x0, h0)
 }
 
-/// An initial state of the shoulder (see the module documentation), redrawn until `h_i(x0) ≥ 0` for every
-/// barrier of `model` and `met(x0)`. Returns x0 and the number of draws.
+/// How far inside every barrier a shoulder start must be (see the module documentation).
+pub const SHOULDER_START_MARGIN: f64 = 0.02;
+
+/// An initial state of the shoulder (see the module documentation), redrawn until
+/// `h_i(x0) ≥ SHOULDER_START_MARGIN` for every barrier of `model` and `met(x0)`. Returns x0 and the number of
+/// draws.
 pub fn shoulder_start<M: Model>(
     rng: &mut Rng,
     model: &M,
@@ -378,7 +389,8 @@ pub fn shoulder_start<M: Model>(
             x[3 + j] = if rest { 0.0 } else { rng.uniform(-3.0, 3.0) };
         }
         let theta = vec![0.0; model.n_param()];
-        let inside = (0..model.n_barrier()).all(|i| model.barrier(i, &x, &theta) >= 0.0);
+        let inside =
+            (0..model.n_barrier()).all(|i| model.barrier(i, &x, &theta) >= SHOULDER_START_MARGIN);
         if inside && met(&x) {
             return (x, draws);
         }
