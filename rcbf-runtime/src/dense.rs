@@ -26,7 +26,8 @@
 //! period to the next, the first additions are then usually the final active set.
 //!
 //! **Tolerances.** A row counts as violated when $a_i^\top z - b_i < -\epsilon_i$ with
-//! $\epsilon_i =$ [`FEAS_TOL`] $\cdot \max(1, |b_i|, \sum_k |a_{ik} z_k|)$; a direction counts as zero when
+//! $\epsilon_i =$ [`FEAS_TOL`] $\cdot \max(1, |b_i|, \sum_k |a_{ik} z_k|, \|a_i\|_1 \|z_0\|_\infty)$ ($z_0$ the
+//! unconstrained minimiser, whose size enters the rounding of every iterate); a direction counts as zero when
 //! $\|J_2^\top a\|^2 \le$ [`DEP_TOL`]$^2 \|J^\top a\|^2$ (the new normal is, to rounding, in the span of the
 //! active normals). Callers that need a row to hold exactly tighten it beforehand (the robust QP tightens every
 //! row by [`crate::qp_robust::ROW_MARGIN`] and re-checks the answer).
@@ -274,6 +275,12 @@ impl DenseQp {
             }
             self.z0[i] = -v;
         }
+        if let Some(i) = self.z0[..n].iter().position(|v| !v.is_finite()) {
+            return Err(DenseError::NonFinite {
+                what: "unconstrained minimiser -G^-1 c (overflow)",
+                index: i,
+            });
+        }
         self.has_objective = true;
         Ok(())
     }
@@ -309,7 +316,8 @@ impl DenseQp {
         &self.conflict
     }
 
-    /// Solves for the rows `a` (`rows x n`, row-major) and `b` (length `rows`).
+    /// Solves for the rows `a` (`rows x n`, row-major) and `b` (length `rows`). An overflow during the solve
+    /// (data near the limits of `f64`) is [`DenseError::NonFinite`], never a panic or a non-finite answer.
     pub fn solve(&mut self, a: &[f64], b: &[f64]) -> Result<DenseStatus, DenseError> {
         if !self.has_objective {
             return Err(DenseError::NoObjective);
@@ -353,6 +361,8 @@ impl DenseQp {
         self.lambda[..rows].iter_mut().for_each(|l| *l = 0.0);
         self.j[..s * s].copy_from_slice(&self.j0[..s * s]);
         self.z[..n].copy_from_slice(&self.z0[..n]);
+        // The size of the unconstrained minimiser enters the rounding error of every later iterate.
+        let z0max = self.z0[..n].iter().fold(0.0f64, |m, v| m.max(v.abs()));
 
         let status = 'outer: loop {
             // Step 1: the violated row to add (a previously active one first, then the most violated).
@@ -362,15 +372,22 @@ impl DenseQp {
                     continue;
                 }
                 let row = &a[i * n..(i + 1) * n];
-                let (mut v, mut mag, mut nrm) = (0.0, 0.0, 0.0);
+                let (mut v, mut mag, mut nrm, mut l1) = (0.0, 0.0, 0.0, 0.0);
                 for k in 0..n {
                     let t = row[k] * self.z[k];
                     v += t;
                     mag += t.abs();
                     nrm += row[k] * row[k];
+                    l1 += row[k].abs();
                 }
                 let slack = v - b[i];
-                let tol = FEAS_TOL * 1f64.max(b[i].abs()).max(mag);
+                let tol = FEAS_TOL * 1f64.max(b[i].abs()).max(mag).max(l1 * z0max);
+                if !(slack.is_finite() && nrm.is_finite()) {
+                    return Err(DenseError::NonFinite {
+                        what: "a row's value at an iterate (overflow)",
+                        index: i,
+                    });
+                }
                 if slack >= -tol || nrm == 0.0 {
                     if slack < -tol {
                         // 0 >= b_i > 0: a row that no point satisfies.
@@ -443,7 +460,15 @@ impl DenseQp {
                         }
                     }
                 }
-                let dependent = zn <= DEP_TOL * DEP_TOL * dn;
+                if !(dn.is_finite() && zn.is_finite()) {
+                    return Err(DenseError::NonFinite {
+                        what: "a step direction (overflow)",
+                        index: p,
+                    });
+                }
+                // At most n linearly independent rows can be active: a further one is dependent, whatever
+                // rounding says.
+                let dependent = q == n || zn <= DEP_TOL * DEP_TOL * dn;
                 let t2 = if dependent {
                     f64::INFINITY
                 } else {
@@ -480,6 +505,16 @@ impl DenseQp {
                 self.drop(drop);
             }
         };
+        if status == DenseStatus::Optimal {
+            let bad_z = self.z[..n].iter().position(|v| !v.is_finite());
+            let bad_u = self.u[..self.q].iter().position(|v| !v.is_finite());
+            if let Some(i) = bad_z.or(bad_u) {
+                return Err(DenseError::NonFinite {
+                    what: "the solution or a multiplier (overflow)",
+                    index: i,
+                });
+            }
+        }
         match status {
             DenseStatus::Optimal => {
                 self.was_active[..rows].iter_mut().for_each(|a| *a = false);
