@@ -165,10 +165,10 @@ impl Interval {
     }
 
     /// A midpoint, always inside the interval: `0` for [`Interval::ENTIRE`], `f64::MIN` / `f64::MAX` for
-    /// half-unbounded intervals, NaN if undefined.
+    /// half-unbounded intervals, NaN if undefined or inverted (`lo > hi`).
     pub fn mid(self) -> f64 {
         let (lo, hi) = (self.lo, self.hi);
-        if self.is_nan() {
+        if self.is_nan() || lo > hi {
             f64::NAN
         } else if lo == f64::NEG_INFINITY && hi == f64::INFINITY {
             0.0

@@ -413,7 +413,8 @@ pub struct MaxMarginSolution<'a> {
     /// The input $u \in \mathcal U$.
     pub u: &'a [f64],
     /// The smallest normalised margin $t$ over the barrier rows at `u` (negative: no input satisfies every
-    /// row; see [`RobustQp::solve_max_margin`]).
+    /// row; see [`RobustQp::solve_max_margin`]): the solver's value, lowered to the smallest verified margin of
+    /// a row divided by its largest coefficient where that is smaller.
     pub t: f64,
     /// The verified margin of every MM barrier row at `u`, in the rows' own units (may be negative).
     pub mm_barrier_margins: &'a [f64],
@@ -1859,6 +1860,25 @@ impl RobustQp {
         let nb = self.st.n_mm_b;
         let n_lb = self.st.dsets.len();
         let lb0 = nb + self.st.n_mm_c;
+        // Report no more than the verified margins allow: a row that the solver's tolerance let slip below 0
+        // makes t negative.
+        let mut t = t;
+        for (i, row) in mm_barriers.iter().enumerate() {
+            t = t.min(self.margins[i] / mm_norm(&self.st.s, row));
+        }
+        for (i, row) in l_barriers.iter().enumerate() {
+            let g = LGen {
+                phi: row.phi,
+                rho: row.rho,
+                tau: row.tau,
+                sign: 1.0,
+                k: 0.0,
+            };
+            let v = self.margins[lb0 + i] / l_norms(&self.st.lsets[i], &self.st.s, &g).1;
+            if v.is_finite() {
+                t = t.min(v);
+            }
+        }
         Ok(MaxMarginSolution {
             u: &self.u,
             t,
