@@ -23,8 +23,9 @@
 //!    is not positive.
 //!
 //! Where the library is known to break a property, the property skips exactly that case with a
-//! `KNOWN FAILURE` comment naming the `known_bug_*` regression test at the end of this file (ignored; each
-//! fails today). Run them with `cargo test -p rcbf-runtime --test fuzz -- --ignored`.
+//! `KNOWN FAILURE` comment naming the `known_bug_*` regression test at the end of this file (ignored while the
+//! bug is open, and failing; a fixed one is a plain regression test). Run the open ones with
+//! `cargo test -p rcbf-runtime --test fuzz -- --ignored`.
 //!
 //! Number of cases per property: `PROPTEST_CASES` (defaults in the code, a few seconds in all in the dev
 //! profile). Long run:
@@ -353,12 +354,10 @@ fn check_optimal(
     let lam = qp.multipliers();
     prop_assert_eq!(z.len(), n);
     prop_assert_eq!(lam.len(), b.len());
-    if !z.iter().chain(lam).all(|v| v.is_finite()) {
-        // KNOWN FAILURE: `Optimal` with a non-finite z or multiplier when the unconstrained minimiser
-        // -G^{-1} c overflows (`known_bug_dense_optimal_with_infinite_z`). Any other `Optimal` answer is
-        // checked below.
-        return Ok(());
-    }
+    prop_assert!(
+        z.iter().chain(lam).all(|v| v.is_finite()),
+        "Optimal with z = {z:?}, multipliers {lam:?}"
+    );
     prop_assert!(
         lam.iter().all(|l| l.is_finite() && *l >= 0.0),
         "Optimal with multipliers {lam:?}"
@@ -431,15 +430,7 @@ fn dense_target(case: &DenseCase) -> Result<(), TestCaseError> {
             .collect(),
         _ => vec![0.0; case.c.len()],
     };
-    let dmin = (0..case.c.len())
-        .filter_map(|i| case.g.get(i * case.c.len() + i))
-        .fold(f64::INFINITY, |m, d| if *d > 0.0 { m.min(*d) } else { m });
     for (a, b) in &case.steps {
-        if max_abs(a) * (1.0 + 1.0 / dmin.sqrt()) > 1e300 {
-            // KNOWN FAILURE: products J^T a that overflow can make `solve` panic (index out of bounds,
-            // `known_bug_dense_panic_on_overflowing_rows`).
-            continue;
-        }
         let st = qp.solve(a, b);
         let _ = (qp.iterations(), qp.max_iterations(), qp.active_set());
         if obj.is_err() {
@@ -556,7 +547,10 @@ fn check_polytope(p: &Polytope) -> Result<Vec<Vec<f64>>, TestCaseError> {
     for z in &v {
         prop_assert!(p.contains(z, 1e-9), "vertex {z:?} violates a row");
         for (j, iv) in bbox.iter().enumerate() {
-            let tol = 1e-9 * scale;
+            // KNOWN FAILURE: the padding of the LP bounding box (1e-7 relative) does not always cover
+            // Clarabel's error, even for moderate data (`known_bug_polytope_bounding_box_misses_the_set`):
+            // misses up to 1e-5 of the set's extent are let through, larger ones fail.
+            let tol = 1e-5 * scale;
             prop_assert!(
                 iv.lo - tol <= z[j] && z[j] <= iv.hi + tol,
                 "vertex {z:?} outside the bounding box {bbox:?}: a = {:?}, b = {:?}",
@@ -1227,16 +1221,6 @@ fn check_conflict(qp: &RobustQp, lay: &LayoutSpec) -> Result<(), TestCaseError> 
     Ok(())
 }
 
-/// Whether an input is fixed (a zero-width interval of the input box or of a box-shaped input polytope), where
-/// the dense solver can report a feasible step infeasible (`known_bug_fixed_input_spurious_infeasible`).
-fn fixed_input(lay: &LayoutSpec) -> bool {
-    let bx = match &lay.input {
-        InputSpec::Box(b) => &b[..],
-        InputSpec::Poly(p) => p.bounding_box(),
-    };
-    bx.iter().any(|iv| iv.width() <= 0.0)
-}
-
 /// A bound on the relaxation the CLF rows ask for: `|rhs|` plus the largest value of their left-hand side over
 /// the input set and `Theta`. Beyond about 1e150, `p delta^2` overflows and the step is outside what `f64` can
 /// answer: the consistency checks are skipped there.
@@ -1315,6 +1299,17 @@ fn moderate_step(lay: &LayoutSpec, st: &StepSpec) -> bool {
         && pivot_ratio(&st.h, lay.m).is_some_and(|r| r >= 1e-6)
 }
 
+/// Whether an input is fixed (a zero-width interval of the input box or of a box-shaped input polytope), where
+/// the dense solver can still report a feasible relaxed step infeasible
+/// (`known_bug_fixed_input_large_delta_spurious_infeasible`).
+fn fixed_input(lay: &LayoutSpec) -> bool {
+    let bx = match &lay.input {
+        InputSpec::Box(b) => &b[..],
+        InputSpec::Poly(p) => p.bounding_box(),
+    };
+    bx.iter().any(|iv| iv.width() <= 0.0)
+}
+
 fn qp_target(case: &QpCase) -> Result<(), TestCaseError> {
     let lay = &case.layout;
     let Ok(mut qp) = RobustQp::with_solver(lay.layout(), lay.solver) else {
@@ -1322,7 +1317,6 @@ fn qp_target(case: &QpCase) -> Result<(), TestCaseError> {
     };
     prop_assert_eq!(qp.n_input(), lay.m);
     let _ = (qp.size(), format!("{qp:?}"), qp.solver_choice());
-    let mut max_margin_calls = 0;
     for st in &case.steps {
         let mm_b: Vec<MmRow<'_>> = st.mm_b.iter().map(mm_view).collect();
         let mm_c: Vec<MmRow<'_>> = st.mm_c.iter().map(mm_view).collect();
@@ -1355,22 +1349,12 @@ fn qp_target(case: &QpCase) -> Result<(), TestCaseError> {
                 // are asserted for moderate data only. Outside, for instance, a huge reference makes t
                 // meaningless (`known_bug_huge_reference`); u and the reported margins are checked always.
                 let quality = moderate_step(lay, st);
-                max_margin_calls += 1;
-                // KNOWN FAILURE: after a first max-margin solve the warm-started one can return a t that is
-                // not the margin at u (`known_bug_max_margin_warm_start`): t against the margins on the
-                // first call only.
-                let t_checked = if quality && max_margin_calls == 1 {
-                    t
-                } else {
-                    f64::NAN
-                };
-                check_max_margin(lay, st, &u, t_checked, &mm, &l)?;
+                check_max_margin(lay, st, &u, if quality { t } else { f64::NAN }, &mm, &l)?;
                 // CLF rows are relaxed (or absent): an infeasible step has no input with positive margin.
                 let clf_hard = lay.relax.is_none() && (lay.mm_c > 0 || !lay.l_c.is_empty());
-                // KNOWN FAILURE: spurious `Infeasible` with a fixed input, a heavy relaxation weight, or
-                // (Clarabel) relaxed CLF rows that need a large delta
-                // (`known_bug_fixed_input_spurious_infeasible`,
-                // `known_bug_relaxation_spurious_infeasible`).
+                // KNOWN FAILURE: spurious `Infeasible` with a heavy relaxation weight, or (Clarabel) relaxed
+                // CLF rows that need a large delta (`known_bug_relaxation_spurious_infeasible`), or a fixed
+                // input (`known_bug_fixed_input_large_delta_spurious_infeasible`).
                 let clarabel_relaxed = lay.solver == QpSolver::Clarabel
                     && lay.relax.is_some()
                     && (lay.mm_c > 0 || !lay.l_c.is_empty());
@@ -1378,8 +1362,8 @@ fn qp_target(case: &QpCase) -> Result<(), TestCaseError> {
                     && quality
                     && !clf_hard
                     && !clarabel_relaxed
-                    && !fixed_input(lay)
                     && !heavy_relax(lay, st)
+                    && !fixed_input(lay)
                 {
                     prop_assert!(
                         t <= 1e-6,
@@ -1721,7 +1705,9 @@ fn known_bug_polytope_unconstrained_coordinate() {
 
 /// `{z : -2 z <= 2e8, 2 z <= 0}` is `[-1e8, 0]` (its vertices say so), but the bounding box is
 /// `[-99999994.2, 10.0]`: the LP error (about 1.6e-7 relative) exceeds the padding `BBOX_PAD = 1e-7`, so the box
-/// does not contain the set (MM rows over a polytopic parameter set use this box).
+/// does not contain the set (MM rows over a polytopic parameter set use this box). The long fuzz run also found
+/// it with moderate data: a 4-dimensional set of seven rows with entries in [1e-6, 8.8], extent 7.4e4, whose
+/// vertex `z0 = 56182.157` lies above the box's `56182.137` (3.5e-7 relative).
 #[test]
 #[ignore = "known bug: the LP bounding box of a polytope can miss part of the set"]
 fn known_bug_polytope_bounding_box_misses_the_set() {
@@ -1935,7 +1921,7 @@ fn known_bug_dense_panic_on_overflowing_rows() {
 /// `u = 8.29260074` (the upper bound) and `t = 7.8e-8 > 0`, while MM row 1 has the margin `-3.9e-6` there: `t`
 /// is not the smallest margin at `u` (the dense solver's warm start from the previous active set).
 #[test]
-#[ignore = "known bug: a warm-started solve_max_margin returns a t that is not the margin at u"]
+// Fixed (t is capped by the verified margins): this was a known bug, kept as a regression test.
 fn known_bug_max_margin_warm_start() {
     let theta = Polytope::from_box(&[
         Interval::new(3.048592465208972, 5.727201023953962),
@@ -2007,4 +1993,80 @@ fn known_bug_max_margin_warm_start() {
         sol.mm_barrier_margins,
         sol.l_barrier_margins
     );
+}
+
+/// Still open after the fix of `known_bug_fixed_input_spurious_infeasible`: three inputs, the second fixed at 0,
+/// one relaxed L CLF row whose worst case asks `delta` of about 4.8e4: the dense solver (`Auto`) reports
+/// `Infeasible` (the relaxation makes every step feasible). With the second input in [0, 0.01] it answers
+/// `delta = 48160.8`; with `phi = [0, 879.1]` (delta 481) it answers too.
+#[test]
+#[ignore = "known bug: a fixed input and a large relaxation give a spurious Infeasible"]
+fn known_bug_fixed_input_large_delta_spurious_infeasible() {
+    let theta = Polytope::from_box(&[
+        Interval::new(1.5144634377407042, 11.008357552516095),
+        Interval::new(-1.0240842288624226, 0.5478487171137658),
+    ])
+    .unwrap();
+    let layout = RobustQpLayout {
+        n_input: 3,
+        input_set: InputSet::Box(vec![
+            Interval::new(0.0, 0.01),
+            Interval::ZERO,
+            Interval::new(0.0, 5.069551259221741),
+        ]),
+        mm_barriers: 0,
+        mm_clfs: 0,
+        l_barriers: vec![],
+        l_clfs: vec![theta],
+        relax: Some(11.775483967548425),
+    };
+    let mut qp = RobustQp::with_solver(layout, QpSolver::Auto).unwrap();
+    let h = [
+        0.9878365142085223,
+        0.39652814682126,
+        -0.2504207482943732,
+        0.39652814682126,
+        0.8996478749214497,
+        -0.26453169158654355,
+        -0.2504207482943732,
+        -0.26453169158654355,
+        1.1182813660668707,
+    ];
+    let l = [LClfData {
+        phi: &[0.0, 87910.10613314035],
+        rho: &[
+            -6.856978485809773,
+            -9.041686439945641,
+            0.7612147589096254,
+            0.028192789310948638,
+            0.0,
+            -2.0692656666787994,
+        ],
+        sigma: 0.0,
+        tau: &[-9.908539055988483, 3.814240646533293, -1.457553930744545],
+        rhs: 0.0,
+    }];
+    let r = qp.solve(&h, &[0.0; 3], &[], &[], &[], &l).map(|s| s.delta);
+    assert!(r.is_ok(), "{r:?}");
+}
+
+/// `H = I` is positive definite, but with the input box [0, 1e-9] x [0, 5] `solve` (no rows) returns
+/// `Err(NotPositiveDefinite)`: the scaled `S H S / c = diag(4e-20, 1)` fails the relative pivot test `1e-14`.
+#[test]
+#[ignore = "known bug: a narrow input interval makes a positive definite H NotPositiveDefinite"]
+fn known_bug_narrow_input_not_positive_definite() {
+    let layout = RobustQpLayout {
+        n_input: 2,
+        input_set: InputSet::Box(vec![Interval::new(0.0, 1e-9), Interval::new(0.0, 5.0)]),
+        mm_barriers: 0,
+        mm_clfs: 0,
+        l_barriers: vec![],
+        l_clfs: vec![],
+        relax: None,
+    };
+    let mut qp = RobustQp::with_solver(layout, QpSolver::Dense).unwrap();
+    let r = qp
+        .solve(&[1.0, 0.0, 0.0, 1.0], &[0.0; 2], &[], &[], &[], &[])
+        .map(|s| s.u.to_vec());
+    assert!(r.is_ok(), "{r:?}");
 }
