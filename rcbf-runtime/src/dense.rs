@@ -80,7 +80,7 @@ pub enum DenseError {
         /// Index of the entry.
         index: usize,
     },
-    /// The Cholesky factorisation of $G$ met a pivot that is not positive (relative to the diagonal's scale).
+    /// The Cholesky factorisation of $G$ met a pivot that is not positive (relative to its own diagonal entry).
     NotPositiveDefinite {
         /// The column of the failing pivot.
         column: usize,
@@ -230,13 +230,14 @@ impl DenseQp {
             self.c[i] = c[i];
         }
         // Cholesky G = L L^T, L stored in `r` (lower) for the moment.
-        let scale = (0..n).fold(0.0f64, |a, i| a.max(self.g[i * s + i].abs()));
         for col in 0..n {
             let mut dgn = self.g[col * s + col];
             for k in 0..col {
                 dgn -= self.r[col * s + k] * self.r[col * s + k];
             }
-            if dgn.is_nan() || dgn <= 1e-15 * scale || dgn <= 0.0 {
+            // Relative to the column's own diagonal entry (a variable on a much smaller scale than the others
+            // is not a sign of near-singularity; a pivot lost to cancellation is).
+            if dgn.is_nan() || dgn <= 1e-15 * self.g[col * s + col] || dgn <= 0.0 {
                 return Err(DenseError::NotPositiveDefinite { column: col });
             }
             let l = dgn.sqrt();

@@ -97,7 +97,7 @@ use crate::polytope::Polytope;
 use crate::qp::MmRow;
 
 mod vertex;
-use vertex::{DensePath, MARGIN_REG};
+use vertex::{DensePath, MARGIN_REF_CLAMP, MARGIN_REG};
 pub use vertex::{MAX_ROWS as DENSE_MAX_ROWS, MAX_VARS as DENSE_MAX_VARS};
 
 /// Which solver a [`RobustQp`] uses.
@@ -305,7 +305,8 @@ pub enum RobustQpError {
     /// conflicting rows are in [`RobustQp::conflict`].
     Infeasible,
     /// Clarabel ended with a status other than `Solved` (and not an infeasibility certificate), or refused the
-    /// data; `status` is the status's `Debug` name or the setup/update error.
+    /// data, or the answer's relaxation $\delta$ is not finite (a CLF row beyond the range of `f64`); `status`
+    /// is the status's `Debug` name, the setup/update error, or what was wrong.
     SolverFailed {
         /// Clarabel's status (or error) name.
         status: String,
@@ -1060,6 +1061,8 @@ pub struct RobustQp {
     a_nz: Vec<f64>,
     p_nz: Vec<f64>,
     q: Vec<f64>,
+    /// `q` divided by the objective scale of the Clarabel path.
+    q_obj: Vec<f64>,
     b: Vec<f64>,
     psi: Vec<f64>,
     /// Scaled $H$ (`m x m`) and Cholesky work space.
@@ -1346,6 +1349,7 @@ impl RobustQp {
             perm,
             a_nz,
             p_nz,
+            q_obj: q.clone(),
             q,
             b,
             psi,
@@ -1412,7 +1416,9 @@ impl RobustQp {
             for k in 0..j {
                 d -= self.chol[j * m + k] * self.chol[j * m + k];
             }
-            if d.is_nan() || d <= 1e-14 {
+            // Relative to the pivot's own diagonal entry: an input with a narrow interval has a tiny scaled
+            // diagonal entry, which is not a sign of near-singularity.
+            if d.is_nan() || d <= 1e-14 * self.hs[j * m + j] {
                 return Err(RobustQpError::NotPositiveDefinite);
             }
             let d = d.sqrt();
@@ -1542,6 +1548,21 @@ impl RobustQp {
                 DenseOutcome::NotApplicable(_) | DenseOutcome::Failed(_) => {}
             }
         }
+        let mut verified = false;
+        if let (Some(d), QpSolver::Auto) = (delta, self.choice) {
+            // An answer of the dense solver that fails the f64 check (rounding: a reference far outside the
+            // input set, say) is retried with Clarabel rather than reported.
+            let bad = !d.is_finite()
+                || matches!(
+                    self.verify(mm_barriers, mm_clfs, l_barriers, l_clfs, d, true),
+                    Err(RobustQpError::Inaccurate { .. })
+                );
+            if bad {
+                delta = None;
+            } else {
+                verified = true;
+            }
+        }
         let delta = match delta {
             Some(d) => {
                 self.used = QpSolver::Dense;
@@ -1557,7 +1578,14 @@ impl RobustQp {
                 d?
             }
         };
-        self.verify(mm_barriers, mm_clfs, l_barriers, l_clfs, delta, true)?;
+        if !delta.is_finite() {
+            return Err(RobustQpError::SolverFailed {
+                status: format!("the relaxation delta of the answer is {delta}"),
+            });
+        }
+        if !verified {
+            self.verify(mm_barriers, mm_clfs, l_barriers, l_clfs, delta, true)?;
+        }
         let (nb, nc) = (self.st.n_mm_b, self.st.n_mm_c);
         let (mmb, rest) = self.margins.split_at(nb);
         let (mmc, rest) = rest.split_at(nc);
@@ -1639,6 +1667,9 @@ impl RobustQp {
             Some(_) => (ds * z[m]).max(0.0),
             None => 0.0,
         };
+        if !delta.is_finite() {
+            return Ok(DenseOutcome::Failed("non-finite relaxation"));
+        }
         Ok(DenseOutcome::Solved(delta))
     }
 
@@ -1663,8 +1694,18 @@ impl RobustQp {
             let last = self.p_nz.len() - 1;
             self.p_nz[last] = 2.0 * p * ds * ds / c_obj;
         }
+        // A reference far outside the input set makes q large against P (whose largest diagonal entry is 1
+        // here); Clarabel then reports DualInfeasible from |k|/s of about 1e6. Dividing the objective by
+        // max(1, |q|) changes neither the minimiser nor the rows.
+        let sigma = self.q.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+        for (qo, q) in self.q_obj.iter_mut().zip(&self.q) {
+            *qo = q / sigma;
+        }
+        if sigma > 1.0 {
+            self.p_nz.iter_mut().for_each(|v| *v /= sigma);
+        }
         self.solver.update_P(&self.p_nz).map_err(setup_error)?;
-        self.solver.update_q(&self.q).map_err(setup_error)?;
+        self.solver.update_q(&self.q_obj).map_err(setup_error)?;
 
         let mut margin = ROW_MARGIN;
         loop {
@@ -1743,14 +1784,17 @@ impl RobustQp {
     /// where each vertex row (module [`vertex`](self), "The dense path") is divided by its largest coefficient
     /// in scaled inputs $\tilde u = u / s$. The LP is solved by the dense solver with the regularisation
     /// $\tfrac{\epsilon}{2}(\|\tilde u - \tilde k\|^2 + t^2)$, $\epsilon = 10^{-6}$ (strictly convex, and
-    /// among near-optimal inputs it prefers the one closest to `k`); the $t$ it finds is within
+    /// among near-optimal inputs it prefers the one closest to `k`; each $\tilde k_j = k_j / s_j$ is clamped to
+    /// $[-2, 2]$, twice the scaled input box, so that a far-away reference cannot swamp the margin); the $t$ it
+    /// finds is within
     /// $\tfrac{\epsilon}{2}(4m + 1)$ of the largest achievable. When the barrier rows are feasible this gives
     /// $t \ge 0$ (up to that amount) and a $u$ that satisfies them all; otherwise $t < 0$ and $u$ is the
     /// least-violating input. The returned margins are checked in plain `f64` (they are not required to be
     /// non-negative).
     ///
     /// The maximisation is lexicographic (progressive filling): after the first stage, the barriers whose rows
-    /// block $t$ (positive multipliers) are held at that level and the smallest margin of the others is
+    /// block $t$ (a row carrying at least 10⁻³ of the total multiplier of the $t$ rows; rows that are active
+    /// only because of the pull towards $\tilde k$ carry about $10^{-6}$ of it) are held at that level and the smallest margin of the others is
     /// maximised again, until every barrier is held or the remaining ones all reach $t \ge 0$. With decoupled
     /// barriers (one per joint of a robot, say) a barrier that cannot be saved then does not pull the inputs of
     /// the others away from what keeps them safe. The returned `t` is the first stage's (the smallest margin).
@@ -1778,7 +1822,7 @@ impl RobustQp {
         dp.set_objective(n, |g, c| {
             for j in 0..m {
                 g[j * n + j] = 1.0;
-                c[j] = -k[j] / s[j];
+                c[j] = -(k[j] / s[j]).clamp(-MARGIN_REF_CLAMP, MARGIN_REF_CLAMP);
             }
             g[m * n + m] = 1.0;
             c[m] = -1.0 / MARGIN_REG;
@@ -1933,7 +1977,14 @@ impl RobustQp {
                 } else {
                     row.rhs + delta - lhs
                 };
-                let tol = VERIFY_TOL * 1f64.max(row.rhs.abs()).max(mag).max(delta);
+                // delta enters the CLF rows only: a barrier row's tolerance must not grow with it.
+                let scale = 1f64.max(row.rhs.abs()).max(mag);
+                let tol = VERIFY_TOL
+                    * if kind == RowKind::MmBarrier {
+                        scale
+                    } else {
+                        scale.max(delta)
+                    };
                 if strict && margin < -tol {
                     return Err(RobustQpError::Inaccurate {
                         kind,
@@ -2135,7 +2186,9 @@ pub fn robust_l_value(
         rho: row.rho,
         tau: row.tau,
         sign: 1.0,
-        k: row.sigma + psi,
+        // The constant only shifts omega: it is added after the solve, so that a large one (Clarabel treats
+        // bounds beyond 1e20 as infinite) does not reach the solver.
+        k: 0.0,
     };
     let mut trip = Vec::new();
     let mut b = vec![0.0; n_con];
@@ -2164,7 +2217,7 @@ pub fn robust_l_value(
         DefaultSolver::new(&pm, &q, &a, &b, &cones, settings(TOL)).map_err(setup_error)?;
     solve_with_retry(&mut solver)?;
     match solver.solution.status {
-        SolverStatus::Solved => Ok(ns * solver.solution.x[omega]),
+        SolverStatus::Solved => Ok(ns * solver.solution.x[omega] + (row.sigma + psi)),
         other => Err(RobustQpError::SolverFailed {
             status: format!("{other:?}"),
         }),

@@ -759,3 +759,81 @@ fn errors() {
         "robust qp is infeasible"
     );
 }
+
+/// The max-margin fallback with decoupled barriers (one input each, as the joints of the shoulder model): every
+/// barrier that can be met on its own is met, and every other one gets the best margin its input can give.
+/// Before the blocking test took the size of the multipliers into account, a barrier with room to spare was
+/// held at the level of the worst one (its row was active only through the pull towards the reference), and
+/// the campaign saw joints pushed over their limits by the fallback.
+#[test]
+fn max_margin_decoupled_barriers_are_each_at_their_best() {
+    let mut rng = Rng(0x5EED_0F_FA11);
+    let m = 3;
+    for trial in 0..500 {
+        let lo: Vec<f64> = (0..m).map(|_| rng.range(-20.0, 0.0)).collect();
+        let hi: Vec<f64> = lo.iter().map(|l| l + rng.range(0.0, 40.0)).collect();
+        let layout = RobustQpLayout {
+            n_input: m,
+            input_set: InputSet::Box(
+                lo.iter()
+                    .zip(&hi)
+                    .map(|(&l, &h)| Interval::new(l, h))
+                    .collect(),
+            ),
+            mm_barriers: m,
+            mm_clfs: 0,
+            l_barriers: vec![],
+            l_clfs: vec![],
+            relax: None,
+        };
+        let mut qp = RobustQp::new(layout).unwrap();
+        // Row i: min(a_lo u_i, a_hi u_i) >= rhs_i, with an uncertain coefficient [a_lo, a_hi].
+        let mut g_lo = vec![vec![0.0; m]; m];
+        let mut g_hi = vec![vec![0.0; m]; m];
+        let mut rhs = vec![0.0; m];
+        for i in 0..m {
+            let a = rng.range(-3.0, 3.0);
+            let w = rng.range(0.0, 1.0) * rng.range(0.0, 1.0);
+            g_lo[i][i] = a - w;
+            g_hi[i][i] = a + w;
+            rhs[i] = rng.range(-30.0, 60.0);
+        }
+        let rows: Vec<MmRow<'_>> = (0..m)
+            .map(|i| MmRow {
+                g_lo: &g_lo[i],
+                g_hi: &g_hi[i],
+                rhs: rhs[i],
+            })
+            .collect();
+        let margin = |i: usize, u: f64| (g_lo[i][i] * u).min(g_hi[i][i] * u) - rhs[i];
+        let k: Vec<f64> = (0..m).map(|_| rng.range(-60.0, 60.0)).collect();
+        let sol = qp.solve_max_margin(&k, &rows, &[], &[], &[]).unwrap();
+        for i in 0..m {
+            // The margin is concave and piecewise linear in u_i: its maximum is at an end or at 0.
+            let best = [lo[i], hi[i], 0.0f64.clamp(lo[i], hi[i])]
+                .iter()
+                .map(|&u| margin(i, u))
+                .fold(f64::NEG_INFINITY, f64::max);
+            let got = margin(i, sol.u[i]);
+            let tol = 1e-6 * (1.0 + rhs[i].abs() + 20.0 * (g_lo[i][i].abs() + g_hi[i][i].abs()));
+            assert!(
+                (lo[i]..=hi[i]).contains(&sol.u[i]),
+                "trial {trial}: u = {:?} outside the box",
+                sol.u
+            );
+            if best >= 0.0 {
+                assert!(
+                    got >= -tol,
+                    "trial {trial}, barrier {i}: margin {got} although {best} is achievable (u = {:?})",
+                    sol.u
+                );
+            } else {
+                assert!(
+                    got >= best - tol,
+                    "trial {trial}, barrier {i}: margin {got}, best {best} (u = {:?})",
+                    sol.u
+                );
+            }
+        }
+    }
+}

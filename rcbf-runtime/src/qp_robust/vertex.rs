@@ -30,6 +30,15 @@ pub const MAX_ROWS: usize = 256;
 /// Weight of the regularisation of the max-margin fallback (see [`DensePath::fill_max_margin`]).
 pub(super) const MARGIN_REG: f64 = 1e-6;
 
+/// Share of the total multiplier on the rows carrying $t$ above which a row blocks $t$
+/// ([`DensePath::blocking`]).
+pub(super) const BLOCK_FRAC: f64 = 1e-3;
+
+/// Bound on the scaled reference $|\tilde k_j|$ in the max-margin objective (the scaled input box lies in
+/// $[-1, 1]$): the reference only breaks ties there, and a far-away one would otherwise swamp both the margin
+/// term and the test for blocking rows.
+pub(super) const MARGIN_REF_CLAMP: f64 = 2.0;
+
 /// Why the dense path cannot take a solve.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(super) enum NotDense {
@@ -45,6 +54,8 @@ pub(super) struct DensePath {
     a: Vec<f64>,
     b: Vec<f64>,
     owner: Vec<(RowKind, usize)>,
+    /// The divisor of every row (its largest coefficient in scaled units, or 1).
+    nrm: Vec<f64>,
     rows: usize,
     g: Vec<f64>,
     c: Vec<f64>,
@@ -76,6 +87,7 @@ impl DensePath {
             a: vec![0.0; MAX_ROWS * n],
             b: vec![0.0; MAX_ROWS],
             owner: vec![(RowKind::InputSet, 0); MAX_ROWS],
+            nrm: vec![1.0; MAX_ROWS],
             rows: 0,
             g: vec![0.0; n * n],
             c: vec![0.0; n],
@@ -115,6 +127,7 @@ impl DensePath {
         }
         self.b[r] = rhs / nrm + margin;
         self.owner[r] = owner;
+        self.nrm[r] = nrm;
         self.rows += 1;
         Ok(())
     }
@@ -389,12 +402,27 @@ impl DensePath {
         Ok(())
     }
 
-    /// Which barriers block $t$ at the last stage's optimum: those with a row of positive multiplier (MM
-    /// barriers first, then L barriers, as in `fill_max_margin`); `out[b]` is set, the others are left alone.
+    /// Which barriers block $t$ at the last stage's optimum; `out[b]` is set, the others are left alone.
+    ///
+    /// A row that carries $t$ has multiplier $\lambda_r = \lambda^{LP}_r / \epsilon + \mu_r$: the dual
+    /// of the max-$t$ LP scaled by $1/\epsilon$, plus a part $\mu_r$ of the size of $\|\tilde u - \tilde k\|$ from
+    /// the regularisation, which makes rows active that do not block $t$ at all (a barrier with room to spare
+    /// is pulled down to the level $t$ by the pull towards $\tilde k$). The rows carrying $t$ have
+    /// $\sum \lambda_r = 1/\epsilon - t$, so a barrier blocks when one of its rows carries at least
+    /// [`BLOCK_FRAC`] of that sum; at least one does (no more than [`MAX_ROWS`] rows share it), and the
+    /// regularisation part stays far below it because $\tilde k$ is clamped (`solve_max_margin`).
     pub(super) fn blocking(&self, n_mm: usize, out: &mut [bool]) {
         let lambda = self.qp.multipliers();
+        let n = self.n;
+        let m = n - 1;
+        let carries_t = |r: usize| self.a[r * n + m] == -1.0 && self.owner[r].1 != usize::MAX;
+        let total: f64 = (0..self.rows)
+            .filter(|&r| carries_t(r))
+            .map(|r| lambda[r].max(0.0))
+            .sum();
+        let threshold = BLOCK_FRAC * total;
         for r in 0..self.rows {
-            if lambda[r] > 0.0 {
+            if carries_t(r) && lambda[r] > 0.0 && lambda[r] >= threshold {
                 match self.owner[r] {
                     (RowKind::MmBarrier, i) => out[i] = true,
                     (RowKind::LBarrier, i) => out[n_mm + i] = true,
@@ -404,10 +432,22 @@ impl DensePath {
         }
     }
 
-    /// Puts $-1$ on the $t$ column of the (normalised) rows `first..`, or, for a barrier fixed at `level`,
-    /// raises their right-hand side to the level instead.
+    /// Divides the rows `first..` (one barrier's vertex rows) by their largest divisor instead of their own,
+    /// so that $t$ measures the barrier's margin (the minimum of its vertex rows) in one unit; then puts $-1$
+    /// on their $t$ column, or, for a barrier fixed at `level`, raises their right-hand side to the level
+    /// instead. (With a divisor per vertex row, $t$ would maximise the smallest vertex row *each in its own
+    /// unit*, which is not the largest margin of the barrier when its vertex rows differ in size.)
     fn set_t_column(&mut self, n: usize, first: usize, fixed: Option<f64>) {
         let m = self.m;
+        let common = self.nrm[first..self.rows]
+            .iter()
+            .fold(0.0f64, |a, &v| a.max(v));
+        for r in first..self.rows {
+            let f = self.nrm[r] / common;
+            self.a[r * n..(r + 1) * n].iter_mut().for_each(|v| *v *= f);
+            self.b[r] *= f;
+            self.nrm[r] = common;
+        }
         for r in first..self.rows {
             match fixed {
                 None => self.a[r * n + m] = -1.0,
