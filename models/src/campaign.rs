@@ -44,7 +44,10 @@
 //!   at up to about 190 rad/s², far beyond the φ̈_max = 10 rad/s² that the stopping term of (22) assumes
 //!   (algorithms.md §4.6 item 12), so h_i is a robust CBF only on part of the safe set. The summary therefore
 //!   separates violations before the first step that could not be solved (a failure of the guarantee) from
-//!   those after it (outside the region where the guarantee applies).
+//!   those after it (outside the region where the guarantee applies). On such steps the controllers use the
+//!   max-margin fallback, which holds the joints whose rows cannot be met at their best margin and keeps the
+//!   others' rows met; with it no run of the variant τ_e = −0.11 leaves the safe set (docs/campaign.md). An
+//!   earlier fallback held every joint at the worst one's level, and 10 of the 1000 runs did.
 
 use std::cell::Cell;
 
