@@ -767,7 +767,7 @@ fn errors() {
 /// the campaign saw joints pushed over their limits by the fallback.
 #[test]
 fn max_margin_decoupled_barriers_are_each_at_their_best() {
-    let mut rng = Rng(0x5EED_0F_FA11);
+    let mut rng = Rng(0x5EED_FA11);
     let m = 3;
     for trial in 0..500 {
         let lo: Vec<f64> = (0..m).map(|_| rng.range(-20.0, 0.0)).collect();
