@@ -26,11 +26,26 @@
 //! period to the next, the first additions are then usually the final active set.
 //!
 //! **Tolerances.** A row counts as violated when $a_i^\top z - b_i < -\epsilon_i$ with
-//! $\epsilon_i =$ [`FEAS_TOL`] $\cdot \max(1, |b_i|, \sum_k |a_{ik} z_k|, \|a_i\|_1 \|z_0\|_\infty)$ ($z_0$ the
-//! unconstrained minimiser, whose size enters the rounding of every iterate); a direction counts as zero when
+//! $\epsilon_i =$ [`FEAS_TOL`] $\cdot \max(1, |b_i|, \sum_k |a_{ik} z_k|, \|a_i\|_1 z_{max})$ ($z_{max}$ the
+//! largest $|z_k|$ of the unconstrained minimiser and of every iterate so far, whose size enters the rounding
+//! of every later iterate); a direction counts as zero when
 //! $\|J_2^\top a\|^2 \le$ [`DEP_TOL`]$^2 \|J^\top a\|^2$ (the new normal is, to rounding, in the span of the
-//! active normals). Callers that need a row to hold exactly tighten it beforehand (the robust QP tightens every
-//! row by [`crate::qp_robust::ROW_MARGIN`] and re-checks the answer).
+//! active normals; the test is in the metric of $G$, so that with a variable far more expensive than the
+//! others, a heavily weighted relaxation say, an independent row can look dependent). Callers that need a
+//! row to hold exactly tighten it beforehand (the robust QP tightens every row by
+//! [`crate::qp_robust::ROW_MARGIN`] and re-checks the answer). A step length that overflows is
+//! [`DenseError::NonFinite`].
+//!
+//! **Infeasibility claims.** A dependent violated row $a_p = N r$, $r \le 0$, is reported infeasible only when
+//! the Farkas certificate holds in the data: the gap $b_p - r^\top b_N$ exceeds the row's feasibility tolerance
+//! plus the rounding of the certificate and of the iterates, [`FEAS_TOL`] $(|b_p| + \sum_j |r_j b_j| + z_{max}
+//! (\|a_p\|_1 + \sum_j |r_j| \|a_j\|_1))$, $z_{max}$ the largest $|z_k|$ of the solve so far. Otherwise
+//! the row holds wherever the active rows do and its violation is the rounding of the iterate (e.g. the two
+//! rows $z_j \ge 0$, $-z_j \ge 0$ of a fixed variable after large excursions of the others): it is set aside
+//! until the next addition to the active set, and the other violated rows are tried. If the solve would end
+//! with a row still set aside and violated beyond $\epsilon_i + 4 \rho \|a_i\|_1$, $\rho$ the largest residual
+//! of an active row per unit of its 1-norm (the accuracy the solve reached: active rows hold with equality in
+//! exact arithmetic), its certificate stands and the answer is [`DenseStatus::Infeasible`].
 //!
 //! The answer is primal and dual: [`DenseQp::z`], [`DenseQp::multipliers`] (one per row, zero for inactive
 //! rows), so that the KKT conditions $G z + c = \sum_i \lambda_i a_i$, $\lambda \ge 0$, $a_i^\top z \ge b_i$,
@@ -50,8 +65,9 @@ pub const DEP_TOL: f64 = 1e-12;
 /// How a [`DenseQp::solve`] ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DenseStatus {
-    /// The optimum: [`DenseQp::z`] satisfies every row within [`FEAS_TOL`] and the multipliers are
-    /// non-negative.
+    /// The optimum: [`DenseQp::z`] satisfies every row within its tolerance (module documentation,
+    /// "Tolerances"; a row set aside as implied by the active rows within that plus their residual, see
+    /// "Infeasibility claims") and the multipliers are non-negative.
     Optimal,
     /// No point satisfies every row; [`DenseQp::conflict`] lists an infeasible subset of rows.
     Infeasible,
@@ -141,6 +157,9 @@ pub struct DenseQp {
     q: usize,
     is_active: Vec<bool>,
     was_active: Vec<bool>,
+    /// Rows set aside until the next addition: implied by the active rows (see "Infeasibility claims").
+    skip: Vec<bool>,
+    skipped: bool,
     lambda: Vec<f64>,
     conflict: Vec<usize>,
     iterations: u32,
@@ -172,6 +191,8 @@ impl DenseQp {
             q: 0,
             is_active: vec![false; max_rows],
             was_active: vec![false; max_rows],
+            skip: vec![false; max_rows],
+            skipped: false,
             lambda: vec![0.0; max_rows],
             conflict: Vec::with_capacity(max_vars + 1),
             iterations: 0,
@@ -359,17 +380,22 @@ impl DenseQp {
         self.conflict.clear();
         self.q = 0;
         self.is_active[..rows].iter_mut().for_each(|a| *a = false);
+        if self.skipped {
+            self.skip.iter_mut().for_each(|a| *a = false);
+            self.skipped = false;
+        }
         self.lambda[..rows].iter_mut().for_each(|l| *l = 0.0);
         self.j[..s * s].copy_from_slice(&self.j0[..s * s]);
         self.z[..n].copy_from_slice(&self.z0[..n]);
-        // The size of the unconstrained minimiser enters the rounding error of every later iterate.
-        let z0max = self.z0[..n].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        // The size of the unconstrained minimiser, and of every iterate since, enters the rounding error of
+        // the later iterates (a variable held at 0 by two rows drifts by the rounding of the others' excursions).
+        let mut zmax = self.z0[..n].iter().fold(0.0f64, |m, v| m.max(v.abs()));
 
         let status = 'outer: loop {
             // Step 1: the violated row to add (a previously active one first, then the most violated).
-            let mut pick: Option<(usize, bool, f64)> = None;
+            let mut pick: Option<(usize, bool, f64, f64)> = None;
             for i in 0..rows {
-                if self.is_active[i] {
+                if self.is_active[i] || self.skip[i] {
                     continue;
                 }
                 let row = &a[i * n..(i + 1) * n];
@@ -382,7 +408,7 @@ impl DenseQp {
                     l1 += row[k].abs();
                 }
                 let slack = v - b[i];
-                let tol = FEAS_TOL * 1f64.max(b[i].abs()).max(mag).max(l1 * z0max);
+                let tol = FEAS_TOL * 1f64.max(b[i].abs()).max(mag).max(l1 * zmax);
                 if !(slack.is_finite() && nrm.is_finite()) {
                     return Err(DenseError::NonFinite {
                         what: "a row's value at an iterate (overflow)",
@@ -401,13 +427,50 @@ impl DenseQp {
                 let warm = self.was_active[i];
                 let better = match pick {
                     None => true,
-                    Some((_, w, best)) => (warm && !w) || (warm == w && viol > best),
+                    Some((_, w, best, _)) => (warm && !w) || (warm == w && viol > best),
                 };
                 if better {
-                    pick = Some((i, warm, viol));
+                    pick = Some((i, warm, viol, tol));
                 }
             }
-            let Some((p, _, _)) = pick else {
+            let Some((p, _, _, tol_p)) = pick else {
+                // A row set aside must hold at the end like any other: otherwise its certificate stands (the
+                // active set has not changed since it was set aside) and the rows have no common point.
+                if self.skipped {
+                    // The accuracy the solve reached: the largest residual of an active row (each holds with
+                    // equality in exact arithmetic), per unit of its 1-norm. A set-aside row is implied by the
+                    // active ones, so it is violated by no more than that rounding if the problem is feasible.
+                    let mut act = 0.0f64;
+                    for &r in &self.active[..self.q] {
+                        let row = &a[r * n..(r + 1) * n];
+                        let (mut v, mut l1) = (0.0, 0.0);
+                        for k in 0..n {
+                            v += row[k] * self.z[k];
+                            l1 += row[k].abs();
+                        }
+                        if l1 > 0.0 {
+                            act = act.max((v - b[r]).abs() / l1);
+                        }
+                    }
+                    for i in 0..rows {
+                        if !self.skip[i] {
+                            continue;
+                        }
+                        let row = &a[i * n..(i + 1) * n];
+                        let (mut v, mut mag, mut l1) = (0.0, 0.0, 0.0);
+                        for k in 0..n {
+                            v += row[k] * self.z[k];
+                            mag += (row[k] * self.z[k]).abs();
+                            l1 += row[k].abs();
+                        }
+                        let tol = FEAS_TOL * 1f64.max(b[i].abs()).max(mag).max(l1 * zmax);
+                        if v - b[i] < -(tol + 4.0 * act * l1) {
+                            self.conflict.push(i);
+                            self.conflict.extend_from_slice(&self.active[..self.q]);
+                            break 'outer DenseStatus::Infeasible;
+                        }
+                    }
+                }
                 break DenseStatus::Optimal;
             };
             let ap = &a[p * n..(p + 1) * n];
@@ -470,18 +533,32 @@ impl DenseQp {
                 // At most n linearly independent rows can be active: a further one is dependent, whatever
                 // rounding says.
                 let dependent = q == n || zn <= DEP_TOL * DEP_TOL * dn;
-                let t2 = if dependent {
-                    f64::INFINITY
-                } else {
+                let mut t2 = f64::INFINITY;
+                if !dependent {
                     let mut v = 0.0;
                     for k in 0..n {
                         v += ap[k] * self.z[k];
                     }
-                    ((b[p] - v) / zn).max(0.0)
-                };
+                    t2 = ((b[p] - v) / zn).max(0.0);
+                    if !t2.is_finite() {
+                        // The step to row p overflows: the data are beyond what f64 can solve (this is
+                        // no proof of dependence, and a row set aside on it would be ignored).
+                        return Err(DenseError::NonFinite {
+                            what: "step length (overflow)",
+                            index: p,
+                        });
+                    }
+                }
                 let t = t1.min(t2);
+                if t.is_infinite() && self.u[q] == 0.0 && self.implied(a, b, p, tol_p, zmax) {
+                    // a_p = N r with r <= 0 and b_p <= r^T b_N: row p holds wherever the active rows do; its
+                    // violation is the rounding of the iterate. Set it aside until the active set changes.
+                    self.skip[p] = true;
+                    self.skipped = true;
+                    continue 'outer;
+                }
                 if t.is_infinite() {
-                    // a_p = N r with r <= 0: with the active rows, row p has no common point.
+                    // a_p = N r with r <= 0 and b_p > r^T b_N: with the active rows, row p has no common point.
                     self.conflict.push(p);
                     for jx in 0..q {
                         if self.rdir[jx] < 0.0 {
@@ -497,10 +574,15 @@ impl DenseQp {
                 if !dependent {
                     for i in 0..n {
                         self.z[i] += t * self.step[i];
+                        zmax = zmax.max(self.z[i].abs());
                     }
                 }
                 if t2 <= t1 {
                     self.add(p);
+                    if self.skipped {
+                        self.skip[..rows].iter_mut().for_each(|a| *a = false);
+                        self.skipped = false;
+                    }
                     break;
                 }
                 self.drop(drop);
@@ -528,6 +610,27 @@ impl DenseQp {
             _ => self.q = self.q.min(n),
         }
         Ok(status)
+    }
+
+    /// Whether the certificate $a_p = N r$, $r \le 0$ (in `self.rdir`) is consistent: the gap $b_p - r^\top
+    /// b_N$ is at most row `p`'s feasibility tolerance `tol_p` plus the rounding of the certificate and of the
+    /// iterates, [`FEAS_TOL`] $(|b_p| + \sum_j |r_j b_j| + z_{max} (\|a_p\|_1 + \sum_j |r_j| \|a_j\|_1))$ with
+    /// $z_{max}$ the largest $|z_k|$ of the solve so far. Then row `p` holds wherever the active rows hold (to
+    /// that rounding) and does not make the problem infeasible.
+    fn implied(&self, a: &[f64], b: &[f64], p: usize, tol_p: f64, zmax: f64) -> bool {
+        let n = self.n;
+        let l1 = |r: usize| a[r * n..(r + 1) * n].iter().map(|v| v.abs()).sum::<f64>();
+        let (mut gap, mut mag, mut amag) = (b[p], b[p].abs(), l1(p));
+        for jx in 0..self.q {
+            let (r, row) = (self.rdir[jx], self.active[jx]);
+            gap -= r * b[row];
+            mag += (r * b[row]).abs();
+            amag += r.abs() * l1(row);
+        }
+        // Products first, so that data near the range of f64 does not overflow the allowance to infinity
+        // (which would accept any gap); a non-finite allowance or gap is no proof of consistency.
+        let allow = tol_p + FEAS_TOL * mag + (FEAS_TOL * zmax) * amag;
+        allow.is_finite() && gap <= allow
     }
 
     /// Adds row `p` (whose `d = J^T a_p` is in `self.d`) to the active set.
