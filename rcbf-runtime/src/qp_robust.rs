@@ -48,9 +48,11 @@
 //! **Scaling** (as in [`crate::qp`]): $u = s \circ \tilde u$ with $s_j = \max(|\underline u_j|,
 //! |\overline u_j|)$ of the bounding box of $\mathcal U$ (1 if 0), so $|\tilde u_j| \le 1$; the objective is
 //! divided by $\max_j (S H S)_{jj}$; $\delta = d_s \tilde\delta$ with $d_s$ the largest normalisation of the CLF
-//! rows. Every robust row is divided by its largest coefficient (in scaled units) and tightened by
-//! [`ROW_MARGIN`]; when the tightened problem is infeasible the solve is repeated without the margin (the
-//! answer is verified either way).
+//! rows, clamped so that the weight $2 p d_s^2 / c$ of $\tilde\delta^2$ stays within `1e-8..1e8` (see
+//! "Relaxation" under "Guarantees" for the steps where that leaves the needed $\tilde\delta$ huge). Every robust
+//! row is divided by its largest coefficient (in scaled units) and tightened by [`ROW_MARGIN`]; when the
+//! tightened problem is infeasible the solve is repeated without the margin (the answer is verified either
+//! way).
 //!
 //! Decision vector $z = [\tilde u\ (m);\ \tilde\delta\ (0/1);\ \text{aux of every row}]$; cones
 //! `[ZeroConeT(equalities of polytopic L rows), NonnegativeConeT(everything else)]`. The sparsity pattern (every
@@ -79,6 +81,19 @@
 //! polytope — plus $\Psi_{min}$. The tolerance is [`VERIFY_TOL`] times $\max(1, \text{sum of the absolute
 //! values of the terms})$. L rows with a polytope $\Theta$ too large for vertex enumeration are not re-checked;
 //! their margin is reported as NaN.
+//!
+//! **Relaxation.** With [`RobustQpLayout::relax`] the CLF rows hold for a large enough $\delta$, so a step is
+//! infeasible only if the barrier rows and $\mathcal U$ are. When the clamp of $d_s$ leaves the needed
+//! $\tilde\delta$ huge, or $p$ dwarfs the cost, a solver can lose the $\delta$ direction and report the step
+//! infeasible. Such a report is therefore checked: the barrier rows alone are solved (dense path, when it
+//! applies; if they are infeasible the step is, with their conflict set); at their optimum $u_0$, with the
+//! $\delta_0$ the CLF rows need there, $\delta^* \le \bar\delta = (\delta_0^2 + \tfrac12 (u_0 - k)^\top H (u_0 -
+//! k) / p)^{1/2}$, and the step is solved again with $d_s = \bar\delta$, unclamped (the dense solver unless
+//! [`QpSolver::Clarabel`], then Clarabel unless [`QpSolver::Dense`]; Clarabel's objective is divided by the
+//! weight of $\tilde\delta^2$ when it exceeds `2e8`). Without the dense path $\bar\delta$ is the largest
+//! $\delta$ the CLF rows can ask for over the bounding box of $\mathcal U$. The answer is verified as always; if
+//! the re-solve fails although the barrier rows are feasible, the error is [`RobustQpError::DenseFailed`] or
+//! [`RobustQpError::SolverFailed`], never `Infeasible`. Feasible steps never take this path.
 
 // The assembly and verification loops index several parallel slices (data, scales, rows) by the same input or
 // parameter index; index loops read more clearly than zips there.
@@ -302,7 +317,9 @@ pub enum RobustQpError {
     },
     /// The rows and the input set have no common point (the dense solver found an infeasible subset, or
     /// Clarabel reported `PrimalInfeasible` or `AlmostPrimalInfeasible`; also without the row margins). The
-    /// conflicting rows are in [`RobustQp::conflict`].
+    /// conflicting rows are in [`RobustQp::conflict`]. With a relaxation, the barrier rows and the input set
+    /// have no common point (checked by the dense path when it applies; see "Relaxation" in the module
+    /// documentation).
     Infeasible,
     /// Clarabel ended with a status other than `Solved` (and not an infeasibility certificate), or refused the
     /// data, or the answer's relaxation $\delta$ is not finite (a CLF row beyond the range of `f64`); `status`
@@ -1015,6 +1032,33 @@ impl Structure {
         }
     }
 
+    /// The largest $\delta$ the CLF rows can ask for over the bounding box of $\mathcal U$ (and $\Theta$): for
+    /// each row the largest value of its left-hand side there less its right-hand side (0 or more).
+    fn delta_bound(&self, mm_c: &[MmRow<'_>], l_c: &[LClfData<'_>]) -> f64 {
+        let (m, s) = (self.m, &self.s);
+        let mut bound = 0.0f64;
+        for row in mm_c {
+            let lhs: f64 = (0..m)
+                .map(|j| row.g_lo[j].abs().max(row.g_hi[j].abs()) * s[j])
+                .sum();
+            bound = bound.max(lhs - row.rhs);
+        }
+        for (i, row) in l_c.iter().enumerate() {
+            let set = &self.lsets[self.dsets.len() + i];
+            let mut lhs = row.sigma;
+            for ip in 0..set.p {
+                let c = row.phi[ip].abs()
+                    + (0..m)
+                        .map(|j| row.rho[ip * m + j].abs() * s[j])
+                        .sum::<f64>();
+                lhs += set.mag[ip] * c;
+            }
+            lhs += (0..m).map(|j| row.tau[j].abs() * s[j]).sum::<f64>();
+            bound = bound.max(lhs - row.rhs);
+        }
+        bound
+    }
+
     /// $d_s$: the largest normalisation of the CLF rows (1 without CLF rows).
     fn delta_scale(&self, mm_c: &[MmRow<'_>], l_c: &[LClfData<'_>], c_obj: f64) -> f64 {
         // Each CLF row's own scale: its largest coefficient in scaled inputs, or its right-hand side when L_g V
@@ -1535,9 +1579,17 @@ impl RobustQp {
             self.q[i] = -v;
         }
         let mut delta = None;
+        // A rescued relaxed step (see `relax_rescue`) is verified and has set `self.used`.
+        let mut rescued = false;
         if self.choice != QpSolver::Clarabel && self.dense.is_some() {
             match self.solve_dense(mm_barriers, mm_clfs, l_barriers, l_clfs, ds, c_obj)? {
                 DenseOutcome::Solved(d) => delta = Some(d),
+                DenseOutcome::Infeasible if self.st.relax.is_some() => {
+                    let d =
+                        self.relax_rescue(k, mm_barriers, mm_clfs, l_barriers, l_clfs, ds, c_obj)?;
+                    delta = Some(d);
+                    rescued = true;
+                }
                 DenseOutcome::Infeasible => return Err(RobustQpError::Infeasible),
                 DenseOutcome::NotApplicable(reason) if self.choice == QpSolver::Dense => {
                     return Err(RobustQpError::DenseNotApplicable { reason })
@@ -1548,8 +1600,8 @@ impl RobustQp {
                 DenseOutcome::NotApplicable(_) | DenseOutcome::Failed(_) => {}
             }
         }
-        let mut verified = false;
-        if let (Some(d), QpSolver::Auto) = (delta, self.choice) {
+        let mut verified = rescued;
+        if let (Some(d), QpSolver::Auto, false) = (delta, self.choice, rescued) {
             // An answer of the dense solver that fails the f64 check (rounding: a reference far outside the
             // input set, say) is retried with Clarabel rather than reported.
             let bad = !d.is_finite()
@@ -1565,17 +1617,25 @@ impl RobustQp {
         }
         let delta = match delta {
             Some(d) => {
-                self.used = QpSolver::Dense;
+                if !rescued {
+                    self.used = QpSolver::Dense;
+                }
                 d
             }
             None => {
                 let d = self.solve_clarabel(mm_barriers, mm_clfs, l_barriers, l_clfs, ds, c_obj);
-                if matches!(d, Err(RobustQpError::Infeasible)) && self.dense.is_some() {
-                    // The conflict set from the dense solver's certificate, when it applies.
-                    let _ = self.solve_dense(mm_barriers, mm_clfs, l_barriers, l_clfs, ds, c_obj);
+                if matches!(d, Err(RobustQpError::Infeasible)) && self.st.relax.is_some() {
+                    verified = true;
+                    self.relax_rescue(k, mm_barriers, mm_clfs, l_barriers, l_clfs, ds, c_obj)?
+                } else {
+                    if matches!(d, Err(RobustQpError::Infeasible)) && self.dense.is_some() {
+                        // The conflict set from the dense solver's certificate, when it applies.
+                        let _ =
+                            self.solve_dense(mm_barriers, mm_clfs, l_barriers, l_clfs, ds, c_obj);
+                    }
+                    self.used = QpSolver::Clarabel;
+                    d?
                 }
-                self.used = QpSolver::Clarabel;
-                d?
             }
         };
         if !delta.is_finite() {
@@ -1599,6 +1659,118 @@ impl RobustQp {
             l_clf_margins: lc,
             solver: self.used,
         })
+    }
+
+    /// A relaxed step that a solver reported infeasible. The CLF rows hold for a large enough $\delta$, so the
+    /// step is infeasible only if the barrier rows and $\mathcal U$ are; the report is usually the scale $d_s$
+    /// of $\delta$ (clamped by [`Structure::delta_scale`] to keep the weight of $\tilde\delta^2$ below `1e8`),
+    /// which leaves the needed $\tilde\delta$ huge, so that the solver loses the $\delta$ direction.
+    ///
+    /// 1. The barrier rows alone (dense path, when it applies): infeasible means the step is (the conflict
+    ///    set is theirs); otherwise their optimum $u_0$ and the $\delta_0$ the CLF rows need there give the
+    ///    bound $\delta^* \le \bar\delta = \sqrt{\delta_0^2 + \tfrac12 (u_0 - k)^\top H (u_0 - k) / p}$ (the
+    ///    optimum costs no more than $(u_0, \delta_0)$). Without the dense path $\bar\delta$ is the largest
+    ///    $\delta$ the CLF rows can ask for over the bounding box of $\mathcal U$.
+    /// 2. The step is solved again with $d_s = \bar\delta$ (not clamped): the dense solver (unless
+    ///    [`QpSolver::Clarabel`]), then Clarabel (unless [`QpSolver::Dense`]).
+    ///
+    /// On success `self.u` holds the verified $u$, `self.used` the solver, and the result is $\delta$. When
+    /// the re-solve fails although the barrier rows are feasible the error is [`RobustQpError::DenseFailed`]
+    /// or [`RobustQpError::SolverFailed`], not `Infeasible`.
+    #[allow(clippy::too_many_arguments)]
+    fn relax_rescue(
+        &mut self,
+        k: &[f64],
+        mm_b: &[MmRow<'_>],
+        mm_c: &[MmRow<'_>],
+        l_b: &[LRowData<'_>],
+        l_c: &[LClfData<'_>],
+        ds: f64,
+        c_obj: f64,
+    ) -> Result<f64, RobustQpError> {
+        let p = self.st.relax.expect("relax_rescue needs a relaxation");
+        let m = self.st.m;
+        let mut bound = None;
+        let mut barriers_feasible = false;
+        if self.dense.is_some() {
+            match self.solve_dense(mm_b, &[], l_b, &[], ds, c_obj)? {
+                DenseOutcome::Infeasible => return Err(RobustQpError::Infeasible),
+                DenseOutcome::Solved(_) => {
+                    barriers_feasible = true;
+                    self.verify(mm_b, mm_c, l_b, l_c, 0.0, false)?;
+                    let c0 = self.st.n_mm_b;
+                    let lc0 = c0 + self.st.n_mm_c + self.st.dsets.len();
+                    let clf = self.margins[c0..c0 + self.st.n_mm_c]
+                        .iter()
+                        .chain(&self.margins[lc0..]);
+                    let d0 = clf.fold(0.0f64, |a, v| a.max(-v));
+                    let s = &self.st.s;
+                    let mut cost = 0.0;
+                    for i in 0..m {
+                        for j in 0..m {
+                            cost +=
+                                0.5 * (self.u[i] - k[i]) * self.hs[i * m + j] * (self.u[j] - k[j])
+                                    / (s[i] * s[j]);
+                        }
+                    }
+                    bound = Some((d0 * d0 + c_obj * cost.max(0.0) / p).sqrt());
+                }
+                DenseOutcome::NotApplicable(_) | DenseOutcome::Failed(_) => {}
+            }
+        }
+        let bound = bound.unwrap_or_else(|| self.st.delta_bound(mm_c, l_c));
+        let ds2 = if bound.is_finite() && bound > 0.0 {
+            bound
+        } else {
+            ds
+        };
+        if self.choice != QpSolver::Clarabel {
+            match self.solve_dense(mm_b, mm_c, l_b, l_c, ds2, c_obj)? {
+                DenseOutcome::Solved(d) if d.is_finite() => {
+                    match self.verify(mm_b, mm_c, l_b, l_c, d, true) {
+                        Ok(()) => {
+                            self.used = QpSolver::Dense;
+                            return Ok(d);
+                        }
+                        Err(e) if self.choice == QpSolver::Dense => return Err(e),
+                        Err(_) => {}
+                    }
+                }
+                DenseOutcome::NotApplicable(reason) if self.choice == QpSolver::Dense => {
+                    return Err(RobustQpError::DenseNotApplicable { reason })
+                }
+                _ if self.choice == QpSolver::Dense => {
+                    self.conflict.clear();
+                    return Err(if barriers_feasible {
+                        RobustQpError::DenseFailed {
+                            reason: "a relaxed step reported infeasible although the barrier rows are feasible",
+                        }
+                    } else {
+                        RobustQpError::Infeasible
+                    });
+                }
+                _ => {}
+            }
+        }
+        self.used = QpSolver::Clarabel;
+        match self.solve_clarabel(mm_b, mm_c, l_b, l_c, ds2, c_obj) {
+            Ok(d) if d.is_finite() => {
+                self.verify(mm_b, mm_c, l_b, l_c, d, true)?;
+                Ok(d)
+            }
+            Ok(d) => Err(RobustQpError::SolverFailed {
+                status: format!("the relaxation delta of the answer is {d}"),
+            }),
+            Err(RobustQpError::Infeasible) if barriers_feasible => {
+                self.conflict.clear();
+                Err(RobustQpError::SolverFailed {
+                    status:
+                        "a relaxed step reported infeasible although the barrier rows are feasible"
+                            .to_string(),
+                })
+            }
+            Err(e) => Err(e),
+        }
     }
 
     /// The dense path: on success `self.u` holds $u$ and the result is $\delta$.
@@ -1697,7 +1869,16 @@ impl RobustQp {
         // A reference far outside the input set makes q large against P (whose largest diagonal entry is 1
         // here); Clarabel then reports DualInfeasible from |k|/s of about 1e6. Dividing the objective by
         // max(1, |q|) changes neither the minimiser nor the rows.
-        let sigma = self.q.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+        let mut sigma = self.q.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+        // The re-solve of a relaxed step (`relax_rescue`) does not clamp the weight of δ̃²: beyond the 1e8 of
+        // `Structure::delta_scale` (2e8: clear of its rounding), the objective is divided by it too (then δ
+        // dominates and u breaks ties).
+        if self.st.relax.is_some() {
+            let w = self.p_nz[self.p_nz.len() - 1];
+            if w > 2e8 {
+                sigma = sigma.max(w);
+            }
+        }
         for (qo, q) in self.q_obj.iter_mut().zip(&self.q) {
             *qo = q / sigma;
         }
