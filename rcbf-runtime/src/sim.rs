@@ -341,7 +341,9 @@ where
         .collect();
     let period = cfg.control_period;
     let h_step = period / cfg.substeps as f64;
-    let n_steps_hint = (cfg.duration / period).ceil().min(1e7) as usize + 1;
+    // Reserve for up to 65 536 records (a few MB); longer runs grow the vector as they go, rather than
+    // reserving gigabytes up front for a long duration that may end early with an error.
+    let n_steps_hint = (cfg.duration / period).ceil().min(65_536.0) as usize + 1;
 
     let mut w = Work {
         n,
