@@ -440,12 +440,6 @@ fn check_step<M: Model>(
                 };
                 let scale = margin_scale(c, i, u);
                 let tol = 2.0 * VERIFY_TOL * scale;
-                let mm = c.method(i) == rcbf::BarrierMethod::MixedMonotone;
-                if m < -tol && mm && m >= -2.0 * VERIFY_TOL * scale.max(delta) {
-                    // KNOWN FAILURE: the QP's check of a barrier row allows VERIFY_TOL * delta
-                    // (rcbf-runtime/tests/fuzz.rs, `known_bug_barrier_tolerance_includes_delta`).
-                    continue;
-                }
                 prop_assert!(
                     m >= -tol,
                     "Solved but barrier {i} has margin {m:e} (tol {tol:e}) at u = {u:?}; row {:?} / {:?}",

@@ -3,8 +3,8 @@
 //! 1e6) and arbitrary `i32` exponents.
 //!
 //! Every public operation of [`Interval`] and every function of [`scalar`] is called; the properties are:
-//! * no panic, for any input (valid or not), except the known one: `mid` of an inverted interval
-//!   (`known_bug_mid_of_inverted_interval` at the end of this file, ignored; it fails today);
+//! * no panic, for any input (valid or not); `mid` of an inverted interval used to panic
+//!   (`regression_mid_of_inverted_interval` at the end of this file);
 //! * an operand with a NaN endpoint gives an undefined (NaN) result (crate docs, "Undefined results");
 //! * for valid operands (no NaN, `lo <= hi`, at least one real point), the result is undefined only where the
 //!   crate documents it (`sqrt` with `lo < 0`, `ln` with `lo <= 0`, `pow` with base `lo <= 0`, division and
@@ -409,10 +409,8 @@ fn accessors(x: Interval, s: &[Sample]) -> Result<(), TestCaseError> {
             prop_assert!(l.contains(e), "literal({e:e}) = {} misses it", show(l));
         }
     }
-    // KNOWN FAILURE: `mid` panics on an inverted interval (see `known_bug_mid_of_inverted_interval`).
-    if x.is_nan() || x.lo <= x.hi {
-        let _ = x.mid();
-    }
+    // `mid` of an inverted interval is NaN (`regression_mid_of_inverted_interval`).
+    let _ = x.mid();
     if x.is_nan() {
         prop_assert!(x.mid().is_nan() && x.width().is_nan() && x.mag().is_nan());
         prop_assert!(!x.is_finite() && !x.is_point());
@@ -616,12 +614,12 @@ proptest! {
     }
 }
 
-/// `Interval::mid` panics on an inverted interval: `m.clamp(lo, hi)` (src/lib.rs:186) panics when `lo > hi`
+/// `Interval::mid` panicked on an inverted interval: `m.clamp(lo, hi)` panicked when `lo > hi`
 /// ("min > max, or either was NaN"). Every other operation returns some value for an inverted interval (the
 /// crate documents that operations assume valid operands; `try_new` rejects these endpoints). Found by
 /// `fuzz_unary` with `x = [5.04, 0.1]`.
 #[test]
 // Fixed: `mid` of an inverted interval is NaN; kept as a regression test.
-fn known_bug_mid_of_inverted_interval() {
+fn regression_mid_of_inverted_interval() {
     assert!(Interval::new(1.0, 0.0).mid().is_nan());
 }

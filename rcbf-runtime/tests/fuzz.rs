@@ -23,9 +23,9 @@
 //!    is not positive.
 //!
 //! Where the library is known to break a property, the property skips exactly that case with a
-//! `KNOWN FAILURE` comment naming the `known_bug_*` regression test at the end of this file (ignored while the
-//! bug is open, and failing; a fixed one is a plain regression test). Run the open ones with
-//! `cargo test -p rcbf-runtime --test fuzz -- --ignored`.
+//! `KNOWN FAILURE` comment naming a `known_bug_*` test at the end of this file (ignored while the bug is
+//! open, and failing; run the open ones with `cargo test -p rcbf-runtime --test fuzz -- --ignored`). None is
+//! open now: every bug the targets found is fixed and pinned by a `regression_*` test.
 //!
 //! Number of cases per property: `PROPTEST_CASES` (defaults in the code, a few seconds in all in the dev
 //! profile). Long run:
@@ -520,10 +520,11 @@ fn poly_case() -> impl Strategy<Value = PolyCase> {
 /// For any data: a finite bounding box with `lo <= hi`. For moderate data (every entry of `A` and `b` 0 or of
 /// magnitude in [1e-6, 1e6], see [`moderate`], and a set within 1e6 of the origin): at least one vertex, every vertex satisfies the rows and lies
 /// in the bounding box (within 1e-9 relative), and the bounding box is no wider than the vertices' box plus the
-/// padding. Outside that regime the library is known to break each of these (`known_bug_polytope_*`: a zero
-/// row with a huge right-hand side or an unconstrained coordinate passes as bounded, the LP bounding box misses
-/// part of the set, `vertices` misses vertices next to entries that span many orders of magnitude, `contains`
-/// accepts points whose row products overflow).
+/// padding. Outside that regime only the first holds for sure: `vertices` may return the bounding box's corners
+/// (outside the set) when its a-posteriori check fails. The cases that broke these checks before (a zero row
+/// with a huge right-hand side or an unconstrained coordinate passing as bounded, an LP bounding box missing
+/// part of the set, a vertex missed next to a 1e9 row, `contains` fooled by overflow) are the
+/// `regression_polytope_*` tests.
 fn check_polytope(p: &Polytope) -> Result<Vec<Vec<f64>>, TestCaseError> {
     let n = p.dim();
     let bbox = p.bounding_box();
@@ -547,10 +548,9 @@ fn check_polytope(p: &Polytope) -> Result<Vec<Vec<f64>>, TestCaseError> {
     for z in &v {
         prop_assert!(p.contains(z, 1e-9), "vertex {z:?} violates a row");
         for (j, iv) in bbox.iter().enumerate() {
-            // KNOWN FAILURE: the padding of the LP bounding box (1e-7 relative) does not always cover
-            // Clarabel's error, even for moderate data (`known_bug_polytope_bounding_box_misses_the_set`):
-            // misses up to 1e-5 of the set's extent are let through, larger ones fail.
-            let tol = 1e-5 * scale;
+            // The box is certified from the LP's dual (`regression_polytope_bounding_box_misses_the_set`);
+            // a vertex may lie just outside the set (the tolerance of `vertices`), hence a small slack.
+            let tol = 1e-9 * scale;
             prop_assert!(
                 iv.lo - tol <= z[j] && z[j] <= iv.hi + tol,
                 "vertex {z:?} outside the bounding box {bbox:?}: a = {:?}, b = {:?}",
@@ -1065,12 +1065,8 @@ fn check_solution(
         "u = {u:?} outside the input set {:?}",
         lay.input
     );
-    // KNOWN FAILURE: `delta = inf` when the CLF rows ask for a delta near f64::MAX
-    // (`known_bug_infinite_delta`).
-    prop_assert!(
-        delta >= 0.0 && (delta.is_finite() || clf_scale(lay, st) > 1e150),
-        "delta = {delta:e}"
-    );
+    // A non-finite delta is an error (`regression_infinite_delta`).
+    prop_assert!(delta >= 0.0 && delta.is_finite(), "delta = {delta:e}");
     if lay.relax.is_none() {
         prop_assert_eq!(delta, 0.0);
     }
@@ -1078,11 +1074,6 @@ fn check_solution(
         let (lo, _, mag) = mm_eval(r, u);
         let margin = lo - r.rhs;
         let tol = TOL * 1f64.max(r.rhs.abs()).max(mag);
-        if margin < -tol && margin >= -TOL * 1f64.max(r.rhs.abs()).max(mag).max(delta) {
-            // KNOWN FAILURE: the library's check of a barrier row allows a violation of VERIFY_TOL * delta
-            // (`known_bug_barrier_tolerance_includes_delta`).
-            continue;
-        }
         prop_assert!(
             margin >= -tol,
             "MM barrier row {i} violated: margin {margin:e} (tol {tol:e}) at u = {u:?}"
@@ -1221,54 +1212,6 @@ fn check_conflict(qp: &RobustQp, lay: &LayoutSpec) -> Result<(), TestCaseError> 
     Ok(())
 }
 
-/// A bound on the relaxation the CLF rows ask for: `|rhs|` plus the largest value of their left-hand side over
-/// the input set and `Theta`. Beyond about 1e150, `p delta^2` overflows and the step is outside what `f64` can
-/// answer: the consistency checks are skipped there.
-fn clf_scale(lay: &LayoutSpec, st: &StepSpec) -> f64 {
-    let s = input_mag(lay);
-    let m = lay.m;
-    let mut worst = 0.0f64;
-    for r in &st.mm_c {
-        let lhs: f64 = (0..m.min(r.g_lo.len()).min(r.g_hi.len()))
-            .map(|j| r.g_lo[j].abs().max(r.g_hi[j].abs()) * s[j])
-            .sum();
-        worst = worst.max(r.rhs.abs() + lhs);
-    }
-    for (r, theta) in st.l_c.iter().zip(&lay.l_c) {
-        let mut lhs = r.rhs.abs() + r.sigma.abs();
-        for (i, iv) in theta.bounding_box().iter().enumerate() {
-            let mut c = r.phi.get(i).copied().unwrap_or(0.0).abs();
-            for j in 0..m {
-                c += r.rho.get(i * m + j).copied().unwrap_or(0.0).abs() * s[j];
-            }
-            lhs += c * iv.mag();
-        }
-        for j in 0..m {
-            lhs += r.tau.get(j).copied().unwrap_or(0.0).abs() * s[j];
-        }
-        worst = worst.max(lhs);
-    }
-    worst
-}
-
-/// Whether the relaxation weight dwarfs the cost (`p > 1e6 max_j H_jj s_j^2`), where both solvers can report a
-/// feasible relaxed step infeasible (`known_bug_relaxation_spurious_infeasible`).
-fn heavy_relax(lay: &LayoutSpec, st: &StepSpec) -> bool {
-    let Some(p) = lay.relax else {
-        return false;
-    };
-    let (m, s) = (lay.m, input_mag(lay));
-    let c = (0..m).fold(0.0f64, |a, j| {
-        let sj = if s[j] > 0.0 { s[j] } else { 1.0 };
-        a.max(st.h.get(j * m + j).copied().unwrap_or(0.0) * sj * sj)
-    });
-    // NaN counts as heavy.
-    !matches!(
-        p.partial_cmp(&(1e6 * c)),
-        Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
-    )
-}
-
 /// Moderate data (see [`moderate`]) and a well-conditioned `H` (pivot ratio at least 1e-6).
 fn moderate_step(lay: &LayoutSpec, st: &StepSpec) -> bool {
     let input = match &lay.input {
@@ -1297,17 +1240,6 @@ fn moderate_step(lay: &LayoutSpec, st: &StepSpec) -> bool {
         && st.l_b.iter().all(l)
         && st.l_c.iter().all(l)
         && pivot_ratio(&st.h, lay.m).is_some_and(|r| r >= 1e-6)
-}
-
-/// Whether an input is fixed (a zero-width interval of the input box or of a box-shaped input polytope), where
-/// the dense solver can still report a feasible relaxed step infeasible
-/// (`known_bug_fixed_input_large_delta_spurious_infeasible`).
-fn fixed_input(lay: &LayoutSpec) -> bool {
-    let bx = match &lay.input {
-        InputSpec::Box(b) => &b[..],
-        InputSpec::Poly(p) => p.bounding_box(),
-    };
-    bx.iter().any(|iv| iv.width() <= 0.0)
 }
 
 fn qp_target(case: &QpCase) -> Result<(), TestCaseError> {
@@ -1347,24 +1279,15 @@ fn qp_target(case: &QpCase) -> Result<(), TestCaseError> {
                 );
                 // The numerical-quality properties (t against the margins, t against an Infeasible solve)
                 // are asserted for moderate data only. Outside, for instance, a huge reference makes t
-                // meaningless (`known_bug_huge_reference`); u and the reported margins are checked always.
+                // meaningless (it broke the fallback, `regression_huge_reference`); u and the reported margins
+                // are checked always.
                 let quality = moderate_step(lay, st);
                 check_max_margin(lay, st, &u, if quality { t } else { f64::NAN }, &mm, &l)?;
                 // CLF rows are relaxed (or absent): an infeasible step has no input with positive margin.
                 let clf_hard = lay.relax.is_none() && (lay.mm_c > 0 || !lay.l_c.is_empty());
-                // KNOWN FAILURE: spurious `Infeasible` with a heavy relaxation weight, or (Clarabel) relaxed
-                // CLF rows that need a large delta (`known_bug_relaxation_spurious_infeasible`), or a fixed
-                // input (`known_bug_fixed_input_large_delta_spurious_infeasible`).
-                let clarabel_relaxed = lay.solver == QpSolver::Clarabel
-                    && lay.relax.is_some()
-                    && (lay.mm_c > 0 || !lay.l_c.is_empty());
-                if infeasible
-                    && quality
-                    && !clf_hard
-                    && !clarabel_relaxed
-                    && !heavy_relax(lay, st)
-                    && !fixed_input(lay)
-                {
+                // (Spurious `Infeasible` with relaxed CLF rows: `regression_relaxation_spurious_infeasible`,
+                // `regression_fixed_input_large_delta_spurious_infeasible`.)
+                if infeasible && quality && !clf_hard {
                     prop_assert!(
                         t <= 1e-6,
                         "solve reported Infeasible but the max-margin input has t = {t:e}"
@@ -1444,7 +1367,7 @@ fn l_value_target(case: &LValueCase) -> Result<(), TestCaseError> {
             .sum::<f64>();
         if !data {
             // Clarabel's accuracy is asserted for moderate data only (beyond, for instance, values above
-            // 1e20 are clipped: `known_bug_robust_l_value_clips_at_1e20`).
+            // 1e20 were clipped: `regression_robust_l_value_clips_at_1e20`).
             return Ok(());
         }
         prop_assert!(
@@ -1506,7 +1429,7 @@ proptest! {
 /// the fuzz target also saw `Optimal` with an infinite multiplier (`G ~ 1e-6`, `c = [0, 1e300]`).
 #[test]
 // Fixed: this was a known bug, kept as a regression test.
-fn known_bug_dense_optimal_with_infinite_z() {
+fn regression_dense_optimal_with_infinite_z() {
     // Fixed: the overflowing unconstrained minimiser is now a typed error of set_objective.
     let mut qp = DenseQp::new(1, 1);
     match qp.set_objective(&[0.5], &[f64::MAX]) {
@@ -1528,7 +1451,7 @@ fn known_bug_dense_optimal_with_infinite_z() {
 /// reference and a non-diagonal `H`; with `H = I` or `k = [10, 0]` it is solved.
 #[test]
 // Fixed: this was a known bug, kept as a regression test.
-fn known_bug_fixed_input_spurious_infeasible() {
+fn regression_fixed_input_spurious_infeasible() {
     let h = [
         0.010588819897386302,
         0.0687347060552351,
@@ -1554,46 +1477,63 @@ fn known_bug_fixed_input_spurious_infeasible() {
 }
 
 /// One input in [-1, 1], one MM barrier row `u >= 0.5`, `H = 1`: the answer is `u = 1` for any reference
-/// `k >= 1`, but for `k >= 1e16` (`|k| / s` beyond 2^53) `solve` reports `Infeasible` and `solve_max_margin`
-/// returns `u = 0`, `t = -0.5` although `u = 1` achieves `t = 0.5`. (With `k = f64::MAX` on three inputs the
-/// fuzz target also saw a positive `t` while a barrier row was violated at the returned `u`.)
+/// `k >= 1`. It used to fail for `k >= 1e16` (`|k| / s` beyond 2^53): `solve` returned `Inaccurate` (the dense
+/// answer, started from the far-away unconstrained minimiser, lost every digit) and `solve_max_margin` returned
+/// `u = 0`, `t = -0.5`. Now `Auto` retries a dense answer that fails the check with Clarabel (whose objective is
+/// divided by `max(1, |q|)`), and the max-margin objective clamps the scaled reference.
 #[test]
-#[ignore = "known bug: a reference beyond ~1e16 times the input scale breaks solve and solve_max_margin"]
-fn known_bug_huge_reference() {
-    let layout = RobustQpLayout {
-        n_input: 1,
-        input_set: InputSet::Box(vec![Interval::new(-1.0, 1.0)]),
-        mm_barriers: 1,
-        mm_clfs: 0,
-        l_barriers: vec![],
-        l_clfs: vec![],
-        relax: None,
-    };
-    let mut qp = RobustQp::with_solver(layout, QpSolver::Auto).unwrap();
-    let rows = [MmRow {
-        g_lo: &[1.0],
-        g_hi: &[1.0],
-        rhs: 0.5,
-    }];
-    let k = [1e16];
-    let r = qp
-        .solve(&[1.0], &k, &rows, &[], &[], &[])
-        .map(|s| s.u.to_vec());
-    assert_eq!(r, Ok(vec![1.0]));
-    let mm = qp.solve_max_margin(&k, &rows, &[], &[], &[]).unwrap();
-    assert!(
-        mm.t > 0.49 && mm.u[0] > 0.99,
-        "t = {}, u = {:?}",
-        mm.t,
-        mm.u
-    );
+fn regression_huge_reference() {
+    for solver in [QpSolver::Auto, QpSolver::Clarabel] {
+        for e in [0, 3, 6, 9, 12, 15, 16, 20, 100, 300] {
+            for sign in [1.0, -1.0] {
+                let layout = RobustQpLayout {
+                    n_input: 1,
+                    input_set: InputSet::Box(vec![Interval::new(-1.0, 1.0)]),
+                    mm_barriers: 1,
+                    mm_clfs: 0,
+                    l_barriers: vec![],
+                    l_clfs: vec![],
+                    relax: None,
+                };
+                let mut qp = RobustQp::with_solver(layout, solver).unwrap();
+                let rows = [MmRow {
+                    g_lo: &[1.0],
+                    g_hi: &[1.0],
+                    rhs: 0.5,
+                }];
+                let k = [sign * 10f64.powi(e)];
+                let u = qp
+                    .solve(&[1.0], &k, &rows, &[], &[], &[])
+                    .map(|s| s.u[0])
+                    .unwrap_or_else(|err| panic!("{solver:?}, k = {:e}: {err}", k[0]));
+                // The answer is the projection of k onto [0.5, 1] (up to the row margin and Clarabel's
+                // accuracy), and the barrier row holds.
+                let want = k[0].clamp(0.5, 1.0);
+                assert!(
+                    u >= 0.5 && (u - want).abs() <= 1e-5,
+                    "{solver:?}, k = {:e}: u = {u}",
+                    k[0]
+                );
+                if solver == QpSolver::Auto {
+                    let mm = qp.solve_max_margin(&k, &rows, &[], &[], &[]).unwrap();
+                    assert!(
+                        mm.t > 0.49 && mm.u[0] > 0.99,
+                        "k = {:e}: t = {}, u = {:?}",
+                        k[0],
+                        mm.t,
+                        mm.u
+                    );
+                }
+            }
+        }
+    }
 }
 
 /// `robust_l_value` of the row `sigma = 1e21` (everything else zero) over point sets is 1e21 (`l_margin`
-/// agrees), but it returns 1e20: Clarabel treats the bound as infinite.
+/// agrees). It used to return 1e20 (Clarabel treats bounds beyond 1e20 as infinite); the constant is now added
+/// after the solve.
 #[test]
-#[ignore = "known bug: robust_l_value clips values beyond 1e20"]
-fn known_bug_robust_l_value_clips_at_1e20() {
+fn regression_robust_l_value_clips_at_1e20() {
     let point = Polytope::from_box(&[Interval::ZERO]).unwrap();
     let row = LRowData {
         phi: &[0.0],
@@ -1607,12 +1547,12 @@ fn known_bug_robust_l_value_clips_at_1e20() {
     assert!((v - 1e21).abs() <= 1e-6 * 1e21, "robust_l_value = {v:e}");
 }
 
-/// The set `{z in R : 0 z <= 1e18}` is the whole line, but `Polytope::new` accepts it, with the bounding box
-/// `[-4.7e17, 4.7e17]` and no vertex (so an L row over it would see no vertex at all). `b = 3e17` is rejected as
-/// unbounded; `1e19` and `1e25` are accepted too, in one and two dimensions.
+/// The set `{z in R : 0 z <= 1e18}` is the whole line: `Polytope::new` must reject it as unbounded. (It used to
+/// accept it, with the bounding box `[-4.7e17, 4.7e17]` and no vertex, because the LP saw the huge right-hand
+/// side; zero rows are now dropped as vacuous before any LP, and a coordinate no remaining row involves is
+/// unbounded.)
 #[test]
-#[ignore = "known bug: Polytope::new accepts an unbounded set with a zero row and a huge right-hand side"]
-fn known_bug_polytope_zero_row_huge_rhs() {
+fn regression_polytope_zero_row_huge_rhs() {
     let p = Polytope::new(1, vec![0.0], vec![1e18]);
     assert!(
         matches!(p, Err(PolytopeError::Unbounded { .. })),
@@ -1621,15 +1561,22 @@ fn known_bug_polytope_zero_row_huge_rhs() {
     );
 }
 
-/// Relaxed CLF rows are always feasible (delta is free), but both solvers can report `Infeasible`:
+/// Relaxed CLF rows are always feasible (delta is free), so these steps must be solved, each with its known
+/// optimum (`u` at the bound that lowers the CLF row, `delta` the smallest the row allows):
 /// 1. Clarabel, moderate data: inputs in [0, 0.01]^2, `H = 0.88 I`, `p = 1`, one L CLF row over `Theta = {0}`
-///    asking `9.43 u1 <= -364421 + delta` (the dense solver answers `delta = 364421.07`; with `-1e5` Clarabel
-///    answers too);
-/// 2. Clarabel, `H = 1e-11`, `p = 0.02`, an MM CLF row asking `delta >= 6000` (`H = 1e-8` works);
-/// 3. the dense solver, an L CLF row asking `delta >= 4 + 1.29 u`, `H = 1e-12`, `p = 1e20` (`p = 1e10` works).
+///    asking `9.43 u1 <= -364421 + delta` (`delta = 364421.07`);
+/// 2. Clarabel, `H = 1e-11`, `p = 0.02`, an MM CLF row asking `delta >= 6000`;
+/// 3. `Auto`, an L CLF row asking `delta >= 4 + 1.29 u`, `H = 1e-12`, `p = 1e20` (`delta = 4.0068`).
+///
+/// All three used to be reported `Infeasible`: `Structure::delta_scale` clamps the weight of the scaled
+/// relaxation to 1e8, which left the needed scaled delta at 5e3 to 6e12, and the solvers lost the delta
+/// direction. Fixed: a relaxed step reported infeasible is re-solved (`relax_rescue`) with the delta scale of
+/// a barrier-feasible input, and `Infeasible` remains only for infeasible barrier rows. In case 3 the dense
+/// solver alone still fails (its dependence test, relative in the metric of the objective, calls the row
+/// `u >= 0` dependent on the CLF row when the weight of delta exceeds the cost by 1e32): with
+/// `QpSolver::Dense` the step is `DenseFailed`, never `Infeasible`; `Auto` answers it with Clarabel.
 #[test]
-#[ignore = "known bug: relaxed CLF rows reported infeasible (large delta, or a weight far above the cost)"]
-fn known_bug_relaxation_spurious_infeasible() {
+fn regression_relaxation_spurious_infeasible() {
     let point = |p: usize| Polytope::from_box(&vec![Interval::ZERO; p]).unwrap();
     let layout = |m: usize, lo: f64, hi: f64, mm_clfs: usize, l_clfs: Vec<Polytope>, p: f64| {
         RobustQpLayout {
@@ -1668,11 +1615,6 @@ fn known_bug_relaxation_spurious_infeasible() {
     let r2 = qp
         .solve(&[1e-11], &[0.0], &[], &rows, &[], &[])
         .map(|s| s.delta);
-    let mut qp = RobustQp::with_solver(
-        layout(1, 0.0, 1.0, 0, vec![point(1)], 1e20),
-        QpSolver::Dense,
-    )
-    .unwrap();
     let rows = [LClfData {
         phi: &[0.0],
         rho: &[0.0],
@@ -1680,21 +1622,44 @@ fn known_bug_relaxation_spurious_infeasible() {
         tau: &[1.2937032701953701],
         rhs: -4.006804616392845,
     }];
+    let mut qp = RobustQp::with_solver(
+        layout(1, 0.0, 1.0, 0, vec![point(1)], 1e20),
+        QpSolver::Dense,
+    )
+    .unwrap();
+    let r3d = qp
+        .solve(&[1e-12], &[0.0], &[], &[], &[], &rows)
+        .map(|s| s.delta);
+    assert!(
+        matches!(r3d, Ok(_) | Err(RobustQpError::DenseFailed { .. })),
+        "dense: {r3d:?}"
+    );
+    let mut qp =
+        RobustQp::with_solver(layout(1, 0.0, 1.0, 0, vec![point(1)], 1e20), QpSolver::Auto)
+            .unwrap();
     let r3 = qp
         .solve(&[1e-12], &[0.0], &[], &[], &[], &rows)
         .map(|s| s.delta);
     assert!(
         r1.is_ok() && r2.is_ok() && r3.is_ok(),
-        "Clarabel: {r1:?}, {r2:?}; dense: {r3:?}"
+        "Clarabel: {r1:?}, {r2:?}; Auto: {r3:?}"
     );
+    for (r, want) in [
+        (r1, 364421.0662981148),
+        (r2, 6000.0),
+        (r3, 4.006804616392845),
+    ] {
+        let d = r.unwrap();
+        assert!((d - want).abs() <= 1e-8 * want, "delta = {d}, want {want}");
+    }
 }
 
-/// `{z : 1e-11 z0 <= 8, -4 z0 <= -5}` in the plane does not constrain `z1` at all, but `Polytope::new` accepts it
-/// with the bounding box `z1 in [-9.0e8, 9.0e8]` and no vertex (`[1, 0; -1, 0]`, `[1, -1]` is rejected as it
-/// should be).
+/// `{z : 1e-11 z0 <= 8, -4 z0 <= -5}` in the plane does not constrain `z1` at all: `Polytope::new` must reject it
+/// as unbounded along coordinate 1. (It used to accept it with the bounding box `z1 in [-9.0e8, 9.0e8]` and no
+/// vertex, trusting Clarabel's `Solved`; a coordinate with no nonzero entry is now unbounded without an LP, and
+/// every LP bound must pass a dual certificate.)
 #[test]
-#[ignore = "known bug: Polytope::new accepts a set with an unconstrained coordinate"]
-fn known_bug_polytope_unconstrained_coordinate() {
+fn regression_polytope_unconstrained_coordinate() {
     let p = Polytope::new(2, vec![1e-11, 0.0, -4.0, 0.0], vec![8.0, -5.0]);
     assert!(
         matches!(p, Err(PolytopeError::Unbounded { coordinate: 1 })),
@@ -1703,27 +1668,25 @@ fn known_bug_polytope_unconstrained_coordinate() {
     );
 }
 
-/// `{z : -2 z <= 2e8, 2 z <= 0}` is `[-1e8, 0]` (its vertices say so), but the bounding box is
-/// `[-99999994.2, 10.0]`: the LP error (about 1.6e-7 relative) exceeds the padding `BBOX_PAD = 1e-7`, so the box
-/// does not contain the set (MM rows over a polytopic parameter set use this box). The long fuzz run also found
-/// it with moderate data: a 4-dimensional set of seven rows with entries in [1e-6, 8.8], extent 7.4e4, whose
-/// vertex `z0 = 56182.157` lies above the box's `56182.137` (3.5e-7 relative).
+/// `{z : -2 z <= 2e8, 2 z <= 0}` is `[-1e8, 0]`: its bounding box must contain it. (It used to be
+/// `[-99999994.2, 10.0]`: the LP error, about 1.6e-7 relative, exceeded the padding `BBOX_PAD = 1e-7`; the long
+/// fuzz run also found it with moderate data, a 4-dimensional set whose vertex `z0 = 56182.157` lay above the
+/// box's `56182.137`. The bounds now come from Clarabel's dual solutions, checked in outward-rounded interval
+/// arithmetic, and are rigorous whatever the LP error.)
 #[test]
-#[ignore = "known bug: the LP bounding box of a polytope can miss part of the set"]
-fn known_bug_polytope_bounding_box_misses_the_set() {
+fn regression_polytope_bounding_box_misses_the_set() {
     let p = Polytope::new(1, vec![-2.0, 2.0], vec![2e8, 0.0]).unwrap();
     let bb = p.bounding_box()[0];
     assert!(bb.lo <= -1e8 && bb.hi >= 0.0, "bounding box {bb:?}");
 }
 
 /// The triangle `{-2 z0 + z1 <= 0, -2 z0 - z1 <= 10, 1e9 z0 - z1 <= 0}` has the vertices `(0, 0)`, `(-2.5, -5)` and
-/// `(-1e-8, -10)`; `vertices` returns only the first two (the third fails the feasibility check on the row
-/// `1e9 z0 - z1 <= 0`, where the rounding of z0 is multiplied by 1e9). The bounding box, from LPs, has
-/// `z1 >= -10`. Robust L rows over a polytopic set use these vertices (verification and the dense path), so a
-/// missing vertex can be the worst case they never see.
+/// `(-1e-8, -10)`: `vertices` must return the third too. (It used to miss it: the rounding error of z0 from the
+/// elimination, multiplied by 1e9, failed the feasibility check on the row `1e9 z0 - z1 <= 0`; candidates are
+/// now iteratively refined with compensated residuals.) Robust L rows over a polytopic set use these vertices
+/// (verification and the dense path), so a missing vertex can be the worst case they never see.
 #[test]
-#[ignore = "known bug: Polytope::vertices misses a vertex next to a badly scaled row"]
-fn known_bug_polytope_vertices_missed() {
+fn regression_polytope_vertices_missed() {
     let p = Polytope::new(
         2,
         vec![-2.0, 1.0, -2.0, -1.0, 1e9, -1.0],
@@ -1741,10 +1704,10 @@ fn known_bug_polytope_vertices_missed() {
 /// Clarabel answers this step (inputs fixed at 0, an MM barrier row that asks `9.31 u1 >= 5.74`, hence
 /// infeasible, an MM CLF row and an L barrier row with `tau = [f64::MAX, 0]`) with `delta = 8.9e9`, and
 /// `solve` returns it as `Ok`, reporting the barrier margin -5.74 itself: the check of the barrier rows uses the
-/// tolerance `VERIFY_TOL * max(1, |rhs|, mag, delta)`, and `delta` has nothing to do with a barrier row.
+/// tolerance `VERIFY_TOL * max(1, |rhs|, mag, delta)`, and `delta` has nothing to do with a barrier row. Fixed:
+/// only the CLF rows' tolerance includes `delta`; the step must be an error.
 #[test]
-#[ignore = "known bug: the barrier-row check of RobustQp allows a violation of VERIFY_TOL * delta"]
-fn known_bug_barrier_tolerance_includes_delta() {
+fn regression_barrier_tolerance_includes_delta() {
     let th = Polytope::new(
         1,
         vec![
@@ -1818,10 +1781,9 @@ fn known_bug_barrier_tolerance_includes_delta() {
 /// A relaxed L CLF row that asks `0 <= -f64::MAX + delta` (everything else zero) is answered `Ok` with
 /// `delta = inf` by the dense solver: `RobustSolution::delta` is documented as a relaxation `>= 0`, and an
 /// infinite one passes the final check (`-MAX + inf >= 0`). One input fixed at 0, the other in
-/// [3.77, 4.96].
+/// [3.77, 4.96]. Fixed: a non-finite `delta` is an error (`SolverFailed`); an `Ok` must have a finite one.
 #[test]
-#[ignore = "known bug: RobustQp::solve returns Ok with delta = inf"]
-fn known_bug_infinite_delta() {
+fn regression_infinite_delta() {
     let layout = RobustQpLayout {
         n_input: 2,
         input_set: InputSet::Box(vec![
@@ -1853,12 +1815,11 @@ fn known_bug_infinite_delta() {
     }
 }
 
-/// `{z : f64::MAX z <= 0, -z <= 1}` is `[-1, 0]`, but `contains(&[2.0], 1e-9)` is true: the row product
-/// overflows to `inf` and `inf <= 1e-9 * inf` holds. `vertices` keeps such points (the fuzz target saw a
-/// "vertex" `(1.5, -5.0)` of a set that is `{0}`).
+/// `{z : f64::MAX z <= 0, -z <= 1}` is `[-1, 0]`: `contains(&[2.0], 1e-9)` must be false. (It used to be true:
+/// the row product overflowed to `inf` and `inf <= 1e-9 * inf` held, so `vertices` kept such points; rows are
+/// now normalised by their largest entry before the test and a non-finite intermediate fails it.)
 #[test]
-#[ignore = "known bug: Polytope::contains accepts points whose row products overflow"]
-fn known_bug_polytope_contains_overflow() {
+fn regression_polytope_contains_overflow() {
     let p = Polytope::new(1, vec![f64::MAX, -1.0], vec![0.0, 1.0]).unwrap();
     assert!(!p.contains(&[2.0], 1e-9));
 }
@@ -1869,7 +1830,7 @@ fn known_bug_polytope_contains_overflow() {
 /// (`zn <= DEP_TOL^2 dn`) is false for NaN. The library's robust QP normalises its rows and is not affected.
 #[test]
 // Fixed: this was a known bug, kept as a regression test.
-fn known_bug_dense_panic_on_overflowing_rows() {
+fn regression_dense_panic_on_overflowing_rows() {
     let g = [
         1.0,
         0.0,
@@ -1922,7 +1883,7 @@ fn known_bug_dense_panic_on_overflowing_rows() {
 /// is not the smallest margin at `u` (the dense solver's warm start from the previous active set).
 #[test]
 // Fixed (t is capped by the verified margins): this was a known bug, kept as a regression test.
-fn known_bug_max_margin_warm_start() {
+fn regression_max_margin_warm_start() {
     let theta = Polytope::from_box(&[
         Interval::new(3.048592465208972, 5.727201023953962),
         Interval::new(-4.672737707433713, -3.5052530483408653),
@@ -1995,13 +1956,15 @@ fn known_bug_max_margin_warm_start() {
     );
 }
 
-/// Still open after the fix of `known_bug_fixed_input_spurious_infeasible`: three inputs, the second fixed at 0,
-/// one relaxed L CLF row whose worst case asks `delta` of about 4.8e4: the dense solver (`Auto`) reports
-/// `Infeasible` (the relaxation makes every step feasible). With the second input in [0, 0.01] it answers
-/// `delta = 48160.8`; with `phi = [0, 879.1]` (delta 481) it answers too.
+/// Three inputs, the second fixed at 0, one relaxed L CLF row whose worst case asks `delta` of about 4.8e4: the
+/// relaxation makes every step feasible, so `Auto` must answer. It used to report `Infeasible`: the dense
+/// solver's iterates went out to 2e5 (the first input is cheap in scaled units), the fixed input drifted to
+/// -6e-13 with its row `u1 <= 0` active, and the violated row `u1 >= 0` (exactly opposite) was taken as a
+/// Farkas certificate, although its gap `b_p - r^T b_N` is zero. Fixed: the dense solver reports infeasibility
+/// only when that gap exceeds the rounding of the certificate and of the iterates, and sets such an implied row
+/// aside otherwise.
 #[test]
-#[ignore = "known bug: a fixed input and a large relaxation give a spurious Infeasible"]
-fn known_bug_fixed_input_large_delta_spurious_infeasible() {
+fn regression_fixed_input_large_delta_spurious_infeasible() {
     let theta = Polytope::from_box(&[
         Interval::new(1.5144634377407042, 11.008357552516095),
         Interval::new(-1.0240842288624226, 0.5478487171137658),
@@ -2051,10 +2014,11 @@ fn known_bug_fixed_input_large_delta_spurious_infeasible() {
 }
 
 /// `H = I` is positive definite, but with the input box [0, 1e-9] x [0, 5] `solve` (no rows) returns
-/// `Err(NotPositiveDefinite)`: the scaled `S H S / c = diag(4e-20, 1)` fails the relative pivot test `1e-14`.
+/// `Err(NotPositiveDefinite)`: the scaled `S H S / c = diag(4e-20, 1)` failed the pivot test `1e-14` relative
+/// to the largest diagonal entry. The pivot tests (here and in `DenseQp`) are now relative to the pivot's own
+/// diagonal entry.
 #[test]
-#[ignore = "known bug: a narrow input interval makes a positive definite H NotPositiveDefinite"]
-fn known_bug_narrow_input_not_positive_definite() {
+fn regression_narrow_input_not_positive_definite() {
     let layout = RobustQpLayout {
         n_input: 2,
         input_set: InputSet::Box(vec![Interval::new(0.0, 1e-9), Interval::new(0.0, 5.0)]),
@@ -2069,4 +2033,89 @@ fn known_bug_narrow_input_not_positive_definite() {
         .solve(&[1.0, 0.0, 0.0, 1.0], &[0.0; 2], &[], &[], &[], &[])
         .map(|s| s.u.to_vec());
     assert!(r.is_ok(), "{r:?}");
+}
+
+/// A fixed first input, a narrow second one, one L barrier row that holds for every input: after a
+/// `solve_max_margin` (whose active rows warm-start the next solve) the dense solver reported the second step
+/// `Infeasible`, its certificate the two rows of the fixed input and two other input rows. The active row
+/// `z0 >= 0` held only to 1.1e-13 (rounding of an objective scaled by 955^2 against 1), just beyond the 1e-13
+/// tolerance of the opposite row `-z0 >= 0`, whose Farkas gap is exactly 0. Fixed: a row whose certificate has
+/// no gap beyond rounding is set aside, and at the end it is judged with the residual of the active rows.
+#[test]
+fn regression_fixed_input_after_max_margin_warm_start() {
+    let th = Polytope::from_box(&[
+        Interval::new(2.54372632375469, 2.8556640134320714),
+        Interval::new(-6.571915690336291, -5.908746701844843),
+    ])
+    .unwrap();
+    let thd = Polytope::from_box(&[
+        Interval::new(-7.806866741748022, -2.5590718741389744),
+        Interval::new(-11.44430367724014, -5.6559038884147474),
+    ])
+    .unwrap();
+    for solver in [QpSolver::Dense, QpSolver::Auto, QpSolver::Clarabel] {
+        let layout = RobustQpLayout {
+            n_input: 3,
+            input_set: InputSet::Box(vec![
+                Interval::ZERO,
+                Interval::new(954.5714802007445, 955.3524946444048),
+                Interval::new(3.5189955266869957, 8.62882975277401),
+            ]),
+            mm_barriers: 0,
+            mm_clfs: 0,
+            l_barriers: vec![(th.clone(), thd.clone())],
+            l_clfs: vec![],
+            relax: Some(0.06915306861434342),
+        };
+        let mut qp = RobustQp::with_solver(layout, solver).unwrap();
+        let rows1 = [LRowData {
+            phi: &[0.0, 0.0],
+            rho: &[
+                0.0,
+                7.771304155107492,
+                0.0,
+                6.825839963707054,
+                0.0,
+                -2.06493739781666,
+            ],
+            psi: &[0.0, 0.0],
+            sigma: 0.0,
+            tau: &[0.0; 3],
+        }];
+        let h1 = [0.001, 0.0, 0.0, 0.0, 0.001, 0.0, 0.0, 0.0, 0.001];
+        qp.solve(&h1, &[0.0; 3], &[], &[], &rows1, &[]).unwrap();
+        qp.solve_max_margin(&[0.0; 3], &[], &[], &rows1, &[])
+            .unwrap();
+        let rows2 = [LRowData {
+            phi: &[0.0, 0.0],
+            rho: &[
+                0.0,
+                0.0,
+                3.32313591897695,
+                0.0,
+                -2.6752803119116275,
+                2.9623487423611223,
+            ],
+            psi: &[0.0, 0.0],
+            sigma: 0.0,
+            tau: &[0.0; 3],
+        }];
+        let h2 = [
+            0.15339666238998287,
+            0.12297065817793179,
+            0.0501425915401978,
+            0.12297065817793179,
+            0.13839586543122792,
+            0.014769535327528036,
+            0.0501425915401978,
+            0.014769535327528036,
+            0.14209144590298614,
+        ];
+        let k2 = [-0.27646353654386807, 0.0, -7.020821428470737];
+        let r = qp
+            .solve(&h2, &k2, &[], &[], &rows2, &[])
+            .map(|s| s.u.to_vec());
+        let u = r.unwrap_or_else(|e| panic!("{solver:?}: {e}"));
+        assert_eq!(u[0], 0.0, "{solver:?}");
+    }
 }
