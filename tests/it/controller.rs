@@ -369,3 +369,51 @@ fn three_inputs_three_barriers_with_an_input_polytope() {
     assert!(solved >= 250, "only {solved}/300 solved");
     assert!(active > 0, "the budget row was never active");
 }
+
+/// The campaign start of seed 272 (shoulder, variant τ_e = −0.11): joint 1 moving towards its limit with
+/// h_1 = 0.03, joints 2 and 3 at rest, where the spring accelerates them at about 190 rad/s² and their rows
+/// cannot be met. The max-margin fallback must then keep joint 1's row met while doing its best for the
+/// others: the run stays in the true safe set. (The earlier fallback held every joint at the worst one's
+/// level and let joint 1 reach h = −0.116 within 0.04 s.) θ* is held at the campaign run's values, then at
+/// the worst case bh = 2 for every joint.
+#[test]
+fn shoulder_fallback_keeps_the_joints_that_can_be_saved() {
+    let mut model = rcbf_models::Shoulder::default();
+    model.taue = rcbf_models::paper::TAUE_VARIANT;
+    let x0 = [
+        0.6062244818717666,
+        -0.863563281629264,
+        -0.6626456251346506,
+        2.696822938770633,
+        0.0,
+        0.0,
+    ];
+    for theta in [[2.2476, 3.8954, 3.0017], [2.0; 3]] {
+        let mut c = RobustController::new(model.clone()).unwrap();
+        c.set_clf_weight(1.0).unwrap();
+        let cfg = SimConfig {
+            control_period: 0.01,
+            substeps: 10,
+            duration: 2.0,
+        };
+        let traj = simulate(
+            &model,
+            &x0,
+            |_t, th: &mut [f64]| th.copy_from_slice(&theta),
+            |_t, x: &[f64], u: &mut [f64]| c.control(x, &[0.0; 3], u),
+            &[20.0; 3],
+            &cfg,
+        )
+        .unwrap();
+        assert!(traj.fallbacks() > 0, "theta {theta:?}: no fallback step");
+        assert_eq!(traj.failures(), 0, "theta {theta:?}");
+        for i in 0..3 {
+            assert!(
+                traj.min_h(i) >= 0.0,
+                "theta {theta:?}: joint {} reaches h = {}",
+                i + 1,
+                traj.min_h(i)
+            );
+        }
+    }
+}
