@@ -21,31 +21,43 @@
 //!
 //! Updates of $J$ and $R$ use Givens rotations, as in the paper; nothing is refactorised during a solve.
 //!
+//! **Scaling.** The method works in the variables $y = D^{-1} z$, $D = \mathrm{diag}(G)^{-1/2}$ (Jacobi
+//! scaling: $\tilde G = D G D$ has unit diagonal, the rows become $D a_i$), so that variables on very
+//! different scales do not cost the small ones their accuracy; [`DenseQp::z`] is $D y$. The tolerances below
+//! are in these variables.
+//!
 //! **Warm start.** Among the violated rows, a row that was active at the previous solve is added first (then
 //! the most violated by normalised distance). For a control loop, where the active set changes rarely from one
 //! period to the next, the first additions are then usually the final active set.
 //!
-//! **Tolerances.** A row counts as violated when $a_i^\top z - b_i < -\epsilon_i$ with
-//! $\epsilon_i =$ [`FEAS_TOL`] $\cdot \max(1, |b_i|, \sum_k |a_{ik} z_k|, \|a_i\|_1 z_{max})$ ($z_{max}$ the
-//! largest $|z_k|$ of the unconstrained minimiser and of every iterate so far, whose size enters the rounding
-//! of every later iterate); a direction counts as zero when
-//! $\|J_2^\top a\|^2 \le$ [`DEP_TOL`]$^2 \|J^\top a\|^2$ (the new normal is, to rounding, in the span of the
-//! active normals; the test is in the metric of $G$, so that with a variable far more expensive than the
-//! others, a heavily weighted relaxation say, an independent row can look dependent). Callers that need a
-//! row to hold exactly tighten it beforehand (the robust QP tightens every row by
-//! [`crate::qp_robust::ROW_MARGIN`] and re-checks the answer). A step length that overflows is
-//! [`DenseError::NonFinite`].
+//! **Tolerances.** A row counts as violated when $a_i^\top y - b_i < -\epsilon_i$ with
+//! $\epsilon_i =$ [`FEAS_TOL`] $\cdot \max(1, |b_i|, \sum_k |a_{ik} y_k|, \sum_k |a_{ik}|\, y^{max}_k)$
+//! ($y^{max}_k$ the largest $|y_k|$ of the unconstrained minimiser and of every iterate so far: the path can
+//! run through values far larger than the answer, and their rounding stays in every later iterate); a
+//! direction counts as zero when $\|J_2^\top a\|^2 \le$ [`DEP_TOL`]$^2 \|J^\top a\|^2$ (the new normal is,
+//! to rounding, in the span of the active normals). Callers that need a row to hold exactly tighten it
+//! beforehand (the robust QP tightens every row by [`crate::qp_robust::ROW_MARGIN`] and re-checks the
+//! answer). A step length that overflows is [`DenseError::NonFinite`].
 //!
 //! **Infeasibility claims.** A dependent violated row $a_p = N r$, $r \le 0$, is reported infeasible only when
 //! the Farkas certificate holds in the data: the gap $b_p - r^\top b_N$ exceeds the row's feasibility tolerance
-//! plus the rounding of the certificate and of the iterates, [`FEAS_TOL`] $(|b_p| + \sum_j |r_j b_j| + z_{max}
-//! (\|a_p\|_1 + \sum_j |r_j| \|a_j\|_1))$, $z_{max}$ the largest $|z_k|$ of the solve so far. Otherwise
-//! the row holds wherever the active rows do and its violation is the rounding of the iterate (e.g. the two
-//! rows $z_j \ge 0$, $-z_j \ge 0$ of a fixed variable after large excursions of the others): it is set aside
-//! until the next addition to the active set, and the other violated rows are tried. If the solve would end
-//! with a row still set aside and violated beyond $\epsilon_i + 4 \rho \|a_i\|_1$, $\rho$ the largest residual
-//! of an active row per unit of its 1-norm (the accuracy the solve reached: active rows hold with equality in
-//! exact arithmetic), its certificate stands and the answer is [`DenseStatus::Infeasible`].
+//! plus the rounding of the certificate and of the iterates, [`FEAS_TOL`] $(|b_p| + \sum_j |r_j b_j| + \sum_k
+//! (|a_{pk}| + \sum_j |r_j a_{jk}|)\, y^{max}_k)$. Otherwise the row holds wherever the active rows do and its
+//! violation is the rounding of the iterate (e.g. the two rows $y_j \ge 0$, $-y_j \ge 0$ of a fixed
+//! variable after large excursions of the others): it is set aside until the next addition to the active set,
+//! and the other violated rows are tried. If the solve would end with a row still set aside and violated
+//! beyond $\epsilon_i + 4 \rho \max(|b_i|, \sum_k |a_{ik} y_k|)$, $\rho$ the largest relative residual of
+//! an active row (the accuracy the solve reached: active rows hold with equality in exact arithmetic), its
+//! certificate stands and the answer is [`DenseStatus::Infeasible`].
+//!
+//! **Refinement.** An optimum is refined by up to two steps that remove the residual of the active rows
+//! (`DenseQp::refine`), each kept only if it lowers that residual, keeps the multipliers non-negative and
+//! makes no row worse than the worst one was.
+//!
+//! Known limit: with diagonal entries of $G$ some 1e100 or more apart, and rows whose entries span as much,
+//! the path can run through values that swamp every tolerance, and an infeasible problem can come back
+//! `Optimal` with a violated row (a fuzz finding, `known_bug_dense_extreme_diagonal_ratio`). The robust QP
+//! does not build such data, and checks every answer in `f64`.
 //!
 //! The answer is primal and dual: [`DenseQp::z`], [`DenseQp::multipliers`] (one per row, zero for inactive
 //! rows), so that the KKT conditions $G z + c = \sum_i \lambda_i a_i$, $\lambda \ge 0$, $a_i^\top z \ge b_i$,
@@ -146,8 +158,19 @@ pub struct DenseQp {
     j0: Vec<f64>,
     /// $R$, upper triangular, row-major with stride `cap_n`.
     r: Vec<f64>,
+    /// The iterate in the scaled variables $y = D^{-1} z$.
     z: Vec<f64>,
     z0: Vec<f64>,
+    /// The answer $z = D y$ of the last solve.
+    zout: Vec<f64>,
+    /// The largest $|y_k|$ of the unconstrained minimiser and of every iterate of the current solve.
+    ymax: Vec<f64>,
+    /// The Jacobi scaling $D = \mathrm{diag}(G)^{-1/2}$, the scaled $\tilde G = D G D$ and $\tilde c = D c$.
+    dsc: Vec<f64>,
+    gs: Vec<f64>,
+    cs: Vec<f64>,
+    /// The rows of the current solve in the scaled variables, $\tilde a_i = D a_i$ (`cap_r x cap_n`).
+    ascaled: Vec<f64>,
     d: Vec<f64>,
     step: Vec<f64>,
     rdir: Vec<f64>,
@@ -183,6 +206,12 @@ impl DenseQp {
             r: vec![0.0; n2],
             z: vec![0.0; max_vars],
             z0: vec![0.0; max_vars],
+            zout: vec![0.0; max_vars],
+            ymax: vec![0.0; max_vars],
+            dsc: vec![1.0; max_vars],
+            gs: vec![0.0; n2],
+            cs: vec![0.0; max_vars],
+            ascaled: vec![0.0; max_vars * max_rows],
             d: vec![0.0; max_vars],
             step: vec![0.0; max_vars],
             rdir: vec![0.0; max_vars],
@@ -250,21 +279,50 @@ impl DenseQp {
             }
             self.c[i] = c[i];
         }
-        // Cholesky G = L L^T, L stored in `r` (lower) for the moment.
+        // Jacobi scaling: the factorisation and the iterations work in y = D^{-1} z with unit diagonal, so that
+        // variables on very different scales (a diagonal ratio of 1e19, say) do not cost the accuracy of the
+        // small ones.
+        for i in 0..n {
+            let gii = self.g[i * s + i];
+            if gii.is_nan() || gii <= 0.0 {
+                return Err(DenseError::NotPositiveDefinite { column: i });
+            }
+            self.dsc[i] = 1.0 / gii.sqrt();
+        }
+        for i in 0..n {
+            for k in 0..n {
+                self.gs[i * s + k] = self.dsc[i] * self.g[i * s + k] * self.dsc[k];
+            }
+            self.gs[i * s + i] = 1.0;
+            self.cs[i] = self.dsc[i] * c[i];
+        }
+        if let Some(i) = self.gs[..s * n].iter().position(|v| !v.is_finite()) {
+            return Err(DenseError::NonFinite {
+                what: "scaled objective matrix (overflow)",
+                index: i,
+            });
+        }
+        if let Some(i) = self.cs[..n].iter().position(|v| !v.is_finite()) {
+            return Err(DenseError::NonFinite {
+                what: "scaled linear term (overflow)",
+                index: i,
+            });
+        }
+        // Cholesky G~ = L L^T, L stored in `r` (lower) for the moment.
         for col in 0..n {
-            let mut dgn = self.g[col * s + col];
+            let mut dgn = self.gs[col * s + col];
             for k in 0..col {
                 dgn -= self.r[col * s + k] * self.r[col * s + k];
             }
             // Relative to the column's own diagonal entry (a variable on a much smaller scale than the others
             // is not a sign of near-singularity; a pivot lost to cancellation is).
-            if dgn.is_nan() || dgn <= 1e-15 * self.g[col * s + col] || dgn <= 0.0 {
+            if dgn.is_nan() || dgn <= 1e-15 || dgn <= 0.0 {
                 return Err(DenseError::NotPositiveDefinite { column: col });
             }
             let l = dgn.sqrt();
             self.r[col * s + col] = l;
             for i in col + 1..n {
-                let mut v = self.g[i * s + col];
+                let mut v = self.gs[i * s + col];
                 for k in 0..col {
                     v -= self.r[i * s + k] * self.r[col * s + k];
                 }
@@ -282,11 +340,11 @@ impl DenseQp {
                 self.j0[i * s + col] = v / self.r[i * s + i];
             }
         }
-        // z0 = -G^{-1} c = -J0 (J0^T c).
+        // y0 = -G~^{-1} c~ = -J0 (J0^T c~).
         for k in 0..n {
             let mut v = 0.0;
             for i in 0..n {
-                v += self.j0[i * s + k] * c[i];
+                v += self.j0[i * s + k] * self.cs[i];
             }
             self.d[k] = v;
         }
@@ -297,7 +355,7 @@ impl DenseQp {
             }
             self.z0[i] = -v;
         }
-        if let Some(i) = self.z0[..n].iter().position(|v| !v.is_finite()) {
+        if let Some(i) = (0..n).position(|i| !(self.dsc[i] * self.z0[i]).is_finite()) {
             return Err(DenseError::NonFinite {
                 what: "unconstrained minimiser -G^-1 c (overflow)",
                 index: i,
@@ -319,7 +377,7 @@ impl DenseQp {
 
     /// The solution of the last solve (length `n`; meaningful for [`DenseStatus::Optimal`]).
     pub fn z(&self) -> &[f64] {
-        &self.z[..self.n]
+        &self.zout[..self.n]
     }
 
     /// The multiplier of every row of the last solve (zero for rows not active).
@@ -341,6 +399,37 @@ impl DenseQp {
     /// Solves for the rows `a` (`rows x n`, row-major) and `b` (length `rows`). An overflow during the solve
     /// (data near the limits of `f64`) is [`DenseError::NonFinite`], never a panic or a non-finite answer.
     pub fn solve(&mut self, a: &[f64], b: &[f64]) -> Result<DenseStatus, DenseError> {
+        // The rows in the scaled variables (the buffer is moved out for the solve, without allocating).
+        let mut at = std::mem::take(&mut self.ascaled);
+        let n = self.n;
+        if self.has_objective && a.len() == b.len() * n && a.len() <= at.len() {
+            for (i, v) in a.iter().enumerate() {
+                at[i] = v * self.dsc[i % n.max(1)];
+            }
+        }
+        let res = self.solve_scaled(a, &at, b);
+        self.ascaled = at;
+        for i in 0..n {
+            self.zout[i] = self.dsc[i] * self.z[i];
+        }
+        if let Ok(DenseStatus::Optimal) = res {
+            if let Some(i) = self.zout[..n].iter().position(|v| !v.is_finite()) {
+                return Err(DenseError::NonFinite {
+                    what: "the solution or a multiplier (overflow)",
+                    index: i,
+                });
+            }
+        }
+        res
+    }
+
+    /// [`DenseQp::solve`] on the rows `a` (checked) in the scaled variables (`at`).
+    fn solve_scaled(
+        &mut self,
+        a: &[f64],
+        at: &[f64],
+        b: &[f64],
+    ) -> Result<DenseStatus, DenseError> {
         if !self.has_objective {
             return Err(DenseError::NoObjective);
         }
@@ -371,6 +460,14 @@ impl DenseQp {
                 index: i,
             });
         }
+        // From here on the rows are those of the scaled variables.
+        let a = &at[..rows * n];
+        if let Some(i) = a.iter().position(|v| !v.is_finite()) {
+            return Err(DenseError::NonFinite {
+                what: "scaled row matrix (overflow)",
+                index: i,
+            });
+        }
         if rows != self.rows {
             self.was_active.iter_mut().for_each(|a| *a = false);
         }
@@ -389,7 +486,9 @@ impl DenseQp {
         self.z[..n].copy_from_slice(&self.z0[..n]);
         // The size of the unconstrained minimiser, and of every iterate since, enters the rounding error of
         // the later iterates (a variable held at 0 by two rows drifts by the rounding of the others' excursions).
-        let mut zmax = self.z0[..n].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for k in 0..n {
+            self.ymax[k] = self.z0[k].abs();
+        }
 
         let status = 'outer: loop {
             // Step 1: the violated row to add (a previously active one first, then the most violated).
@@ -399,16 +498,16 @@ impl DenseQp {
                     continue;
                 }
                 let row = &a[i * n..(i + 1) * n];
-                let (mut v, mut mag, mut nrm, mut l1) = (0.0, 0.0, 0.0, 0.0);
+                let (mut v, mut mag, mut nrm, mut rz) = (0.0, 0.0, 0.0, 0.0);
                 for k in 0..n {
                     let t = row[k] * self.z[k];
                     v += t;
                     mag += t.abs();
                     nrm += row[k] * row[k];
-                    l1 += row[k].abs();
+                    rz += row[k].abs() * self.ymax[k];
                 }
                 let slack = v - b[i];
-                let tol = FEAS_TOL * 1f64.max(b[i].abs()).max(mag).max(l1 * zmax);
+                let tol = FEAS_TOL * 1f64.max(b[i].abs()).max(mag).max(rz);
                 if !(slack.is_finite() && nrm.is_finite()) {
                     return Err(DenseError::NonFinite {
                         what: "a row's value at an iterate (overflow)",
@@ -438,33 +537,33 @@ impl DenseQp {
                 // active set has not changed since it was set aside) and the rows have no common point.
                 if self.skipped {
                     // The accuracy the solve reached: the largest residual of an active row (each holds with
-                    // equality in exact arithmetic), per unit of its 1-norm. A set-aside row is implied by the
-                    // active ones, so it is violated by no more than that rounding if the problem is feasible.
+                    // equality in exact arithmetic) relative to the size of its terms. A set-aside row is implied
+                    // by the active ones, so it is violated by no more than that rounding if the problem is
+                    // feasible.
                     let mut act = 0.0f64;
                     for &r in &self.active[..self.q] {
                         let row = &a[r * n..(r + 1) * n];
-                        let (mut v, mut l1) = (0.0, 0.0);
+                        let (mut v, mut mag) = (0.0, 0.0);
                         for k in 0..n {
                             v += row[k] * self.z[k];
-                            l1 += row[k].abs();
+                            mag += (row[k] * self.z[k]).abs();
                         }
-                        if l1 > 0.0 {
-                            act = act.max((v - b[r]).abs() / l1);
-                        }
+                        act =
+                            act.max((v - b[r]).abs() / mag.max(b[r].abs()).max(f64::MIN_POSITIVE));
                     }
                     for i in 0..rows {
                         if !self.skip[i] {
                             continue;
                         }
                         let row = &a[i * n..(i + 1) * n];
-                        let (mut v, mut mag, mut l1) = (0.0, 0.0, 0.0);
+                        let (mut v, mut mag, mut rz) = (0.0, 0.0, 0.0);
                         for k in 0..n {
                             v += row[k] * self.z[k];
                             mag += (row[k] * self.z[k]).abs();
-                            l1 += row[k].abs();
+                            rz += row[k].abs() * self.ymax[k];
                         }
-                        let tol = FEAS_TOL * 1f64.max(b[i].abs()).max(mag).max(l1 * zmax);
-                        if v - b[i] < -(tol + 4.0 * act * l1) {
+                        let tol = FEAS_TOL * 1f64.max(b[i].abs()).max(mag).max(rz);
+                        if v - b[i] < -(tol + 4.0 * act * mag.max(b[i].abs())) {
                             self.conflict.push(i);
                             self.conflict.extend_from_slice(&self.active[..self.q]);
                             break 'outer DenseStatus::Infeasible;
@@ -550,7 +649,7 @@ impl DenseQp {
                     }
                 }
                 let t = t1.min(t2);
-                if t.is_infinite() && self.u[q] == 0.0 && self.implied(a, b, p, tol_p, zmax) {
+                if t.is_infinite() && self.u[q] == 0.0 && self.implied(a, b, p, tol_p) {
                     // a_p = N r with r <= 0 and b_p <= r^T b_N: row p holds wherever the active rows do; its
                     // violation is the rounding of the iterate. Set it aside until the active set changes.
                     self.skip[p] = true;
@@ -574,7 +673,7 @@ impl DenseQp {
                 if !dependent {
                     for i in 0..n {
                         self.z[i] += t * self.step[i];
-                        zmax = zmax.max(self.z[i].abs());
+                        self.ymax[i] = self.ymax[i].max(self.z[i].abs());
                     }
                 }
                 if t2 <= t1 {
@@ -588,6 +687,9 @@ impl DenseQp {
                 self.drop(drop);
             }
         };
+        if status == DenseStatus::Optimal {
+            self.refine(a, b);
+        }
         if status == DenseStatus::Optimal {
             let bad_z = self.z[..n].iter().position(|v| !v.is_finite());
             let bad_u = self.u[..self.q].iter().position(|v| !v.is_finite());
@@ -614,23 +716,130 @@ impl DenseQp {
 
     /// Whether the certificate $a_p = N r$, $r \le 0$ (in `self.rdir`) is consistent: the gap $b_p - r^\top
     /// b_N$ is at most row `p`'s feasibility tolerance `tol_p` plus the rounding of the certificate and of the
-    /// iterates, [`FEAS_TOL`] $(|b_p| + \sum_j |r_j b_j| + z_{max} (\|a_p\|_1 + \sum_j |r_j| \|a_j\|_1))$ with
-    /// $z_{max}$ the largest $|z_k|$ of the solve so far. Then row `p` holds wherever the active rows hold (to
-    /// that rounding) and does not make the problem infeasible.
-    fn implied(&self, a: &[f64], b: &[f64], p: usize, tol_p: f64, zmax: f64) -> bool {
+    /// iterates (module documentation, "Infeasibility claims"; scaled variables). Then row `p` holds wherever
+    /// the active rows hold (to that rounding) and does not make the problem infeasible.
+    fn implied(&self, a: &[f64], b: &[f64], p: usize, tol_p: f64) -> bool {
         let n = self.n;
-        let l1 = |r: usize| a[r * n..(r + 1) * n].iter().map(|v| v.abs()).sum::<f64>();
-        let (mut gap, mut mag, mut amag) = (b[p], b[p].abs(), l1(p));
+        let (mut gap, mut mag) = (b[p], b[p].abs());
         for jx in 0..self.q {
             let (r, row) = (self.rdir[jx], self.active[jx]);
             gap -= r * b[row];
             mag += (r * b[row]).abs();
-            amag += r.abs() * l1(row);
+        }
+        // The rounding of the iterates, coordinate by coordinate, through a_p and the certificate's rows.
+        let mut rz = 0.0;
+        for k in 0..n {
+            let mut w = a[p * n + k].abs();
+            for jx in 0..self.q {
+                w += self.rdir[jx].abs() * a[self.active[jx] * n + k].abs();
+            }
+            rz += w * (FEAS_TOL * self.ymax[k]);
         }
         // Products first, so that data near the range of f64 does not overflow the allowance to infinity
         // (which would accept any gap); a non-finite allowance or gap is no proof of consistency.
-        let allow = tol_p + FEAS_TOL * mag + (FEAS_TOL * zmax) * amag;
+        let allow = tol_p + FEAS_TOL * mag + rz;
         allow.is_finite() && gap <= allow
+    }
+
+    /// Two steps of iterative refinement on the final active set: the residual $\rho = b_A - N^\top y$ of
+    /// the active rows (zero in exact arithmetic; the rounding of every iterate on the way, which can pass
+    /// through values far larger than the answer, accumulates in it) is removed by the correction $\Delta y
+    /// = J_1 R^{-\top} \rho$ of least $\tilde G$-norm, and the multipliers by $R^{-1} R^{-\top} \rho$, which
+    /// keeps stationarity ($N = \tilde G J_1 R$).
+    fn refine(&mut self, a: &[f64], b: &[f64]) {
+        let (n, s, q) = (self.n, self.cap_n, self.q);
+        if q == 0 {
+            return;
+        }
+        let mut before = self.active_residual(a, b);
+        let mut viol_before = self.worst_violation(a, b);
+        for _ in 0..2 {
+            if before == 0.0 || !before.is_finite() {
+                return;
+            }
+            // w = R^{-T} rho (forward substitution; R is upper triangular).
+            for i in 0..q {
+                let row = self.active[i];
+                let mut v = b[row];
+                for k in 0..n {
+                    v -= a[row * n + k] * self.z[k];
+                }
+                for k in 0..i {
+                    v -= self.r[k * s + i] * self.rdir[k];
+                }
+                self.rdir[i] = v / self.r[i * s + i];
+            }
+            // Delta u = R^{-1} w (back substitution), into d.
+            for i in (0..q).rev() {
+                let mut v = self.rdir[i];
+                for k in i + 1..q {
+                    v -= self.r[i * s + k] * self.d[k];
+                }
+                self.d[i] = v / self.r[i * s + i];
+            }
+            // Keep the current point (in `step` and `zout`, free here) to undo a step that does not help: with
+            // nearly dependent active rows R is ill-conditioned and the correction can be worse than the
+            // residual it removes.
+            self.step[..n].copy_from_slice(&self.z[..n]);
+            self.zout[..q].copy_from_slice(&self.u[..q]);
+            for i in 0..n {
+                let mut v = 0.0;
+                for jx in 0..q {
+                    v += self.j[i * s + jx] * self.rdir[jx];
+                }
+                self.z[i] += v;
+            }
+            for jx in 0..q {
+                self.u[jx] += self.d[jx];
+            }
+            let after = self.active_residual(a, b);
+            let viol_after = self.worst_violation(a, b);
+            let multipliers_ok = self.u[..q].iter().all(|v| v.is_finite() && *v >= 0.0);
+            // The correction moves along the active rows' normals and may push an inactive row over its
+            // bound: it must not make any row worse than the worst one was.
+            let better = after < before && viol_after <= viol_before.max(1e-15);
+            if !better || !multipliers_ok {
+                self.z[..n].copy_from_slice(&self.step[..n]);
+                self.u[..q].copy_from_slice(&self.zout[..q]);
+                return;
+            }
+            before = after;
+            viol_before = viol_after;
+        }
+    }
+
+    /// The largest violation of any row relative to the size of its terms (0 when every row holds).
+    fn worst_violation(&self, a: &[f64], b: &[f64]) -> f64 {
+        let n = self.n;
+        let mut worst = 0.0f64;
+        for (row, &br) in b.iter().enumerate() {
+            let (mut v, mut mag) = (-br, br.abs());
+            for k in 0..n {
+                let t = a[row * n + k] * self.z[k];
+                v += t;
+                mag += t.abs();
+            }
+            if v < 0.0 {
+                worst = worst.max(-v / mag.max(f64::MIN_POSITIVE));
+            }
+        }
+        worst
+    }
+
+    /// The largest residual of an active row relative to the size of its terms.
+    fn active_residual(&self, a: &[f64], b: &[f64]) -> f64 {
+        let n = self.n;
+        let mut worst = 0.0f64;
+        for &row in &self.active[..self.q] {
+            let (mut v, mut mag) = (b[row], b[row].abs());
+            for k in 0..n {
+                let t = a[row * n + k] * self.z[k];
+                v -= t;
+                mag += t.abs();
+            }
+            worst = worst.max(v.abs() / mag.max(f64::MIN_POSITIVE));
+        }
+        worst
     }
 
     /// Adds row `p` (whose `d = J^T a_p` is in `self.d`) to the active set.
@@ -710,7 +919,7 @@ impl DenseQp {
         for i in 0..n {
             let mut v = self.c[i];
             for k in 0..n {
-                v += self.g[i * s + k] * self.z[k];
+                v += self.g[i * s + k] * self.zout[k];
             }
             for (r, &l) in self.lambda[..b.len()].iter().enumerate() {
                 v -= l * a[r * n + i];
@@ -719,7 +928,7 @@ impl DenseQp {
         }
         let (mut prim, mut comp) = (0.0f64, 0.0f64);
         for (r, &br) in b.iter().enumerate() {
-            let v: f64 = (0..n).map(|k| a[r * n + k] * self.z[k]).sum::<f64>() - br;
+            let v: f64 = (0..n).map(|k| a[r * n + k] * self.zout[k]).sum::<f64>() - br;
             prim = prim.max(-v);
             comp = comp.max(self.lambda[r] * v.abs());
         }
