@@ -785,7 +785,8 @@ impl Polytope {
 
     /// $\min_{z} c^\top z$ over the set: for a box the closed form $\sum_j \min(c_j \underline z_j, c_j
     /// \overline z_j)$ with outward rounding (a rigorous lower bound); otherwise an LP solved by Clarabel (accurate
-    /// to Clarabel's tolerance, about `1e-10` relative; not rigorous).
+    /// to Clarabel's tolerance, about `1e-10` relative; not rigorous). Computed with `c` scaled to largest
+    /// entry 1 and multiplied back, so that a minimum beyond the range of `f64` is `-inf` or `inf`, not NaN.
     ///
     /// Errors: [`PolytopeError::Dimension`] when `c.len() != dim`, [`PolytopeError::NonFinite`],
     /// [`PolytopeError::Solver`] when Clarabel does not report `Solved`.
@@ -803,12 +804,19 @@ impl Polytope {
                 what: format!("c[{k}]"),
             });
         }
+        // c is scaled to largest entry 1 and the sum multiplied back at the end: with entries near f64::MAX
+        // the terms would overflow to +inf and -inf, and their sum be NaN.
+        let cmax = c.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        if cmax == 0.0 {
+            return Ok(0.0);
+        }
         if self.is_box {
+            let scale = Interval::point(cmax);
             let mut acc = Interval::ZERO;
             for (&cj, iv) in c.iter().zip(&self.bbox) {
-                acc = acc + Interval::point(cj) * *iv;
+                acc = acc + Interval::point(cj) / scale * *iv;
             }
-            return Ok(acc.lo);
+            return Ok((acc * scale).lo);
         }
         let r = self.rows();
         let mut colptr = vec![0];
@@ -824,18 +832,18 @@ impl Polytope {
         let a = CscMatrix::new(r, n, colptr, rowval, nzval);
         let p = CscMatrix::zeros((n, n));
         let cones = [SupportedConeT::NonnegativeConeT(r)];
-        // Clarabel's tolerances are partly absolute: a tiny c (1e-8, say) left its optimum off by a third.
-        // The objective is solved with c scaled to largest entry 1 (same minimiser), then evaluated with c.
-        let cmax = c.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        if cmax == 0.0 {
-            return Ok(0.0);
-        }
+        // Clarabel's tolerances are partly absolute: a tiny c (1e-8, say) left its optimum off by a third. The
+        // LP is solved with the scaled c (same minimiser).
         let cn: Vec<f64> = c.iter().map(|v| v / cmax).collect();
         let mut solver = DefaultSolver::new(&p, &cn, &a, &self.b, &cones, lp_settings(LP_TOL))
             .map_err(solver_error)?;
         solver.solve();
         match solver.solution.status {
-            SolverStatus::Solved => Ok(c.iter().zip(&solver.solution.x).map(|(c, x)| c * x).sum()),
+            SolverStatus::Solved => Ok(cmax
+                * cn.iter()
+                    .zip(&solver.solution.x)
+                    .map(|(c, x)| c * x)
+                    .sum::<f64>()),
             other => Err(PolytopeError::Solver {
                 status: format!("{other:?}"),
             }),
