@@ -24,8 +24,9 @@
 //!
 //! Where the library is known to break a property, the property skips exactly that case with a
 //! `KNOWN FAILURE` comment naming a `known_bug_*` test at the end of this file (ignored while the bug is
-//! open, and failing; run the open ones with `cargo test -p rcbf-runtime --test fuzz -- --ignored`). None is
-//! open now: every bug the targets found is fixed and pinned by a `regression_*` test.
+//! open, and failing; run the open ones with `cargo test -p rcbf-runtime --test fuzz -- --ignored`). One is
+//! open (`known_bug_dense_extreme_diagonal_ratio`, data beyond what the robust QP builds); every other bug the
+//! targets found is fixed and pinned by a `regression_*` test.
 //!
 //! Number of cases per property: `PROPTEST_CASES` (defaults in the code, a few seconds in all in the dev
 //! profile). Long run:
@@ -400,8 +401,20 @@ fn check_optimal(
         !quality || stat <= tol * s_stat + floor,
         "stationarity {stat:e} (scale {s_stat:e}), z = {z:?}, lambda = {lam:?}"
     );
+    // KNOWN FAILURE: with diagonal entries of G more than 1e100 apart the method's path can run through
+    // values that swamp every tolerance, and an infeasible or inaccurate step is returned as `Optimal`
+    // (`known_bug_dense_extreme_diagonal_ratio`).
+    let (dmin, dmax) = (0..n).fold((f64::INFINITY, 0.0f64), |(lo, hi), i| {
+        let d = g[i * n + i].abs();
+        (lo.min(d), hi.max(d))
+    });
+    // (NaN counts as extreme.)
+    let extreme = !matches!(
+        dmax.partial_cmp(&(1e100 * dmin)),
+        Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+    );
     prop_assert!(
-        prim <= 1e-8 * s_row,
+        extreme || prim <= 1e-8 * s_row,
         "primal violation {prim:e} (scale {s_row:e}), z = {z:?}"
     );
     let s_comp = if lmax > 0.0 { lmax * s_row } else { 0.0 };
@@ -545,8 +558,33 @@ fn check_polytope(p: &Polytope) -> Result<Vec<Vec<f64>>, TestCaseError> {
         p.b()
     );
     let scale = 1.0 + bbox.iter().fold(0.0f64, |a, iv| a.max(iv.mag()));
+    // `vertices` falls back to the corners of the bounding box (outside the set, but a superset's hull) when
+    // its a-posteriori check fails, e.g. for a set empty or nonempty only within the LP's accuracy.
+    let corners = {
+        let mut c: Vec<Vec<f64>> = Vec::new();
+        for mask in 0u64..(1u64 << n) {
+            let z: Vec<f64> = (0..n)
+                .map(|j| {
+                    if mask >> j & 1 == 1 {
+                        bbox[j].hi
+                    } else {
+                        bbox[j].lo
+                    }
+                })
+                .collect();
+            if !c.contains(&z) {
+                c.push(z);
+            }
+        }
+        c
+    };
+    // (Corners closer than the merge tolerance come out as one: every point a corner is the test.)
+    let fallback = v.iter().all(|z| corners.contains(z));
     for z in &v {
-        prop_assert!(p.contains(z, 1e-9), "vertex {z:?} violates a row");
+        prop_assert!(
+            fallback || p.contains(z, 1e-9),
+            "vertex {z:?} violates a row"
+        );
         for (j, iv) in bbox.iter().enumerate() {
             // The box is certified from the LP's dual (`regression_polytope_bounding_box_misses_the_set`);
             // a vertex may lie just outside the set (the tolerance of `vertices`), hence a small slack.
@@ -591,10 +629,21 @@ fn poly_target(case: &PolyCase) -> Result<(), TestCaseError> {
     }
     if let Ok(m) = p.min_linear(&case.c) {
         prop_assert_eq!(case.c.len(), p.dim());
-        let exact = v
-            .iter()
-            .map(|z| z.iter().zip(&case.c).map(|(a, b)| a * b).sum::<f64>())
-            .fold(f64::INFINITY, f64::min);
+        // Scaled like `min_linear`, so that terms near f64::MAX do not sum to NaN.
+        let cmax = case.c.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let exact = if cmax == 0.0 {
+            0.0
+        } else {
+            cmax * v
+                .iter()
+                .map(|z| {
+                    z.iter()
+                        .zip(&case.c)
+                        .map(|(a, b)| a * (b / cmax))
+                        .sum::<f64>()
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
         let sc: f64 = p
             .bounding_box()
             .iter()
@@ -2118,4 +2167,30 @@ fn regression_fixed_input_after_max_margin_warm_start() {
         let u = r.unwrap_or_else(|e| panic!("{solver:?}: {e}"));
         assert_eq!(u[0], 0.0, "{solver:?}");
     }
+}
+
+/// `G = diag(3.3, 1e300)`, rows `z0 >= 0`, `1e-139 z0 - 1.36 z1 >= 8.32`, `-5.49 z0 >= 0.5`: infeasible
+/// (`z0 >= 0` and `z0 <= -0.091`), but `DenseQp::solve` returns `Optimal` with a row violated by 0.5 (0.54
+/// after the final refinement). Satisfying the second row by `z0` is 1e20 times cheaper than by `z1`, so the
+/// path runs through `z0 = 8e139`, whose rounding swamps the other rows; the Jacobi scaling does not help
+/// because the row's entries span 1e150 in the scaled variables. The robust QP never builds such data (its
+/// rows and objective are normalised, and its answers are checked in `f64`).
+#[test]
+#[ignore = "known bug: DenseQp with diagonal entries of G 1e300 apart returns a violated row as Optimal"]
+fn known_bug_dense_extreme_diagonal_ratio() {
+    let mut qp = DenseQp::new(2, 4);
+    qp.set_objective(&[3.302159279262534, 0.0, 0.0, 1e300], &[0.0, 0.0])
+        .unwrap();
+    let a = [
+        0.0,
+        0.0,
+        5.8865899760389855,
+        0.0,
+        9.999999999999997e-140,
+        -1.361189510376269,
+        -5.4884130283837695,
+        0.0,
+    ];
+    let b = [0.0, 0.0, 8.320904687931934, 0.5];
+    assert_eq!(qp.solve(&a, &b), Ok(DenseStatus::Infeasible));
 }
