@@ -378,8 +378,10 @@ fn three_inputs_three_barriers_with_an_input_polytope() {
 /// the worst case bh = 2 for every joint.
 #[test]
 fn shoulder_fallback_keeps_the_joints_that_can_be_saved() {
-    let mut model = rcbf_models::Shoulder::default();
-    model.taue = rcbf_models::paper::TAUE_VARIANT;
+    let model = rcbf_models::Shoulder {
+        taue: rcbf_models::paper::TAUE_VARIANT,
+        ..Default::default()
+    };
     let x0 = [
         0.6062244818717666,
         -0.863563281629264,
