@@ -752,9 +752,13 @@ impl DenseQp {
             return;
         }
         let mut before = self.active_residual(a, b);
+        // Nothing to gain below a few ulps (the usual case: the path stayed near the answer).
+        if before <= 1e-15 || !before.is_finite() {
+            return;
+        }
         let mut viol_before = self.worst_violation(a, b);
         for _ in 0..2 {
-            if before == 0.0 || !before.is_finite() {
+            if before <= 1e-15 {
                 return;
             }
             // w = R^{-T} rho (forward substitution; R is upper triangular).
