@@ -210,7 +210,7 @@ fn zoo(
     bencher: Bencher,
     form: Form,
     overrides: &[(usize, Interval)],
-    enc: impl Fn(&BoundZoo, &[f64], &[Interval], BoundForm) -> Interval,
+    enc: impl Fn(&BoundZoo, &[f64], &[Interval], BoundForm) -> Result<Interval, rcbf::EnclosureError>,
 ) {
     let z = BoundZoo::default();
     let mut bx = z.default_param_box().to_vec();

@@ -80,7 +80,8 @@ fn bound_rows(rows: &mut Vec<Row>, rng: &mut Rng) {
     let z = BoundZoo::default();
     let base: Vec<Interval> = z.default_param_box().to_vec();
     type Pt = fn(&BoundZoo, &[f64], &[f64]) -> f64;
-    type En = fn(&BoundZoo, &[f64], &[Interval], BoundForm) -> Interval;
+    type En =
+        fn(&BoundZoo, &[f64], &[Interval], BoundForm) -> Result<Interval, rcbf::EnclosureError>;
     let pi = std::f64::consts::PI;
     type Entry = (&'static str, Pt, En, Vec<(usize, Interval)>, [f64; 2]);
     let entries: Vec<Entry> = vec![
@@ -207,7 +208,7 @@ fn bound_rows(rows: &mut Vec<Row>, rng: &mut Rng) {
         let mut widths = Vec::new();
         let mut ns = Vec::new();
         for form in FORMS {
-            let e = en(&z, &x, &bx, form);
+            let e = en(&z, &x, &bx, form).unwrap_or_else(|err| panic!("{name}: {form:?}: {err}"));
             assert!(
                 e.lo <= sampled.lo && e.hi >= sampled.hi,
                 "{name}: {form:?} {e:?} does not contain the sampled range {sampled:?}"
@@ -220,7 +221,7 @@ fn bound_rows(rows: &mut Vec<Row>, rng: &mut Rng) {
                     std::hint::black_box(&bx),
                     form,
                 )
-                .lo
+                .map_or(f64::NAN, |e| e.lo)
             }));
         }
         rows.push(Row {

@@ -9,6 +9,6 @@ pub use rcbf_runtime::*;
 pub mod __private {
     pub use rcbf_runtime::{
         bounds, scalar, BarrierEnclosure, BarrierMethod, BarrierPoint, BoundForm, Bounding,
-        Interval, LyapunovEnclosure, LyapunovPoint, Model,
+        EnclosureError, Interval, LyapunovEnclosure, LyapunovPoint, Model,
     };
 }

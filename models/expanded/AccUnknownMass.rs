@@ -728,7 +728,7 @@ impl ::rcbf::__private::Model for AccUnknownMass {
                         [::rcbf::__private::Interval::ZERO; 4],
                         [::rcbf::__private::Interval::ZERO; 4],
                     );
-                    ::rcbf::__private::bounds::enclose(
+                    let _ = ::rcbf::__private::bounds::enclose(
                         __rcbf_form,
                         &__rcbf_zb,
                         &__rcbf_nat,
@@ -902,7 +902,7 @@ impl ::rcbf::__private::Model for AccUnknownMass {
                         [::rcbf::__private::Interval::ZERO; 4],
                         [::rcbf::__private::Interval::ZERO; 4],
                     );
-                    ::rcbf::__private::bounds::enclose(
+                    let _ = ::rcbf::__private::bounds::enclose(
                         __rcbf_form,
                         &__rcbf_zb,
                         &__rcbf_nat,

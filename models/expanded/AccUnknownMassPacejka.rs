@@ -744,7 +744,7 @@ impl ::rcbf::__private::Model for AccUnknownMassPacejka {
                         [::rcbf::__private::Interval::ZERO; 4],
                         [::rcbf::__private::Interval::ZERO; 4],
                     );
-                    ::rcbf::__private::bounds::enclose(
+                    let _ = ::rcbf::__private::bounds::enclose(
                         __rcbf_form,
                         &__rcbf_zb,
                         &__rcbf_nat,
@@ -919,7 +919,7 @@ impl ::rcbf::__private::Model for AccUnknownMassPacejka {
                         [::rcbf::__private::Interval::ZERO; 4],
                         [::rcbf::__private::Interval::ZERO; 4],
                     );
-                    ::rcbf::__private::bounds::enclose(
+                    let _ = ::rcbf::__private::bounds::enclose(
                         __rcbf_form,
                         &__rcbf_zb,
                         &__rcbf_nat,

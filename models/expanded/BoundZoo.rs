@@ -65,13 +65,16 @@ impl BoundZoo {
         let __rcbf_t15: f64 = __rcbf_t3 * __rcbf_t14;
         __rcbf_t15
     }
-    ///An enclosure of `friction` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::friction_FORM`]).
+    ///An enclosure of `friction` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::friction_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
     pub fn friction_enclosure(
         &self,
         __rcbf_x: &[f64],
         __rcbf_theta: &[::rcbf::__private::Interval],
         __rcbf_form: ::rcbf::__private::BoundForm,
-    ) -> ::rcbf::__private::Interval {
+    ) -> ::core::result::Result<
+        ::rcbf::__private::Interval,
+        ::rcbf::__private::EnclosureError,
+    > {
         let __rcbf_theta_dot: &[::rcbf::__private::Interval] = &[];
         let mu: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
             self.mu,
@@ -131,7 +134,7 @@ impl BoundZoo {
                 [::rcbf::__private::Interval::ZERO; 1],
                 [::rcbf::__private::Interval::ZERO; 1],
             );
-            ::rcbf::__private::bounds::enclose(
+            let _ = ::rcbf::__private::bounds::enclose(
                 __rcbf_form,
                 &__rcbf_zb,
                 &__rcbf_nat,
@@ -158,7 +161,7 @@ impl BoundZoo {
                 &mut __rcbf_tight,
             );
         }
-        __rcbf_tight[0]
+        ::rcbf::__private::bounds::checked("friction", __rcbf_t15, __rcbf_tight[0])
     }
     ///The enclosure form declared for `bilinear_sin`.
     #[allow(non_upper_case_globals)]
@@ -174,13 +177,16 @@ impl BoundZoo {
         let __rcbf_t21: f64 = __rcbf_t18 - __rcbf_t20;
         __rcbf_t21
     }
-    ///An enclosure of `bilinear_sin` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::bilinear_sin_FORM`]).
+    ///An enclosure of `bilinear_sin` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::bilinear_sin_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
     pub fn bilinear_sin_enclosure(
         &self,
         __rcbf_x: &[f64],
         __rcbf_theta: &[::rcbf::__private::Interval],
         __rcbf_form: ::rcbf::__private::BoundForm,
-    ) -> ::rcbf::__private::Interval {
+    ) -> ::core::result::Result<
+        ::rcbf::__private::Interval,
+        ::rcbf::__private::EnclosureError,
+    > {
         let __rcbf_theta_dot: &[::rcbf::__private::Interval] = &[];
         let t1: ::rcbf::__private::Interval = __rcbf_theta[1];
         let t2: ::rcbf::__private::Interval = __rcbf_theta[2];
@@ -189,7 +195,7 @@ impl BoundZoo {
         let __rcbf_t20: ::rcbf::__private::Interval = t3.sin();
         let __rcbf_t21: ::rcbf::__private::Interval = __rcbf_t18 - __rcbf_t20;
         let __rcbf_tight: [::rcbf::__private::Interval; 1] = [__rcbf_t21];
-        __rcbf_tight[0]
+        ::rcbf::__private::bounds::checked("bilinear_sin", __rcbf_t21, __rcbf_tight[0])
     }
     ///The enclosure form declared for `acc_accel`.
     #[allow(non_upper_case_globals)]
@@ -210,13 +216,16 @@ impl BoundZoo {
         let __rcbf_t33: f64 = im * __rcbf_t32;
         __rcbf_t33
     }
-    ///An enclosure of `acc_accel` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::acc_accel_FORM`]).
+    ///An enclosure of `acc_accel` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::acc_accel_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
     pub fn acc_accel_enclosure(
         &self,
         __rcbf_x: &[f64],
         __rcbf_theta: &[::rcbf::__private::Interval],
         __rcbf_form: ::rcbf::__private::BoundForm,
-    ) -> ::rcbf::__private::Interval {
+    ) -> ::core::result::Result<
+        ::rcbf::__private::Interval,
+        ::rcbf::__private::EnclosureError,
+    > {
         let __rcbf_theta_dot: &[::rcbf::__private::Interval] = &[];
         let im: ::rcbf::__private::Interval = __rcbf_theta[4];
         let u: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
@@ -234,7 +243,7 @@ impl BoundZoo {
         let __rcbf_t32: ::rcbf::__private::Interval = __rcbf_t27 - __rcbf_t31;
         let __rcbf_t33: ::rcbf::__private::Interval = im * __rcbf_t32;
         let __rcbf_tight: [::rcbf::__private::Interval; 1] = [__rcbf_t33];
-        __rcbf_tight[0]
+        ::rcbf::__private::bounds::checked("acc_accel", __rcbf_t33, __rcbf_tight[0])
     }
     ///The enclosure form declared for `dependency`.
     #[allow(non_upper_case_globals)]
@@ -247,13 +256,16 @@ impl BoundZoo {
         let __rcbf_t35: f64 = t1 - __rcbf_t34;
         __rcbf_t35
     }
-    ///An enclosure of `dependency` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::dependency_FORM`]).
+    ///An enclosure of `dependency` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::dependency_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
     pub fn dependency_enclosure(
         &self,
         __rcbf_x: &[f64],
         __rcbf_theta: &[::rcbf::__private::Interval],
         __rcbf_form: ::rcbf::__private::BoundForm,
-    ) -> ::rcbf::__private::Interval {
+    ) -> ::core::result::Result<
+        ::rcbf::__private::Interval,
+        ::rcbf::__private::EnclosureError,
+    > {
         let __rcbf_theta_dot: &[::rcbf::__private::Interval] = &[];
         let t1: ::rcbf::__private::Interval = __rcbf_theta[1];
         let __rcbf_t34: ::rcbf::__private::Interval = t1.powi(2);
@@ -291,7 +303,7 @@ impl BoundZoo {
                 [::rcbf::__private::Interval::ZERO; 1],
                 [::rcbf::__private::Interval::ZERO; 1],
             );
-            ::rcbf::__private::bounds::enclose(
+            let _ = ::rcbf::__private::bounds::enclose(
                 __rcbf_form,
                 &__rcbf_zb,
                 &__rcbf_nat,
@@ -318,7 +330,7 @@ impl BoundZoo {
                 &mut __rcbf_tight,
             );
         }
-        __rcbf_tight[0]
+        ::rcbf::__private::bounds::checked("dependency", __rcbf_t35, __rcbf_tight[0])
     }
     ///The enclosure form declared for `exp_minus`.
     #[allow(non_upper_case_globals)]
@@ -332,13 +344,16 @@ impl BoundZoo {
         let __rcbf_t38: f64 = __rcbf_t36 - __rcbf_t37;
         __rcbf_t38
     }
-    ///An enclosure of `exp_minus` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::exp_minus_FORM`]).
+    ///An enclosure of `exp_minus` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::exp_minus_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
     pub fn exp_minus_enclosure(
         &self,
         __rcbf_x: &[f64],
         __rcbf_theta: &[::rcbf::__private::Interval],
         __rcbf_form: ::rcbf::__private::BoundForm,
-    ) -> ::rcbf::__private::Interval {
+    ) -> ::core::result::Result<
+        ::rcbf::__private::Interval,
+        ::rcbf::__private::EnclosureError,
+    > {
         let __rcbf_theta_dot: &[::rcbf::__private::Interval] = &[];
         let t1: ::rcbf::__private::Interval = __rcbf_theta[1];
         let __rcbf_t36: ::rcbf::__private::Interval = t1.exp();
@@ -379,7 +394,7 @@ impl BoundZoo {
                 [::rcbf::__private::Interval::ZERO; 1],
                 [::rcbf::__private::Interval::ZERO; 1],
             );
-            ::rcbf::__private::bounds::enclose(
+            let _ = ::rcbf::__private::bounds::enclose(
                 __rcbf_form,
                 &__rcbf_zb,
                 &__rcbf_nat,
@@ -406,7 +421,7 @@ impl BoundZoo {
                 &mut __rcbf_tight,
             );
         }
-        __rcbf_tight[0]
+        ::rcbf::__private::bounds::checked("exp_minus", __rcbf_t38, __rcbf_tight[0])
     }
     ///The enclosure form declared for `wide_sin`.
     #[allow(non_upper_case_globals)]
@@ -421,13 +436,16 @@ impl BoundZoo {
         let __rcbf_t42: f64 = __rcbf_t41 + t2;
         __rcbf_t42
     }
-    ///An enclosure of `wide_sin` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::wide_sin_FORM`]).
+    ///An enclosure of `wide_sin` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::wide_sin_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
     pub fn wide_sin_enclosure(
         &self,
         __rcbf_x: &[f64],
         __rcbf_theta: &[::rcbf::__private::Interval],
         __rcbf_form: ::rcbf::__private::BoundForm,
-    ) -> ::rcbf::__private::Interval {
+    ) -> ::core::result::Result<
+        ::rcbf::__private::Interval,
+        ::rcbf::__private::EnclosureError,
+    > {
         let __rcbf_theta_dot: &[::rcbf::__private::Interval] = &[];
         let t1: ::rcbf::__private::Interval = __rcbf_theta[1];
         let t2: ::rcbf::__private::Interval = __rcbf_theta[2];
@@ -437,7 +455,7 @@ impl BoundZoo {
         let __rcbf_t41: ::rcbf::__private::Interval = __rcbf_t40.sin();
         let __rcbf_t42: ::rcbf::__private::Interval = __rcbf_t41 + t2;
         let __rcbf_tight: [::rcbf::__private::Interval; 1] = [__rcbf_t42];
-        __rcbf_tight[0]
+        ::rcbf::__private::bounds::checked("wide_sin", __rcbf_t42, __rcbf_tight[0])
     }
     ///The enclosure form declared for `kinks`.
     #[allow(non_upper_case_globals)]
@@ -456,13 +474,16 @@ impl BoundZoo {
         let __rcbf_t49: f64 = __rcbf_t45 + __rcbf_t48;
         __rcbf_t49
     }
-    ///An enclosure of `kinks` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::kinks_FORM`]).
+    ///An enclosure of `kinks` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::kinks_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
     pub fn kinks_enclosure(
         &self,
         __rcbf_x: &[f64],
         __rcbf_theta: &[::rcbf::__private::Interval],
         __rcbf_form: ::rcbf::__private::BoundForm,
-    ) -> ::rcbf::__private::Interval {
+    ) -> ::core::result::Result<
+        ::rcbf::__private::Interval,
+        ::rcbf::__private::EnclosureError,
+    > {
         let __rcbf_theta_dot: &[::rcbf::__private::Interval] = &[];
         let t1: ::rcbf::__private::Interval = __rcbf_theta[1];
         let t2: ::rcbf::__private::Interval = __rcbf_theta[2];
@@ -512,7 +533,7 @@ impl BoundZoo {
                 [::rcbf::__private::Interval::ZERO; 1],
                 [::rcbf::__private::Interval::ZERO; 1],
             );
-            ::rcbf::__private::bounds::enclose(
+            let _ = ::rcbf::__private::bounds::enclose(
                 __rcbf_form,
                 &__rcbf_zb,
                 &__rcbf_nat,
@@ -539,7 +560,7 @@ impl BoundZoo {
                 &mut __rcbf_tight,
             );
         }
-        __rcbf_tight[0]
+        ::rcbf::__private::bounds::checked("kinks", __rcbf_t49, __rcbf_tight[0])
     }
     ///The enclosure form declared for `rational`.
     #[allow(non_upper_case_globals)]
@@ -557,13 +578,16 @@ impl BoundZoo {
         let __rcbf_t54: f64 = __rcbf_t52 + __rcbf_t53;
         __rcbf_t54
     }
-    ///An enclosure of `rational` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::rational_FORM`]).
+    ///An enclosure of `rational` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::rational_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
     pub fn rational_enclosure(
         &self,
         __rcbf_x: &[f64],
         __rcbf_theta: &[::rcbf::__private::Interval],
         __rcbf_form: ::rcbf::__private::BoundForm,
-    ) -> ::rcbf::__private::Interval {
+    ) -> ::core::result::Result<
+        ::rcbf::__private::Interval,
+        ::rcbf::__private::EnclosureError,
+    > {
         let __rcbf_theta_dot: &[::rcbf::__private::Interval] = &[];
         let t1: ::rcbf::__private::Interval = __rcbf_theta[1];
         let t2: ::rcbf::__private::Interval = __rcbf_theta[2];
@@ -588,7 +612,7 @@ impl BoundZoo {
                 __rcbf_theta[5],
                 __rcbf_theta[6],
             ];
-            let __rcbf_only: [bool; 1] = [false];
+            let __rcbf_only: [bool; 1] = [!(__rcbf_t51.lo > 0.0 || __rcbf_t51.hi < 0.0)];
             let mut __rcbf_jacv = [::rcbf::__private::Interval::ZERO; 7];
             self.__rcbf_q7_jac(__rcbf_x, &__rcbf_zb, &mut __rcbf_jacv);
             let (mut __rcbf_s1, mut __rcbf_s2) = (
@@ -608,7 +632,7 @@ impl BoundZoo {
                 [::rcbf::__private::Interval::ZERO; 1],
                 [::rcbf::__private::Interval::ZERO; 1],
             );
-            ::rcbf::__private::bounds::enclose(
+            let _ = ::rcbf::__private::bounds::enclose(
                 __rcbf_form,
                 &__rcbf_zb,
                 &__rcbf_nat,
@@ -635,7 +659,7 @@ impl BoundZoo {
                 &mut __rcbf_tight,
             );
         }
-        __rcbf_tight[0]
+        ::rcbf::__private::bounds::checked("rational", __rcbf_t54, __rcbf_tight[0])
     }
 }
 #[automatically_derived]

@@ -330,8 +330,9 @@ impl Emitter<'_> {
         }
     }
 
-    /// Boolean expressions (over the natural pass's temporaries), one per quantity: does a kink of the quantity
-    /// lie inside the box?
+    /// Boolean expressions (over the natural pass's temporaries), one per quantity: may a singular place of the
+    /// quantity (a jump, pole, kink or domain edge, [`rcbf_symbolic::Kink`]) lie in the box? Every test is
+    /// written so that a NaN enclosure counts as "yes".
     fn kink_flags(&self, fs: &FormSet) -> Vec<TokenStream> {
         fs.kinks
             .iter()
@@ -349,6 +350,14 @@ impl Emitter<'_> {
                                 self.operand(b, Mode::Interval),
                             );
                             quote!(!(#a.lo > #b.hi || #b.lo > #a.hi))
+                        }
+                        rcbf_symbolic::Kink::Positive(a) => {
+                            let a = self.operand(a, Mode::Interval);
+                            quote!(!(#a.lo > 0.0))
+                        }
+                        rcbf_symbolic::Kink::Bounded(t) => {
+                            let t = self.operand(t, Mode::Interval);
+                            quote!(!(#t.lo > f64::NEG_INFINITY && #t.hi < f64::INFINITY))
                         }
                     })
                     .collect();
@@ -401,7 +410,9 @@ impl Emitter<'_> {
                 let (mut __rcbf_s1, mut __rcbf_s2) = ([#iv::ZERO; #dl], [#iv::ZERO; #dl]);
                 let (mut __rcbf_s3, mut __rcbf_s4, mut __rcbf_s5, mut __rcbf_s6, mut __rcbf_s7) =
                     ([#iv::ZERO; #kl], [#iv::ZERO; #kl], [#iv::ZERO; #kl], [#iv::ZERO; #kl], [#iv::ZERO; #kl]);
-                ::rcbf::__private::bounds::enclose(
+                // `false` (forms that disagree, a bug) leaves the quantities concerned undefined (NaN), which
+                // every caller reports as an error.
+                let _ = ::rcbf::__private::bounds::enclose(
                     __rcbf_form,
                     &__rcbf_zb,
                     &__rcbf_nat,
@@ -1065,6 +1076,8 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
         let v = &outs[0];
         let (st_i, outs_i) = em.block(&[q], Mode::Interval);
         let nat = vec![outs_i[0].clone()];
+        let nat0 = outs_i[0].clone();
+        let name_str = name.to_string();
         let only = em.kink_flags(fs);
         let prefix = format!("__rcbf_q{bi}");
         helpers.push(em.form_helpers(&prefix, fs));
@@ -1076,7 +1089,7 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
         let call = em.enclose_call(&prefix, fs, z, quote!(__rcbf_form), only, nat);
         let doc1 = format!("The declared quantity `{name}` at (x, θ).");
         let doc2 = format!(
-            "An enclosure of `{name}` over the parameter box `theta` at the state `x`, by the given form (declared default: `{}`; see [`Self::{}_FORM`]).",
+            "An enclosure of `{name}` over the parameter box `theta` at the state `x`, by the given form (declared default: `{}`; see [`Self::{}_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.",
             l.bounds[bi].1.form, name
         );
         let form_const = format_ident!("{}_FORM", name.to_string().to_uppercase());
@@ -1092,11 +1105,11 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
                 #st #v
             }
             #[doc = #doc2]
-            pub fn #enc(&self, __rcbf_x: &[f64], __rcbf_theta: &[::rcbf::__private::Interval], __rcbf_form: ::rcbf::__private::BoundForm) -> ::rcbf::__private::Interval {
+            pub fn #enc(&self, __rcbf_x: &[f64], __rcbf_theta: &[::rcbf::__private::Interval], __rcbf_form: ::rcbf::__private::BoundForm) -> ::core::result::Result<::rcbf::__private::Interval, ::rcbf::__private::EnclosureError> {
                 let __rcbf_theta_dot: &[::rcbf::__private::Interval] = &[];
                 #st_i
                 #call
-                __rcbf_tight[0]
+                ::rcbf::__private::bounds::checked(#name_str, #nat0, __rcbf_tight[0])
             }
         });
     }

@@ -19,10 +19,27 @@
 //!   the Jacobian is bounded over the box in which only the coordinates relaxed so far are intervals (the others
 //!   at the centre), which is narrower than the full box.
 //!
-//! Every step is rounded outward, so every form is an enclosure, and so is their intersection. The
-//! Jacobian-based forms are valid for functions that are absolutely continuous along lines; a quantity whose
-//! dependence on z passes through `sign`, or through `abs`, `min` or `max` at a kink inside the box, is
-//! flagged by the generated code (`kink`) and bounded by its natural rules only.
+//! Every step is rounded outward, so every form is an enclosure, and so is their intersection.
+//!
+//! # Where the Jacobian-based forms are valid
+//!
+//! The remainder, centered and mixed forms rest on the mean-value theorem: they need q continuous on the box
+//! with a bounded derivative enclosure. The corner argument of the remainder form is the most fragile: a
+//! one-signed derivative enclosure makes the corner values the range only for a *continuous* function
+//! (`1/t + t` on [−1, 1] has derivative 1 − 1/t² ≤ 0 wherever it exists, so a decreasing function's range
+//! would be [q(1), q(−1)] = [2, −2], an empty interval, while the function takes every value outside (−2, 2)).
+//! Two guards keep them valid:
+//!
+//! - the generated code tests, at every evaluation, each singular place of each quantity (a jump of `sign`,
+//!   a kink of `abs`, `min`, `max`, a divisor or a negative power's base that may be 0, a pole of `tan`, the
+//!   domain edge of `ln`, `sqrt` and real powers; `rcbf_symbolic::Kink` lists them) against the natural
+//!   enclosure of its node over the box, and passes `natural_only = true` for a quantity with any singular
+//!   place that may lie in the box. Such a quantity keeps its natural enclosure, which is valid on any box;
+//! - [`enclose`] uses no Jacobian form for a quantity whose Jacobian row is unbounded in a coordinate of
+//!   nonzero width.
+//!
+//! A quantity whose natural enclosure is then unbounded stays unbounded: the safety filter reports it as an
+//! unbounded enclosure, naming the parameter responsible, and never bounds it by a form.
 
 use rcbf_interval::Interval;
 
@@ -90,6 +107,64 @@ impl BoundForm {
     }
 }
 
+/// Why the enclosure of a declared `bound` quantity could not be given (returned by the generated
+/// `NAME_enclosure` methods, which never return an inverted or NaN-bounded interval).
+///
+/// An *unbounded* enclosure is not an error: `[-inf, inf]` is a valid answer for a quantity with a pole in the
+/// box, and [`Interval::is_finite`] tells it apart.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EnclosureError {
+    /// The quantity is undefined somewhere on the box: `ln` or `sqrt` of an argument whose enclosure reaches
+    /// below 0 (or to 0, for `ln`), a real power of a base that may be ≤ 0, a division by exactly zero, or a
+    /// NaN in the inputs.
+    Undefined {
+        /// The quantity's declared name.
+        quantity: &'static str,
+    },
+    /// The enclosure forms disagreed (their intersection was empty). Every form encloses the same range, so
+    /// this is a bug in rcbf: please report the model. The natural form (`BoundForm::Natural`) still works.
+    Inconsistent {
+        /// The quantity's declared name.
+        quantity: &'static str,
+    },
+}
+
+impl std::fmt::Display for EnclosureError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            EnclosureError::Undefined { quantity } => write!(
+                f,
+                "the enclosure of `{quantity}` is undefined on this box (an argument outside the domain of ln, \
+                 sqrt or a real power, or a division by zero)"
+            ),
+            EnclosureError::Inconsistent { quantity } => write!(
+                f,
+                "the enclosure forms of `{quantity}` disagree (an empty intersection): this is a bug in rcbf, \
+                 please report the model; the natural form is unaffected"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for EnclosureError {}
+
+/// The result of a generated `NAME_enclosure` method from the natural enclosure and the final one (used by
+/// generated code).
+#[doc(hidden)]
+pub fn checked(
+    quantity: &'static str,
+    natural: Interval,
+    tight: Interval,
+) -> Result<Interval, EnclosureError> {
+    if natural.lo.is_nan() || natural.hi.is_nan() {
+        Err(EnclosureError::Undefined { quantity })
+    } else if tight.lo.is_nan() || tight.hi.is_nan() || tight.lo > tight.hi {
+        Err(EnclosureError::Inconsistent { quantity })
+    } else {
+        Ok(tight)
+    }
+}
+
 /// At most this many mixed-sign coordinates are enumerated by [`BoundForm::Tightest`] (2^8 = 256 patterns per
 /// quantity); further mixed-sign coordinates keep their least-penalty choice.
 pub const MAX_PATTERN_BITS: usize = 8;
@@ -145,7 +220,14 @@ fn penalty_up(terms: impl Iterator<Item = (f64, f64)>) -> f64 {
 /// - `jcol(box, j, out)`: the natural enclosure of column j of the Jacobian over a box.
 ///
 /// `out` (K) receives the intersection of the selected forms. A quantity whose natural enclosure is undefined
-/// (NaN) stays undefined; a Jacobian-based form that comes out undefined or infinite is simply not used.
+/// (NaN) stays undefined; a Jacobian-based form that comes out undefined or infinite is simply not used, and a
+/// quantity whose Jacobian row is unbounded in a coordinate of nonzero width uses none of them.
+///
+/// Returns `false` if some intersection came out empty. Every form encloses the same nonempty range, so that
+/// can only happen when a form was applied where it is not valid (a bug, say a singular place that the
+/// generated `natural_only` flags missed): the quantity is then set to [`Interval::NAN`] (undefined, which
+/// every caller reports as an error) and, in builds with debug assertions, `enclose` panics. No inverted
+/// interval ever leaves this function.
 ///
 /// A tiny example with closures in place of generated code: q(z) = z − z² over z ∈ [0, 1], whose true range
 /// is [0, 1/4]. The natural extension [0, 1] − [0, 1]² = [−1, 1] decouples the two occurrences of z; the
@@ -169,14 +251,50 @@ fn penalty_up(terms: impl Iterator<Item = (f64, f64)>) -> f64 {
 /// let mut sc = [[Interval::ZERO]; 7];
 /// let [c, m, v, vl, col, acc, at] = &mut sc;
 /// let scratch = Scratch { corner: c, center: m, vals: v, vals_lo: vl, col, acc, at_center: at };
-/// enclose(BoundForm::Default, &bx, &natural, &[false], &jac, q, dq, scratch, &mut out);
+/// assert!(enclose(BoundForm::Default, &bx, &natural, &[false], &jac, q, dq, scratch, &mut out));
 ///
 /// // Rigorous: the true range [0, 1/4] is inside; and twice as tight as the natural extension.
 /// assert!(out[0].lo <= 0.0 && out[0].hi >= 0.25);
 /// assert!(out[0].lo >= -0.25 - 1e-12 && out[0].hi <= 0.75 + 1e-12);
 /// ```
+#[must_use = "false means that the forms disagreed (a bug) and the quantities concerned are now undefined"]
 #[allow(clippy::too_many_arguments)]
 pub fn enclose<E, C>(
+    form: BoundForm,
+    bx: &[Interval],
+    natural: &[Interval],
+    natural_only: &[bool],
+    jac: &[Interval],
+    eval: E,
+    jcol: C,
+    s: Scratch<'_>,
+    out: &mut [Interval],
+) -> bool
+where
+    E: FnMut(&[Interval], &mut [Interval]),
+    C: FnMut(&[Interval], usize, &mut [Interval]),
+{
+    enclose_forms(form, bx, natural, natural_only, jac, eval, jcol, s, out);
+    let mut consistent = true;
+    for v in out.iter_mut() {
+        // Every form encloses the same nonempty range, so their intersection cannot be empty: an inverted result
+        // means that one form was applied where it is not valid. That is a bug (fail loudly in tests), and
+        // never an answer: the quantity becomes undefined, which every caller reports as an error.
+        if v.lo > v.hi {
+            debug_assert!(
+                false,
+                "rcbf: enclosure forms disagree ([{}, {}] is empty); please report this model",
+                v.lo, v.hi
+            );
+            *v = Interval::NAN;
+            consistent = false;
+        }
+    }
+    consistent
+}
+
+#[allow(clippy::too_many_arguments)]
+fn enclose_forms<E, C>(
     form: BoundForm,
     bx: &[Interval],
     natural: &[Interval],
@@ -206,11 +324,18 @@ pub fn enclose<E, C>(
             .iter()
             .zip(bx)
             .any(|(j, b)| !(j.lo == 0.0 && j.hi == 0.0) && b.lo != b.hi);
+        // An unbounded Jacobian entry (a pole of the derivative, e.g. sqrt at 0) voids every Jacobian form of
+        // the quantity, even where it is one-signed: the corner argument of the remainder form needs a
+        // function continuous on the box, which an unbounded derivative does not certify.
+        let jac_bounded = jk
+            .iter()
+            .zip(bx)
+            .all(|(j, b)| b.lo == b.hi || (j.lo.is_finite() && j.hi.is_finite()));
         active[k] = valid(natural[k])
             && !natural_only[k]
             && depends
             && !natural[k].is_point()
-            && jk.iter().all(|j| valid(*j));
+            && jac_bounded;
         any |= active[k];
     }
     if !any {

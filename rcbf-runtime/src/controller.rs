@@ -691,14 +691,26 @@ impl<M: Model> RobustController<M> {
     }
 
     /// The error for a non-finite enclosure, with the parameters responsible: each parameter's interval (then
-    /// each rate's) is collapsed to its midpoint in turn, the others kept, and `finite` re-evaluates the
-    /// quantity (error path only: it allocates).
+    /// each rate's) is collapsed in turn to a point, the others kept, and `finite` re-evaluates the quantity
+    /// (error path only: it allocates). The midpoint is tried first; since a pole may sit exactly there
+    /// (`1/a` on [−1, 1]), two points off the centre are tried next, and a parameter is responsible if any of
+    /// the three makes the enclosure finite.
     fn unbounded(
         &self,
         barrier: &'static str,
         quantity: String,
         finite: impl Fn(&M, &[Interval], &[Interval], &mut [Interval]) -> bool,
     ) -> FilterError {
+        // Fractions of the width at which an interval is collapsed; the off-centre ones are irrational-looking
+        // so that a pole at a "round" value (0, the midpoint, a quarter) is unlikely to be hit.
+        const PROBES: [f64; 3] = [0.5, 0.309_016_994, 0.690_983_006];
+        let at = |iv: Interval, f: f64| {
+            if f == 0.5 {
+                iv.mid()
+            } else {
+                (iv.lo + f * (iv.hi - iv.lo)).clamp(iv.lo, iv.hi)
+            }
+        };
         let names = self.model.param_names();
         let mut lg = vec![Interval::ZERO; self.model.n_input()];
         let (mut t, mut r) = (self.theta_box.clone(), self.rate_box.clone());
@@ -706,8 +718,11 @@ impl<M: Model> RobustController<M> {
         for i in 0..t.len() {
             if !t[i].is_point() {
                 let keep = t[i];
-                t[i] = Interval::point(keep.mid());
-                if finite(&self.model, &t, &r, &mut lg) {
+                let hit = PROBES.iter().any(|&f| {
+                    t[i] = Interval::point(at(keep, f));
+                    finite(&self.model, &t, &r, &mut lg)
+                });
+                if hit {
                     responsible.push(format!("`{}` in [{}, {}]", names[i], keep.lo, keep.hi));
                 }
                 t[i] = keep;
@@ -716,8 +731,11 @@ impl<M: Model> RobustController<M> {
         for i in 0..r.len() {
             if !r[i].is_point() {
                 let keep = r[i];
-                r[i] = Interval::point(keep.mid());
-                if finite(&self.model, &t, &r, &mut lg) {
+                let hit = PROBES.iter().any(|&f| {
+                    r[i] = Interval::point(at(keep, f));
+                    finite(&self.model, &t, &r, &mut lg)
+                });
+                if hit {
                     responsible.push(format!(
                         "the rate of `{}` in [{}, {}]",
                         names[i], keep.lo, keep.hi

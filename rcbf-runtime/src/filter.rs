@@ -56,8 +56,8 @@ pub enum FilterError {
         barrier: &'static str,
         /// The quantity (`L_g h[u]`, `L_f h + alpha(h) + dh/dtheta * rate`, `L_g V[u]`, `L_f V + alpha_V(V)`).
         quantity: String,
-        /// The parameters (or rates) responsible: those whose interval, collapsed to its midpoint with every
-        /// other interval kept, makes the enclosure finite, each as ``"`m` in [-1, 1]"`` or
+        /// The parameters (or rates) responsible: those whose interval, collapsed to a point (its midpoint, or
+        /// one of two points off the centre) with every other interval kept, makes the enclosure finite, each as ``"`m` in [-1, 1]"`` or
         /// ``"the rate of `vl` in [-0.5, 0.5]"``. Empty when no single parameter is responsible; then
         /// `at_midpoint_finite` says whether the enclosure is finite with every parameter at its midpoint.
         responsible: Vec<String>,
@@ -110,8 +110,8 @@ impl fmt::Display for FilterError {
                 if !responsible.is_empty() {
                     write!(
                         f,
-                        ": it is finite when the interval of {} is collapsed to its midpoint (for example, a \
-                         division by an interval that contains 0)",
+                        ": it is finite when the interval of {} is collapsed to a point (for example, a \
+                         division by an interval that contains 0, or a pole of tan inside the box)",
                         responsible.join(", or of ")
                     )
                 } else if *at_midpoint_finite {

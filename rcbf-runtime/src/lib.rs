@@ -99,7 +99,7 @@ pub mod polytope;
 pub mod qp;
 pub mod qp_robust;
 pub mod sim;
-pub use bounds::BoundForm;
+pub use bounds::{BoundForm, EnclosureError};
 pub use controller::{ControlStatus, Cost, Fallback, RobustController};
 pub use dense::{DenseError, DenseQp, DenseStatus};
 pub use filter::{AffineRow, FilterError, RobustRow, SafetyFilter};

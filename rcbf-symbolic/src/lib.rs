@@ -251,30 +251,58 @@ pub fn jacobian(g: &mut Graph, qs: &[Id], vars: &[Var], limits: Limits) -> Vec<I
     out
 }
 
-/// A node where a quantity is not differentiable: `sign(a)`, `abs(a)` (kink at a = 0), `min(a, b)`, `max(a, b)`
-/// (kink at a = b).
+/// A place where a quantity may fail to be continuously differentiable in the uncertain variables, so that
+/// the Jacobian-based enclosure forms (mean-value, remainder, mixed) are not valid over a box that meets it.
+///
+/// Those forms rest on the mean-value theorem, which needs the function to be continuous on the box and its
+/// derivative enclosure to hold along every segment. Each variant is a test on the natural enclosure of one
+/// node over the box; generated code runs it at every evaluation and keeps only the natural extension where it
+/// holds. The list is complete for the operations of the IR: `+ − ×` and `exp, sin, cos, atan, tanh` are
+/// continuous everywhere (an overflow to infinity is not a singularity: it makes the enclosure unbounded,
+/// which the caller sees), and every other operation has a variant here.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Kink {
-    /// `sign(a)` or `abs(a)`: the argument's node.
+    /// The node's enclosure must exclude 0: the argument of `sign` (a jump) or `abs` (a kink), a divisor
+    /// (`a / b`: a pole at b = 0), the base of a negative integer power (`a^-n`: a pole at a = 0).
     Zero(Id),
-    /// `min(a, b)` or `max(a, b)`: the two arguments.
+    /// `min(a, b)` or `max(a, b)`: a kink at a = b; the two enclosures must not overlap.
     Equal(Id, Id),
+    /// The node's enclosure must lie above 0: the argument of `ln` and `sqrt` and the base of a real power
+    /// `a^b = exp(b ln a)`, whose domain ends at 0 (an unbounded derivative there, NaN beyond).
+    Positive(Id),
+    /// The node's own enclosure must be bounded: `tan(a)`, whose poles at π/2 + kπ lie in the box exactly
+    /// when the interval tangent is unbounded (it returns ENTIRE for any box that may contain one).
+    Bounded(Id),
 }
 
-/// The kinks reachable from `root` whose arguments depend on a variable for which `uncertain` holds, in node
-/// order. Jacobian-based enclosures are not valid across them (a jump for `sign`).
+/// The singular places of `root` (see [`Kink`]) whose nodes depend on a variable for which `uncertain` holds,
+/// in node order. Jacobian-based enclosures are valid only over boxes where none of them is met; a singular
+/// place anywhere below `root` counts, since a jump or a pole of a sub-expression survives any function
+/// applied to it (`atan(1/(a - 0.3))` jumps by π at a = 0.3).
 pub fn kinks(g: &Graph, root: Id, uncertain: &dyn Fn(Var) -> bool) -> Vec<Kink> {
+    // Dependence on the uncertain variables, in one pass over the reachable nodes in topological order (a
+    // `depends_on` per node would be quadratic in the size of the quantity).
+    let order = g.reachable(&[root]);
+    let mut dep = std::collections::HashMap::with_capacity(order.len());
     let mut out = Vec::new();
-    for id in g.reachable(&[root]) {
-        match g.node(id) {
-            Node::Func(Func::Sign | Func::Abs, a) if g.depends_on(a, uncertain) => {
-                out.push(Kink::Zero(a));
-            }
-            Node::Min(a, b) | Node::Max(a, b)
-                if g.depends_on(a, uncertain) || g.depends_on(b, uncertain) =>
-            {
-                out.push(Kink::Equal(a, b));
-            }
+    for id in order {
+        let node = g.node(id);
+        let d = match node {
+            Node::Var(v) => uncertain(v),
+            n => n.children().iter().any(|c| dep[c]),
+        };
+        dep.insert(id, d);
+        if !d {
+            continue;
+        }
+        match node {
+            Node::Func(Func::Sign | Func::Abs, a) => out.push(Kink::Zero(a)),
+            Node::Func(Func::Ln | Func::Sqrt, a) => out.push(Kink::Positive(a)),
+            Node::Func(Func::Tan, _) => out.push(Kink::Bounded(id)),
+            Node::Div(_, b) if dep[&b] => out.push(Kink::Zero(b)),
+            Node::Powi(a, n) if n < 0 => out.push(Kink::Zero(a)),
+            Node::Pow(a, _) if dep[&a] => out.push(Kink::Positive(a)),
+            Node::Min(a, b) | Node::Max(a, b) => out.push(Kink::Equal(a, b)),
             _ => {}
         }
     }

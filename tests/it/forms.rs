@@ -13,7 +13,7 @@ use rcbf_models::zoo::BoundZoo;
 use rcbf_models::AccKnownMass;
 
 type Pt = fn(&BoundZoo, &[f64], &[f64]) -> f64;
-type En = fn(&BoundZoo, &[f64], &[Interval], BoundForm) -> Interval;
+type En = fn(&BoundZoo, &[f64], &[Interval], BoundForm) -> Result<Interval, rcbf::EnclosureError>;
 
 const PI: f64 = std::f64::consts::PI;
 // Parameter indices of BoundZoo: xi, t1, t2, t3, im, f1, f2.
@@ -187,7 +187,8 @@ fn entries() -> Vec<Entry> {
 
 /// Every form's enclosure, in the order of `BoundForm::ALL`.
 fn all_forms(z: &BoundZoo, en: En, x: &[f64], bx: &[Interval]) -> [Interval; 6] {
-    BoundForm::ALL.map(|f| en(z, x, bx, f))
+    BoundForm::ALL
+        .map(|f| en(z, x, bx, f).expect("the zoo's quantities are defined on their boxes"))
 }
 
 fn form_index(f: BoundForm) -> usize {
@@ -400,7 +401,7 @@ fn tightest_is_within_one_and_five_percent_on_friction() {
     for (lo, hi, tol) in [(-PI * 1e-6, PI * 1e-6, 0.01), (-0.1, 0.1, 0.05)] {
         let truth = monotone_range(&z, lo, hi, &mut rng);
         let bx = zoo_box(&[(XI, iv(lo, hi))]);
-        let e = BoundZoo::friction_enclosure(&z, &[0.0, 0.0], &bx, BoundForm::Tightest);
+        let e = BoundZoo::friction_enclosure(&z, &[0.0, 0.0], &bx, BoundForm::Tightest).unwrap();
         assert!(e.lo <= truth.lo && truth.hi <= e.hi, "{e:?} ⊉ {truth:?}");
         let ratio = e.width() / (truth.hi - truth.lo);
         eprintln!("friction on [{lo:e}, {hi:e}]: Tightest width / true width = {ratio:.6}");
@@ -594,8 +595,8 @@ fn the_forms_tighten_where_they_should() {
     let truth = monotone_range(&z, lo, hi, &mut rng);
     let w = truth.hi - truth.lo;
     let bx = zoo_box(&[(XI, iv(lo, hi))]);
-    let nat = BoundZoo::friction_enclosure(&z, &[0.0, 0.0], &bx, BoundForm::Natural);
-    let rem = BoundZoo::friction_enclosure(&z, &[0.0, 0.0], &bx, BoundForm::Remainder);
+    let nat = BoundZoo::friction_enclosure(&z, &[0.0, 0.0], &bx, BoundForm::Natural).unwrap();
+    let rem = BoundZoo::friction_enclosure(&z, &[0.0, 0.0], &bx, BoundForm::Remainder).unwrap();
     let (rn, rr) = (nat.width() / w, rem.width() / w);
     eprintln!("friction ±π·1e−6: Natural / true = {rn:.6}, Remainder / true = {rr:.6}");
     assert!((1.9..=2.1).contains(&rn), "Natural ratio {rn}");
@@ -729,7 +730,7 @@ fn degenerate_boxes_are_rounded_outward() {
         let bx = th.map(Interval::point);
         let value = BoundZoo::acc_accel(&z, &x, &th);
         for form in BoundForm::ALL {
-            let e = BoundZoo::acc_accel_enclosure(&z, &x, &bx, form);
+            let e = BoundZoo::acc_accel_enclosure(&z, &x, &bx, form).unwrap();
             assert!(
                 e.contains(value),
                 "{form:?} {e:?} ∌ point value {value:e} at {x:?}, {th:?}"

@@ -14,5 +14,6 @@ mod derivatives;
 mod differential;
 mod errors;
 mod forms;
+mod poles;
 mod soundness;
 mod synthetic;
