@@ -4,7 +4,8 @@
 //! uncertain parameters θ = (f0, f1, f2, vl): the rolling-resistance coefficients of
 //! F_r(v) = f0 + f1 v + f2 v² and the lead vehicle's speed, which may vary in time.
 //!
-//! Data from Ames et al. (CDC 2014), as reproduced in several public implementations (algorithms.md §3.1):
+//! Data from Ames et al. (CDC 2014), as reproduced in several public implementations (docs/method.md, "ACC with
+//! known mass"):
 //! m = 1650 kg, nominal f0 = 0.1 N, f1 = 5 N·s/m, f2 = 0.25 N·s²/m², desired speed v_d = 24 m/s, input bound
 //! |u| ≤ 0.3·m·9.81 = 4855.95 N.
 //!
@@ -16,8 +17,8 @@
 //!   0.5 m/s², a gentle drive: large enough that ignoring v̇_l breaks the adaptive baselines (paper Fig. 1 right).
 //! - T_c = 1.8 s: the time headway of the original ACC example, reused as time to collision.
 //! - α(h) = γ h with γ = 1 s⁻¹: linear (extended class-K, so α is defined for negative bounds of h too,
-//!   algorithms.md §4.6 item 3); γ = 1 lets h decay with a one-second time constant.
-//! - α_V(V) = 5 V, the CLF rate of the reproductions (α3 as a function of V, §4.6 item 8).
+//!   docs/method.md, "Corrections to the paper", item 3); γ = 1 lets h decay with a one-second time constant.
+//! - α_V(V) = 5 V, the CLF rate of the reproductions (α3 as a function of V, same section, item 8).
 //!
 //! Where the robust condition can be met. With h_rob = min over Θ of h = d − T_c (v − 10), the worst case is
 //! v_l = 10, v̇_l = −0.5, least friction, and full braking must satisfy

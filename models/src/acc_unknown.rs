@@ -1,5 +1,5 @@
 //! Adaptive cruise control with unknown mass and a time-varying lead vehicle (paper §4.1, "Unknown Mass and
-//! Time-Varying Lead Vehicle Velocity"; algorithms.md §3.2).
+//! Time-Varying Lead Vehicle Velocity"; docs/method.md, "ACC with unknown mass").
 //!
 //! States: ego speed `v` (m/s) and distance `d` (m); input: wheel force `u` (N), |u| ≤ 4855.95 N as in
 //! [`crate::acc`] (0.3·1650·9.81: the force bound does not scale with the unknown mass). With the mass unknown
@@ -15,7 +15,8 @@
 //!
 //! The magic formula. The standard Pacejka form (Pacejka, Tire and Vehicle Dynamics, eq. (1.6), recalled, not
 //! re-read) is D sin(C atan(Bx − E(Bx − atan(Bx)))): the E-term is inside the atan and multiplied by C. The
-//! paper's form puts it outside the atan (algorithms.md §4.6 item 16). [`AccUnknownMass`] implements the paper's
+//! paper's form puts it outside the atan (docs/method.md, "Corrections to the paper", item 16). [`AccUnknownMass`]
+//! implements the paper's
 //! form; [`AccUnknownMassPacejka`] is the same model with the standard form. Both are C_s S_f ξ + O(ξ³) and
 //! differ by about 1e−13 m/s² on |ξ| ≤ π·1e−6, where f0/m itself is at most 9.81·sin(2π·1e−5) ≈ 6.16e−4 m/s²
 //! (f0 ≈ 1.02 N at 1650 kg): the choice does not matter numerically, and the friction of ξ is negligible beside
@@ -33,7 +34,8 @@
 //!   for ξ (or for any parameter but v_l) would enter no row.
 //! - [`AccUnknownMassAffine`] (rCBF-L/rCLF-L): the paper replaces the magic formula by "|f0| ≤ 1". With the mass
 //!   unknown, f0 enters v̇ as f0·(1/m), bilinear in (f0, 1/m), so the affine split (7) exists only if the
-//!   parameter is f0/m itself (algorithms.md §3.2, §4.6 item 17): θ = (f0m, f1m, f2m, vl, minv). |f0| ≤ 1 N for
+//!   parameter is f0/m itself (docs/method.md, "Corrections to the paper", item 17): θ = (f0m, f1m, f2m, vl, minv).
+//!   |f0| ≤ 1 N for
 //!   every m ≥ 1400 kg gives |f0/m| ≤ 1/1400 = 7.1429e−4 m/s², declared outward as [−7.15e−4, 7.15e−4]. This box
 //!   contains the magic formula's range ±6.16e−4 (for every ξ in its box), so the affine model is robust to
 //!   everything the MM model is. f1m, f2m, vl, minv as above.

@@ -1,9 +1,9 @@
 //! The controllers the paper compares against on the known-mass adaptive cruise control ([`AccKnownMass`],
 //! paper §4.1, Fig. 1), all as CLF-CBF quadratic programs of the form (17):
 //!
-//! - [`Acbf`]: adaptive CLF + adaptive CBF of Taylor & Ames (2020) (algorithms.md §2.a);
+//! - [`Acbf`]: adaptive CLF + adaptive CBF of Taylor & Ames (2020) (docs/method.md, "aCBF of Taylor and Ames");
 //! - [`Racbf`]: robust adaptive CBF of Lopez, Slotine & How (2020) with projection, and the adaptive CLF of
-//!   §2.a as its companion (§2.b);
+//!   Taylor & Ames as its companion (docs/method.md, "RaCBF of Lopez, Slotine and How");
 //! - [`NominalCbf`]: the CLF-CBF QP with the nominal parameters, no adaptation;
 //! - [`OracleCbf`]: the same QP knowing θ*(t) and θ̇*(t) exactly: the reference the cost of robustness is
 //!   measured against.
@@ -95,7 +95,7 @@ use crate::scenario::{Profile, Scenario};
 pub const N_PARAM: usize = 4;
 
 /// The nominal parameters of [`NominalCbf`]: the friction coefficients of Ames et al. (0.1 N, 5 N·s/m,
-/// 0.25 N·s²/m², algorithms.md §3.1) and the middle of the lead-speed box [10, 16], 13 m/s.
+/// 0.25 N·s²/m², docs/method.md, "ACC with known mass") and the middle of the lead-speed box [10, 16], 13 m/s.
 pub const NOMINAL_THETA: [f64; N_PARAM] = [0.1, 5.0, 0.25, 13.0];
 
 /// Index of v_l in θ.
@@ -412,13 +412,14 @@ fn check_gains(what: &str, g: &[f64; N_PARAM]) -> Result<(), BaselineError> {
 // Taylor & Ames.
 
 /// The adaptive CLF + adaptive CBF of Taylor & Ames, "Adaptive Safety with Control Barrier Functions" (ACC
-/// 2020), algorithms.md §2.a, on the known-mass ACC.
+/// 2020), docs/method.md, "aCBF of Taylor and Ames", on the known-mass ACC.
 ///
 /// **aCBF.** h_a(x, θ̂) is the saturated square of the TTC barrier h(x, θ̂) = d − T_c (v − v̂_l):
 ///
 /// h_a = α_s² − (h − α_s)² for h < α_s, α_s² otherwise  ([`Acbf::saturation`] = α_s, in metres),
 ///
-/// the shape of the two public ACC reproductions (algorithms.md §2.a). It is C¹, h_a ≥ 0 ⇔ h ≥ 0, so
+/// the shape of the two public ACC reproductions (docs/method.md, "aCBF of Taylor and Ames"). It is C¹, h_a ≥ 0 ⇔ h
+/// ≥ 0, so
 /// C_θ̂ = {h_a ≥ 0} is the estimated TTC set, and ∂h_a/∂h = c := 2 (α_s − h)⁺ vanishes for h ≥ α_s: Taylor &
 /// Ames' condition has no class-K term (∂h_a/∂x [f + F Λ_h + g u] ≥ 0, not ≥ −α(h_a)), which with the plain
 /// h would forbid every decrease of h anywhere; the saturation confines it to the band h < α_s. Why not h
@@ -434,12 +435,13 @@ fn check_gains(what: &str, g: &[f64; N_PARAM]) -> Result<(), BaselineError> {
 /// h_a(x, θ̂_h) ≥ ½ θ̃ᵀ Γ_h⁻¹ θ̃ ≥ 0 for all t if it holds at t = 0: that is the gain bound
 /// λ_min(Γ_h) ≥ ‖θ̃_max‖² / (2 h_a(x0, θ̂0)), ‖θ̃_max‖ = max over Θ of ‖θ − θ̂0‖ ([`Acbf::with_gain_bound`]).
 ///
-/// **aCLF** (Krstić–Kokotović, §2.a): V = (v − v_d)² does not depend on θ̂, so Λ_V = θ̂_V and the row is
+/// **aCLF** (Krstić–Kokotović tuning functions): V = (v − v_d)² does not depend on θ̂, so Λ_V = θ̂_V and the row is
 /// L_g V u ≤ −L_f V(θ̂_V) − 5 V + δ, with the update law θ̂̇_V = Γ_V (∂V/∂x F)ᵀ = Γ_V Y_V(x). Then
 /// W = V + ½ θ̃ᵀ Γ_V⁻¹ θ̃ has Ẇ = L_f V(θ̂_V) + L_g V u ≤ −5 V + δ (the θ̃ terms cancel).
 ///
-/// **Separate estimates** θ̂_V (CLF) and θ̂_h (CBF), as in the third-party implementation the reference cites
-/// (TaylorController, algorithms.md §2.a): with one shared estimate the two update laws would be summed and
+/// **Separate estimates** θ̂_V (CLF) and θ̂_h (CBF), as in a third-party implementation
+/// (TaylorController, docs/method.md, "aCBF of Taylor and Ames"): with one shared estimate the two update laws would
+/// be summed and
 /// neither cancellation argument (W, h̄) would hold alone. Both start at the same θ̂0. Γ_V is not constrained by
 /// any bound; the default [`Acbf::default_clf_gain`] is Γ_V = diag(w_i²) (w the widths of Θ, per second), so that
 /// every normalised component θ_i / w_i adapts at the same rate (a scalar Γ_V would move f1 and f2, whose
@@ -688,8 +690,9 @@ pub fn saturated_square(h: f64, saturation: f64) -> f64 {
 // Lopez et al.
 
 /// The robust adaptive CBF of Lopez, Slotine & How, "Robust Adaptive Control Barrier Functions" (L-CSS 2020),
-/// algorithms.md §2.b, without set-membership identification (as in the paper's comparison), with the aCLF of
-/// §2.a as companion.
+/// docs/method.md, "RaCBF of Lopez, Slotine and How", without set-membership identification (as in the paper's
+/// comparison), with the aCLF of
+/// Taylor & Ames as companion.
 ///
 /// **RaCBF.** The barrier is the TTC barrier at the estimate, h(x, θ̂) = d − T_c (v − v̂_l), tightened by the
 /// largest possible estimation error: h_r = h(x, θ̂) − ½ ϑ̃ᵀ Γ⁻¹ ϑ̃ with ϑ̃ = θ̄ − θ̲ (the widths of Θ: with θ̂
@@ -697,7 +700,8 @@ pub fn saturated_square(h: f64, saturation: f64) -> f64 {
 ///
 /// L_f h(x, θ̂) + L_g h u + [∂h/∂θ̂ · θ̂̇] ≥ −γ h_r   (γ the model's, α(h) = γ h).
 ///
-/// **The ∂h/∂θ̂ · θ̂̇ term** (the reference's remark: Lopez's RaCBF is for h(x); here h depends on θ through
+/// **The ∂h/∂θ̂ · θ̂̇ term** (docs/method.md, "RaCBF of Lopez, Slotine and How": Lopez's RaCBF is for h(x); here h
+/// depends on θ through
 /// v_l). By default ([`Racbf::rate_term`] = false) the row is Lopez's as published, evaluated at h(x, θ̂): the
 /// term is dropped, which is how the paper's comparison applies RaCBF to the TTC barrier (it states that the
 /// baselines only enforce D − T_c (v − v̂_l) ≥ 0) and what reproduces its Fig. 1 (left). Then not even S_θ̂ is

@@ -42,7 +42,8 @@
 //!   (1.022 w − 4.4 w²)/γ ≤ 0.006 for small w > 0, `shoulder.rs`); with h_i(x0) ≥ 0 one start (seed 744)
 //!   began inside it. Many runs still reach states where a row cannot be met: the spring accelerates a joint
 //!   at up to about 190 rad/s², far beyond the φ̈_max = 10 rad/s² that the stopping term of (22) assumes
-//!   (algorithms.md §4.6 item 12), so h_i is a robust CBF only on part of the safe set. The summary therefore
+//!   (docs/method.md, "Corrections to the paper", item 12), so h_i is a robust CBF only on part of the safe set. The
+//!   summary therefore
 //!   separates violations before the first step that could not be solved (a failure of the guarantee) from
 //!   those after it (outside the region where the guarantee applies). On such steps the controllers use the
 //!   max-margin fallback, which holds the joints whose rows cannot be met at their best margin and keeps the

@@ -8,10 +8,11 @@
 //! φ̇_i = w_i,  ẇ_i = −(K/I)(φ_i − φ_e) + τ_e/I − (w_i/I)(bh_i + br_i),
 //!
 //! with the paper's data I = 0.5, K = 50, φ_e = 1, τ_e = 0.11, φ_max = 1, φ̈_max = 10, u_max = 20. The constant
-//! term is E = I⁻¹(K φ_e + τ_e): the paper writes θ_e, a typo for φ_e (algorithms.md §4.6 item 13).
+//! term is E = I⁻¹(K φ_e + τ_e): the paper writes θ_e, a typo for φ_e (docs/method.md, "Corrections to the paper",
+//! item 13).
 //!
 //! Barriers (22), one per joint, with the stopping-distance term divided by the acceleration limit φ̈_max, not
-//! by φ_max as printed (dimensionally φ̇²/(2 φ̈_max) is the stopping distance; §4.6 item 11):
+//! by φ_max as printed (dimensionally φ̇²/(2 φ̈_max) is the stopping distance; same section, item 11):
 //! h_i = (φ_max − sign(w_i) φ_i) − w_i²/(2 φ̈_max). Lyapunov function (23): V = Σ(φ_i − φ_e)² + Σ w_i².
 //! Here ∂h_i/∂θ = 0 and L_g h_i = w_i²/(I φ̈_max) does not depend on θ; ḣ_i + γh_i and V̇ + cV are affine in θ
 //! (bh_i enters L_f h_i only through w_i² bh_i/(I φ̈_max)), so [`ShoulderAffine`] declares the same system with
@@ -37,7 +38,7 @@
 //!   CLF row needs its relaxation δ at rest.
 //! - Initial state of the examples: [`X0`], all joints at rest at φ = 0 (h_i = φ_max = 1, V = 3).
 //!
-//! Known caveats (algorithms.md §4.6 items 11 and 12), kept as the paper states the model:
+//! Known caveats (docs/method.md, "Corrections to the paper", items 11 and 12), kept as the paper states the model:
 //! - sign(w_i) makes h_i discontinuous at w_i = 0 (unless φ_i = 0): the limits are φ_max − φ_i from w_i > 0 and
 //!   φ_max + φ_i from w_i < 0, while h_i(w_i = 0) = φ_max (sign(0) = 0). h is not C¹ as Theorems 1–3 require;
 //!   the generated ∂sign/∂w = 0 is the derivative away from the jump only.

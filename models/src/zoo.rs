@@ -26,7 +26,7 @@ rcbf::rcbf_model! {
         f = [0, 0];
         g = [[0], [0]];
 
-        // The paper's magic-formula friction (seed form, algorithms.md §3.2).
+        // The paper's magic-formula friction (the paper's form, docs/method.md, "ACC with unknown mass").
         bound friction = mu*grav*sin(cs*atan(sf*xi) - es*(sf*xi - atan(sf*xi)));
         // θ1 θ2 − sin θ3.
         bound bilinear_sin = t1*t2 - sin(t3);

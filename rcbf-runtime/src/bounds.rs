@@ -3,11 +3,11 @@
 //! Generated code supplies, for K quantities q_k(z) of a d-dimensional uncertain vector z (for a barrier,
 //! z = (θ, θ̇) at the measured state x), three natural evaluators: the quantities over a box, their Jacobian
 //! ∂q_k/∂z_j over a box, and one column of the Jacobian over a box. [`enclose`] combines them into the forms of
-//! algorithms.md §1 and intersects them:
+//! docs/method.md, "Enclosures and decomposition functions", and intersects them:
 //!
 //! - **natural**: the interval extension of q over the box (always part of the result);
 //! - **remainder** (Khajenejad–Yong remainder-form decomposition, equivalently the Jacobian-based decomposition
-//!   of Yang–Coogan, §1.1(e), §1.2): with Jacobian bounds [J̲_j, J̄_j] and a sign pattern s,
+//!   of Yang–Coogan, docs/method.md, "Remainder form"): with Jacobian bounds [J̲_j, J̄_j] and a sign pattern s,
 //!   `UB(s) = q(c_up(s)) + Σ_j pen_j(s_j) w_j`, `LB(s) = q(c_lo(s)) − Σ_j pen_j(s_j) w_j`, where
 //!   `pen_j(1) = max(−J̲_j, 0)`, `pen_j(0) = max(J̄_j, 0)`, `c_up(s)_j` is the upper end of coordinate j if
 //!   s_j = 1 and the lower end otherwise, `c_lo(s)` the opposite corner. The least-penalty pattern picks

@@ -9,7 +9,7 @@
 //! paper's (17a); the nominal input $k(x)$ for the safety filter), $H$ a [`Cost`], $p$ the CLF weight.
 //!
 //! **The CLF row.** $\alpha_V$ is the declared `alpha(V) = ...`, a function of $V$ (the paper's
-//! $\alpha_3(\|x\|)$ does not fit a target other than the origin, algorithms.md §4.6 item 8).
+//! $\alpha_3(\|x\|)$ does not fit a target other than the origin, docs/method.md, "Corrections to the paper", item 8).
 //! * rCLF-MM (14): $\max_{G \in [L_g V]} G u \le -\overline{(L_f V + \alpha_V(V))} + \delta$, with the
 //!   enclosures of [`Model::lyapunov_enclosure`] over the parameter box; the upper bound is the smaller of the
 //!   bound of $L_f V + \alpha_V(V)$ as one expression and the sum of the two bounds.

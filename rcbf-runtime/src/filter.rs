@@ -3,7 +3,8 @@
 //! At a measured state $x$, each barrier's row is
 //! $$\underline{L_g h}\,u^+ - \overline{L_g h}\,u^- \ge -\underline{(L_f h + \alpha(h))} - \underline{\tfrac{\partial h}{\partial\theta}\dot\theta},$$
 //! where the bars are the generated enclosures over $\Theta \times \Theta_d$. This is (5) with the natural
-//! inclusion as decomposition function, with two corrections to the paper (algorithms.md §4.6): the rate term is
+//! inclusion as decomposition function, with two corrections to the paper (docs/method.md, "Corrections to the
+//! paper", items 2 and 3): the rate term is
 //! bounded by the interval dot product (the paper's $\Delta$ is not a lower bound when $p > 1$), and $\alpha$ is
 //! bounded over the enclosure of $h$ rather than composed with a lower bound of $h$ (so it need not be
 //! monotone). Any input with $\min_{G \in [\underline{L_g h}, \overline{L_g h}]} G u \ge$ right-hand side

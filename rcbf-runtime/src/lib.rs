@@ -28,12 +28,12 @@
 //! function of $(\theta, \dot\theta)$ (`rate = joint`); with `rate = separate`,
 //! $\underline q = \underline{(L_f h + \alpha(h))} + \underline{r}$ with the rate term
 //! $\[r\] = \sum_{i=1}^p \big[\tfrac{\partial h}{\partial\theta_i}\big]\,[\dot\theta_i]$, the interval dot product.
-//! Two corrections to the paper (algorithms.md §4.6 items 2–3): the paper's
+//! Two corrections to the paper (docs/method.md, "Corrections to the paper", items 2–3): the paper's
 //! $\Delta = \min\{\tilde h_d \underline\theta_d, \tilde h_d \overline\theta_d, \dots\}$ is replaced by the
 //! interval dot product above (the minimum of four vector products is not a lower bound when $p > 1$), and
 //! instead of $\alpha(h_d(\underline\theta, \overline\theta))$, $\alpha$ is bounded over the enclosure $\[h\]$ of
 //! $h$ (so $\alpha$ need not be monotone, and $h$'s enclosure may reach below 0). At the minimal split the
-//! left-hand side is $\min_{G \in [L_g h]} G u$ (algorithms.md §4.1), so the row holds iff
+//! left-hand side is $\min_{G \in [L_g h]} G u$ (docs/method.md, "rCBF-MM"), so the row holds iff
 //! $$\min_{G \in [\underline{L_g h}, \overline{L_g h}]} G\,u \;\ge\; -\underline q \quad\Longrightarrow\quad
 //! \dot h + \alpha(h) \ge 0 \ \ \forall \theta \in \Theta,\ \dot\theta \in \Theta_d .$$
 //! [`SafetyFilter::margin`] returns $\min_G G u + \underline q$ for a given $u$.
@@ -51,7 +51,7 @@
 //! \Psi_{\min} + \tau u \ge 0$ with $c = \phi + \rho u$ instead of $\mu$.
 //!
 //! **rCLF-MM (14)**, for a Lyapunov function $V$ with decay $\alpha_V$ (the paper's $\alpha_3(\|x\|)$, written as a
-//! function of $V$, algorithms.md §4.6 item 8), relaxed by $\delta$ as in (17b):
+//! function of $V$, docs/method.md, "Corrections to the paper", item 8), relaxed by $\delta$ as in (17b):
 //! $$\overline{L_g V}\,u^+ - \underline{L_g V}\,u^- \;\le\; -\overline{(L_f V + \alpha_V(V))} + \delta
 //! \quad\Longleftrightarrow\quad \max_{G \in [L_g V]} G\,u \le -\overline{(L_f V + \alpha_V(V))} + \delta,$$
 //! from [`Model::lyapunov_enclosure`] over $\Theta$.
@@ -67,7 +67,7 @@
 //! barrier:
 //! $$u(x) = \arg\min_{u \in \mathcal U} \tfrac12\|u - k(x)\|^2 \quad\text{s.t. an rCBF-MM (5) or rCBF-L (8) row
 //! per barrier}$$
-//! (the squared norm: the paper's (10a) has none, §4.6 item 7).
+//! (the squared norm: the paper's (10a) has none, same section, item 7).
 //!
 //! **The CLF-CBF QP (17)**, [`RobustController`] (module [`controller`]): the rows of every barrier and, when
 //! the model declares a Lyapunov function, its rCLF-MM (14) or rCLF-L (16) row relaxed by $\delta$:

@@ -12,7 +12,8 @@ use rcbf_interval::Interval;
 
 /// How the robust row of a barrier is bounded: the enclosure form, and whether
 /// $L_f h + \alpha(h) + \frac{\partial h}{\partial\theta}\dot\theta$ is bounded as one function of
-/// $(\theta, \dot\theta)$ (`joint`, algorithms.md §4.6 item 4) or as the paper's separate bounds of
+/// $(\theta, \dot\theta)$ (`joint`, docs/method.md, "Corrections to the paper", item 4) or as the paper's separate
+/// bounds of
 /// $L_f h + \alpha(h)$ and of the rate term.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct Bounding {
@@ -83,7 +84,7 @@ pub struct BarrierEnclosure {
     pub lf_h_alpha: Interval,
     /// Enclosure of $\frac{\partial h}{\partial\theta}\dot\theta$, natural: the interval dot product
     /// $\sum_i [\partial h/\partial\theta_i]\,[\dot\theta_i]$. (The paper's $\Delta$ below (5), a minimum of four
-    /// products, is not a lower bound when $p > 1$: algorithms.md §4.6 item 2.)
+    /// products, is not a lower bound when $p > 1$: docs/method.md, "Corrections to the paper", item 2.)
     pub rate_term: Interval,
     /// Enclosure of $q = L_f h + \alpha(h) + \frac{\partial h}{\partial\theta}\dot\theta$ by the requested
     /// [`Bounding`]: the form, applied either to $q$ as one function of $(\theta, \dot\theta)$ (joint) or to

@@ -6,12 +6,13 @@
 //!
 //! # Formulation
 //! With the split $u = u^+ - u^-$, $u^\pm \ge 0$, every robust row is the single linear row
-//! $g_{lo} u^+ - g_{hi} u^- \ge \mathrm{rhs}$; this is exact (algorithms.md §4.1: the maximum over splits is
+//! $g_{lo} u^+ - g_{hi} u^- \ge \mathrm{rhs}$; this is exact (docs/method.md, "Exact forms of the robust rows": the
+//! maximum over splits is
 //! attained at the minimal split and equals $\sum_j \min(g_{lo,j} u_j, g_{hi,j} u_j)$).
 //!
 //! The decision vector is $z = [\tilde u^+; \tilde u^-]$ in scaled units, $u = s \circ (\tilde u^+ - \tilde u^-)$
 //! with $s_j = \max(|\underline u_j|, |\overline u_j|)$ (1 if that is 0), so that the variables are of order 1
-//! (an unscaled adaptive-cruise QP in newtons makes Clarabel fail, rust-notes.md). The objective
+//! (an unscaled adaptive-cruise QP in newtons makes Clarabel fail, docs/method.md, "Clarabel"). The objective
 //! $\tfrac12 \sum_j w_j (\tilde u_j - k_j / s_j)^2$ with $w_j = s_j^2 / \max_l s_l^2$ is
 //! $\tfrac12\|u - k\|^2 / \max_l s_l^2$: the same argmin. $P = [[W, -W], [-W, W]] + \varepsilon_P\,
 //! \mathrm{diag}(W, W)$ ([`EPS_P`], upper triangle only), $q = [-W\tilde k; W\tilde k]$.

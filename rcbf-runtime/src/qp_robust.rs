@@ -1,5 +1,5 @@
 //! One QP with robust rows of both kinds: mixed-monotone rows (rCBF-MM (5), rCLF-MM (14)/(17b)) and
-//! robust-linear rows (rCBF-L (8), rCLF-L (16)) over Clarabel (algorithms.md §4, QP-A to QP-D and 4.4).
+//! robust-linear rows (rCBF-L (8), rCLF-L (16)) over Clarabel (docs/method.md, "The quadratic programs").
 //!
 //! [`RobustQp::solve`] returns
 //! $$(u, \delta) = \arg\min_{u \in \mathcal U,\ \delta} \tfrac12 (u - k)^\top H (u - k) + p\,\delta^2$$
@@ -20,9 +20,10 @@
 //! $\min_{G' \in [-g_{hi}, -g_{lo}]} G' u + \delta \ge -\mathrm{rhs}$, and the rCLF-L row is the rCBF-L row with
 //! $(\phi, \rho, \tau) \to -(\phi_V, \rho_V, \tau_V)$ and constant $\mathrm{rhs} - \sigma_V + \delta$; its dual
 //! ($P_\theta^\top \mu = \phi_V + \rho_V u$, $q_\theta^\top \mu + \sigma_V + \tau_V u \le \mathrm{rhs} + \delta$)
-//! is exactly QP-D's CLF block, with the opposite sign of the barrier block. One code path builds both.
+//! is exactly the rCLF-L (16) block, with the opposite sign of the barrier block. One code path builds both.
 //!
-//! **MM rows: split-free form** (algorithms.md §4.1, last line): every MM row has its own $t \in \mathbb R^m$,
+//! **MM rows: split-free form** (docs/method.md, "Exact forms of the robust rows"): every MM row has its own
+//! $t \in \mathbb R^m$,
 //! $t_j \le g_{lo,j} u_j$, $t_j \le g_{hi,j} u_j$, $\sum_j t_j \ge \mathrm{rhs}$. It is exact (the largest
 //! $\sum t$ is $\sum_j \min(g_{lo,j} u_j, g_{hi,j} u_j)$), keeps $P = H$ on $u$ only (strictly convex, no
 //! regularisation $\varepsilon_P$ and no bias of $u$ as with the shared split $u = u^+ - u^-$, where $P$ is
@@ -31,11 +32,11 @@
 //! MM row, negligible for the few inputs and rows of a safety filter. The bounds $t_j \ge -2$ (normalised
 //! units, below) keep the feasible set bounded and cut no $u$.
 //!
-//! **L rows.** For a box $\Theta$ the box reduction (QP-C (ii)): $t \in \mathbb R^p$,
+//! **L rows.** For a box $\Theta$ the box reduction (docs/method.md, "rCBF-L"): $t \in \mathbb R^p$,
 //! $t_i \le \underline\theta_i c_i$, $t_i \le \overline\theta_i c_i$ with $c = \phi + \rho u$,
 //! $\sum t + \sigma + \Psi_{min} + \tau u \ge 0$ (plus bounds $t_i \ge -(\text{largest } |\theta_i c_i|) - 1$).
-//! For a general polytope $\Theta = \{P_\theta \theta \le q_\theta\}$ LP duality (QP-C): a dual block
-//! $\mu \ge 0$ of its own for every row (rows never share $\mu$, algorithms.md 4.6 item 10),
+//! For a general polytope $\Theta = \{P_\theta \theta \le q_\theta\}$ LP duality (8): a dual block
+//! $\mu \ge 0$ of its own for every row (rows never share $\mu$, docs/method.md, "Corrections to the paper", item 10),
 //! $P_\theta^\top \mu = -(\phi + \rho u)$ (`ZeroConeT` rows), $-q_\theta^\top \mu + \sigma + \Psi_{min} + \tau u
 //! \ge 0$; strong duality makes it exact because $\Theta$ is nonempty and bounded ([`Polytope::new`] proves
 //! both). The $\dot\theta$ part does not involve $u$ and is reduced exactly before the solve:

@@ -157,7 +157,7 @@ fn generic_qps_match_clarabel_and_satisfy_kkt() {
                     "case {case}: kkt {stat:e} {prim:e} {comp:e} (scale {scale:e})"
                 );
                 if cst != SolverStatus::Solved {
-                    // Clarabel gives no reference here (its small-QP failures: rust-notes.md); the KKT
+                    // Clarabel gives no reference here (its small-QP failures: docs/method.md, "Clarabel"); the KKT
                     // check above stands alone.
                     no_reference += 1;
                     continue;

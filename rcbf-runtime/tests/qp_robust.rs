@@ -97,7 +97,8 @@ fn unknown_mass_theta() -> Polytope {
 
 fn unknown_mass_row(v: f64, d: f64) -> Row {
     // f0, f1 v, f2 v^2 are forces divided by the unknown mass: theta_1..3 carry 1/M in this variant (bilinear
-    // terms are avoided by taking theta_i as the force coefficient over the mass, algorithms.md 4.6 item 17).
+    // terms are avoided by taking theta_i as the force coefficient over the mass, docs/method.md,
+    // "Corrections to the paper", item 17).
     let mut rho = vec![0.0; 10];
     rho[8] = -TC;
     rho[9] = -0.5 * TC;

@@ -13,7 +13,7 @@ const PERIOD: f64 = 0.01;
 const U_MAX: f64 = 4855.95;
 
 /// H = 2/m² (the input in units of acceleration) and p = 2e-2, the weights of the CBF-CLF reproductions of
-/// the ACC example (algorithms.md §3.1, "helper gains"): tracking matters, the barrier always wins.
+/// the ACC example (docs/method.md, "Weights of the ACC QPs"): tracking matters, the barrier always wins.
 fn controller<M: Model>(model: M, solver: QpSolver) -> RobustController<M> {
     let mut c = RobustController::new(model).expect("controller");
     c.set_cost(Cost::Constant(vec![2.0 / (1650.0f64 * 1650.0)]))
