@@ -13,7 +13,7 @@
 //! After an intended change of the code generator or of a model, regenerate the snapshots with
 //!
 //! ```text
-//! UPDATE_SNAPSHOTS=1 CARGO_TARGET_DIR=/tmp/target-docs cargo test -p rcbf-models --test snapshots
+//! UPDATE_SNAPSHOTS=1 cargo test -p rcbf-models --test snapshots
 //! ```
 //!
 //! which rewrites every snapshot (and deletes those without a model), then **review `git diff models/expanded`
