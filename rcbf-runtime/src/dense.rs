@@ -54,10 +54,18 @@
 //! (`DenseQp::refine`), each kept only if it lowers that residual, keeps the multipliers non-negative and
 //! makes no row worse than the worst one was.
 //!
-//! Known limit: with diagonal entries of $G$ some 1e100 or more apart, and rows whose entries span as much,
-//! the path can run through values that swamp every tolerance, and an infeasible problem can come back
-//! `Optimal` with a violated row (a fuzz finding, `known_bug_dense_extreme_diagonal_ratio`). The robust QP
-//! does not build such data, and checks every answer in `f64`.
+//! **Final check.** The tolerances above grow with the largest iterate, so that rounding on the way is not
+//! mistaken for infeasibility; with data spanning hundreds of orders of magnitude (diagonal entries of $G$
+//! 1e300 apart, a row with entries 1e-139 and 1) the path can run through values so large that this allowance
+//! swamps a row that the answer violates outright. Before `Optimal` is reported, every row is therefore
+//! checked at the answer against a tolerance that does not depend on the path: row $i$ passes when
+//! $a_i^\top y - b_i \ge -(\epsilon + \min(4\rho, \epsilon_f)) \max(1, |b_i| + \sum_k |a_{ik} y_k|)$, with
+//! $\epsilon =$ [`FEAS_TOL`], $\epsilon_f =$ [`FINAL_TOL`] and $\rho$ the largest relative residual of an
+//! active row. This allowance is never smaller than the one the iterations use once $y^{max}$ is reset to
+//! $|y|$, so a failing row is one the method will act on: it goes on from the current active set with that
+//! reset (the row is added, or found implied, or infeasible with a certificate), at most [`FINAL_PASSES`]
+//! times. An answer that still fails is [`DenseError::Inaccurate`], never `Optimal`. The check costs one pass
+//! over the rows, O(rows · n), and allocates nothing.
 //!
 //! The answer is primal and dual: [`DenseQp::z`], [`DenseQp::multipliers`] (one per row, zero for inactive
 //! rows), so that the KKT conditions $G z + c = \sum_i \lambda_i a_i$, $\lambda \ge 0$, $a_i^\top z \ge b_i$,
@@ -74,12 +82,19 @@ pub const FEAS_TOL: f64 = 1e-13;
 /// Relative tolerance below which the primal step direction counts as zero.
 pub const DEP_TOL: f64 = 1e-12;
 
+/// Largest relative allowance for the residual of the active rows in the final check of an optimum (module
+/// documentation, "Final check").
+pub const FINAL_TOL: f64 = 1e-9;
+
+/// How many times a solve goes on after an optimum that fails the final check, before it reports
+/// [`DenseError::Inaccurate`].
+pub const FINAL_PASSES: u32 = 2;
+
 /// How a [`DenseQp::solve`] ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DenseStatus {
-    /// The optimum: [`DenseQp::z`] satisfies every row within its tolerance (module documentation,
-    /// "Tolerances"; a row set aside as implied by the active rows within that plus their residual, see
-    /// "Infeasibility claims") and the multipliers are non-negative.
+    /// The optimum: [`DenseQp::z`] satisfies every row within the final check's tolerance (module
+    /// documentation, "Final check") and the multipliers are non-negative.
     Optimal,
     /// No point satisfies every row; [`DenseQp::conflict`] lists an infeasible subset of rows.
     Infeasible,
@@ -115,6 +130,13 @@ pub enum DenseError {
     },
     /// [`DenseQp::solve`] was called before [`DenseQp::set_objective`].
     NoObjective,
+    /// The method ended at a point that violates this row beyond the final check's tolerance (module
+    /// documentation, "Final check"), also after going on from there: rounding (data spanning hundreds of
+    /// orders of magnitude) left no answer it can vouch for. Not an answer, and no claim of infeasibility.
+    Inaccurate {
+        /// The violated row.
+        row: usize,
+    },
 }
 
 impl fmt::Display for DenseError {
@@ -136,6 +158,10 @@ impl fmt::Display for DenseError {
                 "dense qp: the objective matrix is not positive definite (pivot {column})"
             ),
             DenseError::NoObjective => write!(f, "dense qp: solve called before set_objective"),
+            DenseError::Inaccurate { row } => write!(
+                f,
+                "dense qp: the method ended with row {row} violated beyond the final check (rounding)"
+            ),
         }
     }
 }
@@ -490,206 +516,231 @@ impl DenseQp {
             self.ymax[k] = self.z0[k].abs();
         }
 
-        let status = 'outer: loop {
-            // Step 1: the violated row to add (a previously active one first, then the most violated).
-            let mut pick: Option<(usize, bool, f64, f64)> = None;
-            for i in 0..rows {
-                if self.is_active[i] || self.skip[i] {
-                    continue;
-                }
-                let row = &a[i * n..(i + 1) * n];
-                let (mut v, mut mag, mut nrm, mut rz) = (0.0, 0.0, 0.0, 0.0);
-                for k in 0..n {
-                    let t = row[k] * self.z[k];
-                    v += t;
-                    mag += t.abs();
-                    nrm += row[k] * row[k];
-                    rz += row[k].abs() * self.ymax[k];
-                }
-                let slack = v - b[i];
-                let tol = FEAS_TOL * 1f64.max(b[i].abs()).max(mag).max(rz);
-                if !(slack.is_finite() && nrm.is_finite()) {
-                    return Err(DenseError::NonFinite {
-                        what: "a row's value at an iterate (overflow)",
-                        index: i,
-                    });
-                }
-                if slack >= -tol || nrm == 0.0 {
-                    if slack < -tol {
-                        // 0 >= b_i > 0: a row that no point satisfies.
-                        self.conflict.push(i);
-                        break 'outer DenseStatus::Infeasible;
+        // Every `Optimal` goes through a final check of every row against a tolerance relative to the row's
+        // terms at the answer (not to the largest iterate so far, see "Final check" in the module
+        // documentation). A row that fails it sends the method on from the current active set with the
+        // rounding allowance reset to the answer's size, at most `FINAL_PASSES` times.
+        let mut passes = 0;
+        let status = loop {
+            let status = 'outer: loop {
+                // Step 1: the violated row to add (a previously active one first, then the most violated).
+                let mut pick: Option<(usize, bool, f64, f64)> = None;
+                for i in 0..rows {
+                    if self.is_active[i] || self.skip[i] {
+                        continue;
                     }
-                    continue;
-                }
-                let viol = -slack / nrm.sqrt();
-                let warm = self.was_active[i];
-                let better = match pick {
-                    None => true,
-                    Some((_, w, best, _)) => (warm && !w) || (warm == w && viol > best),
-                };
-                if better {
-                    pick = Some((i, warm, viol, tol));
-                }
-            }
-            let Some((p, _, _, tol_p)) = pick else {
-                // A row set aside must hold at the end like any other: otherwise its certificate stands (the
-                // active set has not changed since it was set aside) and the rows have no common point.
-                if self.skipped {
-                    // The accuracy the solve reached: the largest residual of an active row (each holds with
-                    // equality in exact arithmetic) relative to the size of its terms. A set-aside row is implied
-                    // by the active ones, so it is violated by no more than that rounding if the problem is
-                    // feasible.
-                    let mut act = 0.0f64;
-                    for &r in &self.active[..self.q] {
-                        let row = &a[r * n..(r + 1) * n];
-                        let (mut v, mut mag) = (0.0, 0.0);
-                        for k in 0..n {
-                            v += row[k] * self.z[k];
-                            mag += (row[k] * self.z[k]).abs();
-                        }
-                        act =
-                            act.max((v - b[r]).abs() / mag.max(b[r].abs()).max(f64::MIN_POSITIVE));
+                    let row = &a[i * n..(i + 1) * n];
+                    let (mut v, mut mag, mut nrm, mut rz) = (0.0, 0.0, 0.0, 0.0);
+                    for k in 0..n {
+                        let t = row[k] * self.z[k];
+                        v += t;
+                        mag += t.abs();
+                        nrm += row[k] * row[k];
+                        rz += row[k].abs() * self.ymax[k];
                     }
-                    for i in 0..rows {
-                        if !self.skip[i] {
-                            continue;
-                        }
-                        let row = &a[i * n..(i + 1) * n];
-                        let (mut v, mut mag, mut rz) = (0.0, 0.0, 0.0);
-                        for k in 0..n {
-                            v += row[k] * self.z[k];
-                            mag += (row[k] * self.z[k]).abs();
-                            rz += row[k].abs() * self.ymax[k];
-                        }
-                        let tol = FEAS_TOL * 1f64.max(b[i].abs()).max(mag).max(rz);
-                        if v - b[i] < -(tol + 4.0 * act * mag.max(b[i].abs())) {
+                    let slack = v - b[i];
+                    let tol = FEAS_TOL * 1f64.max(b[i].abs()).max(mag).max(rz);
+                    if !(slack.is_finite() && nrm.is_finite()) {
+                        return Err(DenseError::NonFinite {
+                            what: "a row's value at an iterate (overflow)",
+                            index: i,
+                        });
+                    }
+                    if slack >= -tol || nrm == 0.0 {
+                        if slack < -tol {
+                            // 0 >= b_i > 0: a row that no point satisfies.
                             self.conflict.push(i);
-                            self.conflict.extend_from_slice(&self.active[..self.q]);
                             break 'outer DenseStatus::Infeasible;
                         }
+                        continue;
+                    }
+                    let viol = -slack / nrm.sqrt();
+                    let warm = self.was_active[i];
+                    let better = match pick {
+                        None => true,
+                        Some((_, w, best, _)) => (warm && !w) || (warm == w && viol > best),
+                    };
+                    if better {
+                        pick = Some((i, warm, viol, tol));
                     }
                 }
-                break DenseStatus::Optimal;
-            };
-            let ap = &a[p * n..(p + 1) * n];
-            self.u[self.q] = 0.0;
-            // Step 2: move towards the row p, dropping rows on the way.
-            loop {
-                self.iterations += 1;
-                if self.iterations > self.max_iterations {
-                    break 'outer DenseStatus::MaxIterations;
-                }
-                let q = self.q;
-                // d = J^T a_p.
-                let mut dn = 0.0;
-                for k in 0..n {
-                    let mut v = 0.0;
-                    for i in 0..n {
-                        v += self.j[i * s + k] * ap[i];
-                    }
-                    self.d[k] = v;
-                    dn += v * v;
-                }
-                // Primal direction z = J2 d2; its product with a_p is |d2|^2.
-                let mut zn = 0.0;
-                for k in q..n {
-                    zn += self.d[k] * self.d[k];
-                }
-                for i in 0..n {
-                    let mut v = 0.0;
-                    for k in q..n {
-                        v += self.j[i * s + k] * self.d[k];
-                    }
-                    self.step[i] = v;
-                }
-                // Dual direction r = R^{-1} d1.
-                for i in (0..q).rev() {
-                    let mut v = self.d[i];
-                    for k in i + 1..q {
-                        v -= self.r[i * s + k] * self.rdir[k];
-                    }
-                    self.rdir[i] = v / self.r[i * s + i];
-                }
-                // Partial step: the first active multiplier to reach zero.
-                let mut t1 = f64::INFINITY;
-                let mut drop = usize::MAX;
-                for jx in 0..q {
-                    if self.rdir[jx] > 0.0 {
-                        let ratio = self.u[jx] / self.rdir[jx];
-                        if ratio < t1 {
-                            t1 = ratio;
-                            drop = jx;
+                let Some((p, _, _, tol_p)) = pick else {
+                    // A row set aside must hold at the end like any other: otherwise its certificate stands (the
+                    // active set has not changed since it was set aside) and the rows have no common point.
+                    if self.skipped {
+                        // The accuracy the solve reached: the largest residual of an active row (each holds with
+                        // equality in exact arithmetic) relative to the size of its terms. A set-aside row is implied
+                        // by the active ones, so it is violated by no more than that rounding if the problem is
+                        // feasible.
+                        let mut act = 0.0f64;
+                        for &r in &self.active[..self.q] {
+                            let row = &a[r * n..(r + 1) * n];
+                            let (mut v, mut mag) = (0.0, 0.0);
+                            for k in 0..n {
+                                v += row[k] * self.z[k];
+                                mag += (row[k] * self.z[k]).abs();
+                            }
+                            act = act
+                                .max((v - b[r]).abs() / mag.max(b[r].abs()).max(f64::MIN_POSITIVE));
+                        }
+                        for i in 0..rows {
+                            if !self.skip[i] {
+                                continue;
+                            }
+                            let row = &a[i * n..(i + 1) * n];
+                            let (mut v, mut mag, mut rz) = (0.0, 0.0, 0.0);
+                            for k in 0..n {
+                                v += row[k] * self.z[k];
+                                mag += (row[k] * self.z[k]).abs();
+                                rz += row[k].abs() * self.ymax[k];
+                            }
+                            let tol = FEAS_TOL * 1f64.max(b[i].abs()).max(mag).max(rz);
+                            if v - b[i] < -(tol + 4.0 * act * mag.max(b[i].abs())) {
+                                self.conflict.push(i);
+                                self.conflict.extend_from_slice(&self.active[..self.q]);
+                                break 'outer DenseStatus::Infeasible;
+                            }
                         }
                     }
-                }
-                if !(dn.is_finite() && zn.is_finite()) {
-                    return Err(DenseError::NonFinite {
-                        what: "a step direction (overflow)",
-                        index: p,
-                    });
-                }
-                // At most n linearly independent rows can be active: a further one is dependent, whatever
-                // rounding says.
-                let dependent = q == n || zn <= DEP_TOL * DEP_TOL * dn;
-                let mut t2 = f64::INFINITY;
-                if !dependent {
-                    let mut v = 0.0;
-                    for k in 0..n {
-                        v += ap[k] * self.z[k];
+                    break DenseStatus::Optimal;
+                };
+                let ap = &a[p * n..(p + 1) * n];
+                self.u[self.q] = 0.0;
+                // Step 2: move towards the row p, dropping rows on the way.
+                loop {
+                    self.iterations += 1;
+                    if self.iterations > self.max_iterations {
+                        break 'outer DenseStatus::MaxIterations;
                     }
-                    t2 = ((b[p] - v) / zn).max(0.0);
-                    if !t2.is_finite() {
-                        // The step to row p overflows: the data are beyond what f64 can solve (this is
-                        // no proof of dependence, and a row set aside on it would be ignored).
+                    let q = self.q;
+                    // d = J^T a_p.
+                    let mut dn = 0.0;
+                    for k in 0..n {
+                        let mut v = 0.0;
+                        for i in 0..n {
+                            v += self.j[i * s + k] * ap[i];
+                        }
+                        self.d[k] = v;
+                        dn += v * v;
+                    }
+                    // Primal direction z = J2 d2; its product with a_p is |d2|^2.
+                    let mut zn = 0.0;
+                    for k in q..n {
+                        zn += self.d[k] * self.d[k];
+                    }
+                    for i in 0..n {
+                        let mut v = 0.0;
+                        for k in q..n {
+                            v += self.j[i * s + k] * self.d[k];
+                        }
+                        self.step[i] = v;
+                    }
+                    // Dual direction r = R^{-1} d1.
+                    for i in (0..q).rev() {
+                        let mut v = self.d[i];
+                        for k in i + 1..q {
+                            v -= self.r[i * s + k] * self.rdir[k];
+                        }
+                        self.rdir[i] = v / self.r[i * s + i];
+                    }
+                    // Partial step: the first active multiplier to reach zero.
+                    let mut t1 = f64::INFINITY;
+                    let mut drop = usize::MAX;
+                    for jx in 0..q {
+                        if self.rdir[jx] > 0.0 {
+                            let ratio = self.u[jx] / self.rdir[jx];
+                            if ratio < t1 {
+                                t1 = ratio;
+                                drop = jx;
+                            }
+                        }
+                    }
+                    if !(dn.is_finite() && zn.is_finite()) {
                         return Err(DenseError::NonFinite {
-                            what: "step length (overflow)",
+                            what: "a step direction (overflow)",
                             index: p,
                         });
                     }
-                }
-                let t = t1.min(t2);
-                if t.is_infinite() && self.u[q] == 0.0 && self.implied(a, b, p, tol_p) {
-                    // a_p = N r with r <= 0 and b_p <= r^T b_N: row p holds wherever the active rows do; its
-                    // violation is the rounding of the iterate. Set it aside until the active set changes.
-                    self.skip[p] = true;
-                    self.skipped = true;
-                    continue 'outer;
-                }
-                if t.is_infinite() {
-                    // a_p = N r with r <= 0 and b_p > r^T b_N: with the active rows, row p has no common point.
-                    self.conflict.push(p);
-                    for jx in 0..q {
-                        if self.rdir[jx] < 0.0 {
-                            self.conflict.push(self.active[jx]);
+                    // At most n linearly independent rows can be active: a further one is dependent, whatever
+                    // rounding says.
+                    let dependent = q == n || zn <= DEP_TOL * DEP_TOL * dn;
+                    let mut t2 = f64::INFINITY;
+                    if !dependent {
+                        let mut v = 0.0;
+                        for k in 0..n {
+                            v += ap[k] * self.z[k];
+                        }
+                        t2 = ((b[p] - v) / zn).max(0.0);
+                        if !t2.is_finite() {
+                            // The step to row p overflows: the data are beyond what f64 can solve (this is
+                            // no proof of dependence, and a row set aside on it would be ignored).
+                            return Err(DenseError::NonFinite {
+                                what: "step length (overflow)",
+                                index: p,
+                            });
                         }
                     }
-                    break 'outer DenseStatus::Infeasible;
-                }
-                for jx in 0..q {
-                    self.u[jx] -= t * self.rdir[jx];
-                }
-                self.u[q] += t;
-                if !dependent {
-                    for i in 0..n {
-                        self.z[i] += t * self.step[i];
-                        self.ymax[i] = self.ymax[i].max(self.z[i].abs());
+                    let t = t1.min(t2);
+                    if t.is_infinite() && self.u[q] == 0.0 && self.implied(a, b, p, tol_p) {
+                        // a_p = N r with r <= 0 and b_p <= r^T b_N: row p holds wherever the active rows do; its
+                        // violation is the rounding of the iterate. Set it aside until the active set changes.
+                        self.skip[p] = true;
+                        self.skipped = true;
+                        continue 'outer;
                     }
+                    if t.is_infinite() {
+                        // a_p = N r with r <= 0 and b_p > r^T b_N: with the active rows, row p has no common point.
+                        self.conflict.push(p);
+                        for jx in 0..q {
+                            if self.rdir[jx] < 0.0 {
+                                self.conflict.push(self.active[jx]);
+                            }
+                        }
+                        break 'outer DenseStatus::Infeasible;
+                    }
+                    for jx in 0..q {
+                        self.u[jx] -= t * self.rdir[jx];
+                    }
+                    self.u[q] += t;
+                    if !dependent {
+                        for i in 0..n {
+                            self.z[i] += t * self.step[i];
+                            self.ymax[i] = self.ymax[i].max(self.z[i].abs());
+                        }
+                    }
+                    if t2 <= t1 {
+                        self.add(p);
+                        if self.skipped {
+                            self.skip[..rows].iter_mut().for_each(|a| *a = false);
+                            self.skipped = false;
+                        }
+                        break;
+                    }
+                    self.drop(drop);
                 }
-                if t2 <= t1 {
-                    self.add(p);
+            };
+            if status != DenseStatus::Optimal {
+                break status;
+            }
+            self.refine(a, b);
+            match self.final_violation(a, b) {
+                None => break status,
+                Some(row) if passes >= FINAL_PASSES => {
+                    self.q = self.q.min(n);
+                    return Err(DenseError::Inaccurate { row });
+                }
+                Some(_) => {
+                    passes += 1;
+                    for k in 0..n {
+                        self.ymax[k] = self.z[k].abs();
+                    }
                     if self.skipped {
                         self.skip[..rows].iter_mut().for_each(|a| *a = false);
                         self.skipped = false;
                     }
-                    break;
                 }
-                self.drop(drop);
             }
         };
-        if status == DenseStatus::Optimal {
-            self.refine(a, b);
-        }
         if status == DenseStatus::Optimal {
             let bad_z = self.z[..n].iter().position(|v| !v.is_finite());
             let bad_u = self.u[..self.q].iter().position(|v| !v.is_finite());
@@ -810,6 +861,28 @@ impl DenseQp {
             before = after;
             viol_before = viol_after;
         }
+    }
+
+    /// The final check of an optimum (module documentation, "Final check"): the first row that the current
+    /// point violates by more than its relative tolerance, `None` when every row passes. O(rows · n), no
+    /// allocation.
+    fn final_violation(&self, a: &[f64], b: &[f64]) -> Option<usize> {
+        let n = self.n;
+        let rel = FEAS_TOL + (4.0 * self.active_residual(a, b)).min(FINAL_TOL);
+        // A NaN residual (it cannot be: the data and the iterate are finite) would make every row fail.
+        let rel = if rel.is_nan() { 0.0 } else { rel };
+        for (row, &br) in b.iter().enumerate() {
+            let (mut v, mut mag) = (-br, br.abs());
+            for k in 0..n {
+                let t = a[row * n + k] * self.z[k];
+                v += t;
+                mag += t.abs();
+            }
+            if !(v >= -rel * mag.max(1.0)) {
+                return Some(row);
+            }
+        }
+        None
     }
 
     /// The largest violation of any row relative to the size of its terms (0 when every row holds).

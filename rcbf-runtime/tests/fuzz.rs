@@ -24,9 +24,8 @@
 //!
 //! Where the library is known to break a property, the property skips exactly that case with a
 //! `KNOWN FAILURE` comment naming a `known_bug_*` test at the end of this file (ignored while the bug is
-//! open, and failing; run the open ones with `cargo test -p rcbf-runtime --test fuzz -- --ignored`). One is
-//! open (`known_bug_dense_extreme_diagonal_ratio`, data beyond what the robust QP builds); every other bug the
-//! targets found is fixed and pinned by a `regression_*` test.
+//! open, and failing; run the open ones with `cargo test -p rcbf-runtime --test fuzz -- --ignored`). None is
+//! open: every bug the targets found is fixed and pinned by a `regression_*` test.
 //!
 //! Number of cases per property: `PROPTEST_CASES` (defaults in the code, a few seconds in all in the dev
 //! profile). Long run:
@@ -401,20 +400,8 @@ fn check_optimal(
         !quality || stat <= tol * s_stat + floor,
         "stationarity {stat:e} (scale {s_stat:e}), z = {z:?}, lambda = {lam:?}"
     );
-    // KNOWN FAILURE: with diagonal entries of G more than 1e100 apart the method's path can run through
-    // values that swamp every tolerance, and an infeasible or inaccurate step is returned as `Optimal`
-    // (`known_bug_dense_extreme_diagonal_ratio`).
-    let (dmin, dmax) = (0..n).fold((f64::INFINITY, 0.0f64), |(lo, hi), i| {
-        let d = g[i * n + i].abs();
-        (lo.min(d), hi.max(d))
-    });
-    // (NaN counts as extreme.)
-    let extreme = !matches!(
-        dmax.partial_cmp(&(1e100 * dmin)),
-        Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
-    );
     prop_assert!(
-        extreme || prim <= 1e-8 * s_row,
+        prim <= 1e-8 * s_row,
         "primal violation {prim:e} (scale {s_row:e}), z = {z:?}"
     );
     let s_comp = if lmax > 0.0 { lmax * s_row } else { 0.0 };
@@ -2170,14 +2157,13 @@ fn regression_fixed_input_after_max_margin_warm_start() {
 }
 
 /// `G = diag(3.3, 1e300)`, rows `z0 >= 0`, `1e-139 z0 - 1.36 z1 >= 8.32`, `-5.49 z0 >= 0.5`: infeasible
-/// (`z0 >= 0` and `z0 <= -0.091`), but `DenseQp::solve` returns `Optimal` with a row violated by 0.5 (0.54
-/// after the final refinement). Satisfying the second row by `z0` is 1e20 times cheaper than by `z1`, so the
-/// path runs through `z0 = 8e139`, whose rounding swamps the other rows; the Jacobi scaling does not help
-/// because the row's entries span 1e150 in the scaled variables. The robust QP never builds such data (its
-/// rows and objective are normalised, and its answers are checked in `f64`).
+/// (`z0 >= 0` and `z0 <= -0.091`). `DenseQp::solve` used to return `Optimal` with a row violated by 0.5:
+/// satisfying the second row by `z0` is 1e20 times cheaper than by `z1`, so the path runs through
+/// `z0 = 8e139`, and the rounding allowance of that iterate swamped the other rows. The final check of every
+/// row at the answer (`dense` module documentation, "Final check") catches the violated row, and the method
+/// goes on from there to the certificate of `z0 >= 0` against `-5.49 z0 >= 0.5`.
 #[test]
-#[ignore = "known bug: DenseQp with diagonal entries of G 1e300 apart returns a violated row as Optimal"]
-fn known_bug_dense_extreme_diagonal_ratio() {
+fn regression_dense_extreme_diagonal_ratio() {
     let mut qp = DenseQp::new(2, 4);
     qp.set_objective(&[3.302159279262534, 0.0, 0.0, 1e300], &[0.0, 0.0])
         .unwrap();
