@@ -109,7 +109,7 @@ pub use qp::{FilterQp, MmRow, QpError};
 pub use qp_robust::{
     l_clf_max, l_margin, robust_l_value, InputSet, LClfData, LRowData, MaxMarginSolution, QpSolver,
     RobustQp, RobustQpError, RobustQpLayout, RobustSolution, RowKind, RowRef, DENSE_MAX_ROWS,
-    DENSE_MAX_VARS,
+    DENSE_MAX_VARS, DENSE_MAX_WIDE_ROWS,
 };
 pub use rcbf_interval::{scalar, Interval, IntervalError};
 pub use sim::{simulate, Record, SimConfig, SimError, StepStatus, Trajectory};

@@ -69,9 +69,12 @@
 //! applies with at most [`DENSE_MAX_VARS`] variables, enumerated vertices for every polytopic $\Theta$ and at most
 //! [`DENSE_MAX_ROWS`] rows in a step. Its rows are scaled and tightened like Clarabel's, its answer goes through
 //! the same check, and a solve allocates nothing. An infeasible step leaves the conflicting rows in
-//! [`RobustQp::conflict`] (the dense solver's Farkas certificate, also computed after a Clarabel solve when the
-//! dense path applies), and [`RobustQp::solve_max_margin`] gives the input that maximises the smallest
-//! normalised barrier margin (the controllers' fallback).
+//! [`RobustQp::conflict`] (the dense solver's Farkas certificate, also computed after a Clarabel solve), and
+//! [`RobustQp::solve_max_margin`] gives the input that maximises the smallest normalised barrier margin (the
+//! controllers' fallback). These two run only on infeasible steps and take up to [`DENSE_MAX_WIDE_ROWS`] rows
+//! (the capacity is allocated at construction, as large as the layout can need): many more barriers than the
+//! QP path itself, which hands steps beyond [`DENSE_MAX_ROWS`] rows to Clarabel. They need the dense path
+//! to apply to the layout ([`DENSE_MAX_VARS`] variables, vertices for every polytopic $\Theta$).
 //!
 //! # Guarantees
 //! Every Clarabel status other than `Solved` is an error (after one retry at Clarabel's default tolerances, as
@@ -113,7 +116,9 @@ use crate::qp::MmRow;
 
 mod vertex;
 use vertex::{DensePath, MARGIN_REF_CLAMP, MARGIN_REG};
-pub use vertex::{MAX_ROWS as DENSE_MAX_ROWS, MAX_VARS as DENSE_MAX_VARS};
+pub use vertex::{
+    MAX_ROWS as DENSE_MAX_ROWS, MAX_VARS as DENSE_MAX_VARS, MAX_WIDE_ROWS as DENSE_MAX_WIDE_ROWS,
+};
 
 /// Which solver a [`RobustQp`] uses.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -1525,8 +1530,10 @@ impl RobustQp {
     }
 
     /// The rows of the last infeasible solve that conflict: an infeasible subset of the rows, found by the
-    /// dense solver's certificate ([`crate::dense::DenseQp::conflict`]). Empty after a feasible solve, and
-    /// when the dense solver does not apply to the layout or step.
+    /// dense solver's certificate ([`crate::dense::DenseQp::conflict`]), with up to [`DENSE_MAX_WIDE_ROWS`]
+    /// vertex rows. Empty after a feasible solve, and when the dense solver does not apply to the layout
+    /// (more than [`DENSE_MAX_VARS`] variables, a polytopic $\Theta$ without enumerated vertices) or to the
+    /// step (more than [`DENSE_MAX_WIDE_ROWS`] rows).
     pub fn conflict(&self) -> &[RowRef] {
         &self.conflict
     }
@@ -1582,7 +1589,7 @@ impl RobustQp {
         // A rescued relaxed step (see `relax_rescue`) is verified and has set `self.used`.
         let mut rescued = false;
         if self.choice != QpSolver::Clarabel && self.dense.is_some() {
-            match self.solve_dense(mm_barriers, mm_clfs, l_barriers, l_clfs, ds, c_obj)? {
+            match self.solve_dense(false, mm_barriers, mm_clfs, l_barriers, l_clfs, ds, c_obj)? {
                 DenseOutcome::Solved(d) => delta = Some(d),
                 DenseOutcome::Infeasible if self.st.relax.is_some() => {
                     let d =
@@ -1629,9 +1636,17 @@ impl RobustQp {
                     self.relax_rescue(k, mm_barriers, mm_clfs, l_barriers, l_clfs, ds, c_obj)?
                 } else {
                     if matches!(d, Err(RobustQpError::Infeasible)) && self.dense.is_some() {
-                        // The conflict set from the dense solver's certificate, when it applies.
-                        let _ =
-                            self.solve_dense(mm_barriers, mm_clfs, l_barriers, l_clfs, ds, c_obj);
+                        // The conflict set from the dense solver's certificate, with the full row
+                        // capacity (`vertex::MAX_WIDE_ROWS`): only infeasible steps take this path.
+                        let _ = self.solve_dense(
+                            true,
+                            mm_barriers,
+                            mm_clfs,
+                            l_barriers,
+                            l_clfs,
+                            ds,
+                            c_obj,
+                        );
                     }
                     self.used = QpSolver::Clarabel;
                     d?
@@ -1693,7 +1708,7 @@ impl RobustQp {
         let mut bound = None;
         let mut barriers_feasible = false;
         if self.dense.is_some() {
-            match self.solve_dense(mm_b, &[], l_b, &[], ds, c_obj)? {
+            match self.solve_dense(true, mm_b, &[], l_b, &[], ds, c_obj)? {
                 DenseOutcome::Infeasible => return Err(RobustQpError::Infeasible),
                 DenseOutcome::Solved(_) => {
                     barriers_feasible = true;
@@ -1725,7 +1740,7 @@ impl RobustQp {
             ds
         };
         if self.choice != QpSolver::Clarabel {
-            match self.solve_dense(mm_b, mm_c, l_b, l_c, ds2, c_obj)? {
+            match self.solve_dense(false, mm_b, mm_c, l_b, l_c, ds2, c_obj)? {
                 DenseOutcome::Solved(d) if d.is_finite() => {
                     match self.verify(mm_b, mm_c, l_b, l_c, d, true) {
                         Ok(()) => {
@@ -1773,9 +1788,12 @@ impl RobustQp {
         }
     }
 
-    /// The dense path: on success `self.u` holds $u$ and the result is $\delta$.
+    /// The dense path: on success `self.u` holds $u$ and the result is $\delta$. `wide`: up to the full row
+    /// capacity of the dense path instead of [`DENSE_MAX_ROWS`] (the conflict search of an infeasible step).
+    #[allow(clippy::too_many_arguments)]
     fn solve_dense(
         &mut self,
+        wide: bool,
         mm_b: &[MmRow<'_>],
         mm_c: &[MmRow<'_>],
         l_b: &[LRowData<'_>],
@@ -1807,12 +1825,20 @@ impl RobustQp {
         let mut margin = ROW_MARGIN;
         loop {
             if dp
-                .fill_qp(&self.st, mm_b, mm_c, l_b, l_c, &self.psi, ds, margin)
+                .fill_qp(wide, &self.st, mm_b, mm_c, l_b, l_c, &self.psi, ds, margin)
                 .is_err()
             {
                 return Ok(DenseOutcome::NotApplicable("more rows than DENSE_MAX_ROWS"));
             }
-            match dp.solve().map_err(dense_error)? {
+            let status = match dp.solve() {
+                Err(DenseError::Inaccurate { .. }) => {
+                    return Ok(DenseOutcome::Failed(
+                        "the dense answer failed its final check (rounding)",
+                    ))
+                }
+                other => other.map_err(dense_error)?,
+            };
+            match status {
                 DenseStatus::Optimal => break,
                 DenseStatus::Infeasible if margin > 0.0 => margin = 0.0,
                 DenseStatus::Infeasible => {
@@ -1981,7 +2007,9 @@ impl RobustQp {
     /// the others away from what keeps them safe. The returned `t` is the first stage's (the smallest margin).
     ///
     /// Errors: those of [`RobustQp::solve`] for bad data, and [`RobustQpError::DenseNotApplicable`] when the
-    /// dense solver does not apply (the fallback needs it).
+    /// dense solver does not apply (the fallback needs it): more than [`DENSE_MAX_VARS`] variables, a
+    /// polytopic $\Theta$ without enumerated vertices, or more than [`DENSE_MAX_WIDE_ROWS`] rows (the limit
+    /// is not [`DENSE_MAX_ROWS`], that of the QP path).
     pub fn solve_max_margin(
         &mut self,
         k: &[f64],
@@ -2022,10 +2050,19 @@ impl RobustQp {
                 .is_err()
             {
                 return Err(RobustQpError::DenseNotApplicable {
-                    reason: "more rows than DENSE_MAX_ROWS",
+                    reason: "more rows than DENSE_MAX_WIDE_ROWS",
                 });
             }
-            match dp.solve().map_err(dense_error)? {
+            let status = match dp.solve() {
+                Err(DenseError::Inaccurate { .. }) => {
+                    return Err(RobustQpError::DenseFailed {
+                        reason:
+                            "the max-margin answer failed the dense solver's final check (rounding)",
+                    })
+                }
+                other => other.map_err(dense_error)?,
+            };
+            match status {
                 DenseStatus::Optimal => {}
                 DenseStatus::Infeasible if stage > 0 => {
                     // Rounding made the held levels inconsistent: keep the previous stage's answer.

@@ -837,3 +837,217 @@ fn max_margin_decoupled_barriers_are_each_at_their_best() {
         }
     }
 }
+
+/// `n` barriers on two inputs in `[-1, 1]^2`, barrier `i` asking for `d_i . u >= 0.1` along the direction
+/// `d_i` at angle `2 pi i / n`: infeasible at every size (the directions go all the way round, so that some
+/// `d_i . u` is not positive). MM form: `L_g h = d_i +- 0.05` (both entries uncertain: four vertex rows per
+/// barrier); affine form over `theta in [0.9, 1.1]`: `theta (d_i . u - 0.1) >= 0` (two vertex rows).
+struct Ring {
+    affine: bool,
+    g_lo: Vec<Vec<f64>>,
+    g_hi: Vec<Vec<f64>>,
+    rows: Vec<Row>,
+}
+
+impl Ring {
+    fn new(n: usize, affine: bool) -> Ring {
+        let dir = |i: usize| {
+            let a = 2.0 * std::f64::consts::PI * i as f64 / n as f64;
+            [a.cos(), a.sin()]
+        };
+        let g_lo = (0..n).map(|i| dir(i).map(|v| v - 0.05).to_vec()).collect();
+        let g_hi = (0..n).map(|i| dir(i).map(|v| v + 0.05).to_vec()).collect();
+        let rows = (0..n)
+            .map(|i| Row {
+                phi: vec![-0.1],
+                rho: dir(i).to_vec(),
+                psi: vec![0.0],
+                sigma: 0.0,
+                tau: vec![0.0, 0.0],
+            })
+            .collect();
+        Ring {
+            affine,
+            g_lo,
+            g_hi,
+            rows,
+        }
+    }
+
+    /// The worst-case margin of barrier `i` at `u`.
+    fn margin(&self, i: usize, u: &[f64]) -> f64 {
+        if self.affine {
+            let d: f64 = (0..2).map(|j| self.rows[i].rho[j] * u[j]).sum::<f64>() - 0.1;
+            (0.9 * d).min(1.1 * d)
+        } else {
+            (0..2)
+                .map(|j| (self.g_lo[i][j] * u[j]).min(self.g_hi[i][j] * u[j]))
+                .sum::<f64>()
+                - 0.1
+        }
+    }
+
+    /// The normalisation of barrier `i` in the max-margin problem: the largest coefficient of `u` over its
+    /// vertex rows.
+    fn norm(&self, i: usize) -> f64 {
+        if self.affine {
+            1.1 * self.rows[i].rho.iter().fold(0.0f64, |a, v| a.max(v.abs()))
+        } else {
+            (0..2).fold(0.0f64, |a, j| {
+                a.max(self.g_lo[i][j].abs()).max(self.g_hi[i][j].abs())
+            })
+        }
+    }
+
+    /// A QP over the barriers `which` only.
+    fn qp(&self, which: &[usize], solver: rcbf_runtime::QpSolver) -> RobustQp {
+        let theta = Polytope::from_box(&[Interval::new(0.9, 1.1)]).unwrap();
+        let theta_d = Polytope::from_box(&[Interval::point(0.0)]).unwrap();
+        let layout = RobustQpLayout {
+            n_input: 2,
+            input_set: InputSet::Box(vec![Interval::new(-1.0, 1.0); 2]),
+            mm_barriers: if self.affine { 0 } else { which.len() },
+            mm_clfs: 0,
+            l_barriers: if self.affine {
+                vec![(theta, theta_d); which.len()]
+            } else {
+                vec![]
+            },
+            l_clfs: vec![],
+            relax: None,
+        };
+        RobustQp::with_solver(layout, solver).unwrap()
+    }
+
+    fn mm(&self, which: &[usize]) -> Vec<MmRow<'_>> {
+        if self.affine {
+            return vec![];
+        }
+        which
+            .iter()
+            .map(|&i| MmRow {
+                g_lo: &self.g_lo[i],
+                g_hi: &self.g_hi[i],
+                rhs: 0.1,
+            })
+            .collect()
+    }
+
+    fn l(&self, which: &[usize]) -> Vec<LRowData<'_>> {
+        if !self.affine {
+            return vec![];
+        }
+        which.iter().map(|&i| self.rows[i].data()).collect()
+    }
+}
+
+/// The fallback and the conflict set at every number of barriers, also beyond `DENSE_MAX_ROWS` vertex rows
+/// (which the QP itself hands to Clarabel): the max-margin input exists and is optimal, the conflict set
+/// is non-empty, and the barriers it names are infeasible on their own (with either solver).
+#[test]
+fn many_barriers_fallback_and_conflict_at_every_size() {
+    use rcbf_runtime::QpSolver;
+    let h = [1.0, 0.0, 0.0, 1.0];
+    let k = [0.3, -0.2];
+    for affine in [false, true] {
+        for n in [3, 30, 100, 300, 1000] {
+            let ring = Ring::new(n, affine);
+            let all: Vec<usize> = (0..n).collect();
+            let (mm, l) = (ring.mm(&all), ring.l(&all));
+            for solver in [QpSolver::Auto, QpSolver::Clarabel] {
+                let mut qp = ring.qp(&all, solver);
+                let t0 = std::time::Instant::now();
+                let r = qp.solve(&h, &k, &mm, &[], &l, &[]).map(|s| s.u.to_vec());
+                let t_solve = t0.elapsed();
+                assert!(
+                    matches!(r, Err(RobustQpError::Infeasible)),
+                    "{n} barriers (affine {affine}, {solver:?}): {r:?}"
+                );
+                let conflict = qp.conflict().to_vec();
+                assert!(
+                    !conflict.is_empty(),
+                    "{n} barriers (affine {affine}, {solver:?}): empty conflict"
+                );
+                let kind = if affine {
+                    RowKind::LBarrier
+                } else {
+                    RowKind::MmBarrier
+                };
+                let named: Vec<usize> = conflict
+                    .iter()
+                    .filter(|c| c.kind == kind)
+                    .map(|c| c.index)
+                    .collect();
+                assert!(
+                    conflict
+                        .iter()
+                        .all(|c| (c.kind == kind && c.index < n) || c.kind == RowKind::InputSet),
+                    "{conflict:?}"
+                );
+                assert!(!named.is_empty(), "{conflict:?}");
+                // The named barriers alone (with the input box) have no common point.
+                for sub in [QpSolver::Clarabel, QpSolver::Dense] {
+                    let mut q2 = ring.qp(&named, sub);
+                    let r2 = q2
+                        .solve(&h, &k, &ring.mm(&named), &[], &ring.l(&named), &[])
+                        .map(|s| s.u.to_vec());
+                    assert!(
+                        matches!(r2, Err(RobustQpError::Infeasible)),
+                        "{n} barriers (affine {affine}): the conflict {named:?} alone gives {r2:?} ({sub:?})"
+                    );
+                }
+                let t0 = std::time::Instant::now();
+                let sol = qp
+                    .solve_max_margin(&k, &mm, &[], &l, &[])
+                    .unwrap_or_else(|e| panic!("{n} barriers (affine {affine}, {solver:?}): {e}"));
+                let t_mm = t0.elapsed();
+                let (u, t) = (sol.u.to_vec(), sol.t);
+                let margins = if affine {
+                    sol.l_barrier_margins.to_vec()
+                } else {
+                    sol.mm_barrier_margins.to_vec()
+                };
+                assert!(u.iter().all(|v| v.abs() <= 1.0), "u = {u:?}");
+                assert_eq!(margins.len(), n);
+                // The reported margins are those of u, and t is the smallest normalised one.
+                let mut smallest = f64::INFINITY;
+                for i in 0..n {
+                    let got = ring.margin(i, &u);
+                    assert!(
+                        (margins[i] - got).abs() <= 1e-9,
+                        "{n} barriers (affine {affine}): margin {i} reported {}, recomputed {got}",
+                        margins[i]
+                    );
+                    smallest = smallest.min(got / ring.norm(i));
+                }
+                assert!(
+                    t < 0.0 && t <= smallest + 1e-7,
+                    "t = {t}, smallest {smallest}"
+                );
+                // No input does better than t by more than the regularisation allows (the maximum over a grid
+                // plus what the normalised margins, Lipschitz with constant 2 in each coordinate, gain within
+                // half a step).
+                let step = 0.02;
+                let steps = (2.0 / step) as usize;
+                let mut best = f64::NEG_INFINITY;
+                for a in 0..=steps {
+                    for b in 0..=steps {
+                        let v = [-1.0 + a as f64 * step, -1.0 + b as f64 * step];
+                        let w = (0..n)
+                            .map(|i| ring.margin(i, &v) / ring.norm(i))
+                            .fold(f64::INFINITY, f64::min);
+                        best = best.max(w);
+                    }
+                }
+                assert!(
+                    best < 0.0 && t >= best - 1e-5,
+                    "{n} barriers (affine {affine}): t = {t}, but the grid reaches {best} (u = {u:?})"
+                );
+                eprintln!(
+                    "{n} barriers (affine {affine}, {solver:?}): infeasible solve {t_solve:?}, conflict {named:?}, \
+                     max-margin {t_mm:?}"
+                );
+            }
+        }
+    }
+}

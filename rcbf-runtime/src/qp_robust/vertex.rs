@@ -24,8 +24,15 @@ use crate::dense::{DenseError, DenseQp, DenseStatus};
 /// Largest number of variables ($m$ plus $\delta$) of the dense path.
 pub const MAX_VARS: usize = 24;
 
-/// Largest number of rows (vertex rows plus input rows) of the dense path.
+/// Largest number of rows (vertex rows plus input rows) of the dense path of the QP (17) itself.
 pub const MAX_ROWS: usize = 256;
+
+/// Largest number of rows of the max-margin fallback and of the conflict search after an infeasible step
+/// (`DensePath::fill_max_margin`, and the QP rows when only the conflict set is sought). These run only
+/// when a step is infeasible, so that the dense solver serves them for many more barriers than the QP path
+/// (which hands larger steps to Clarabel); the row capacity is allocated at construction, as large as the
+/// layout can need up to this limit (a few megabytes at most).
+pub const MAX_WIDE_ROWS: usize = 16384;
 
 /// Weight of the regularisation of the max-margin fallback (see [`DensePath::fill_max_margin`]).
 pub(super) const MARGIN_REG: f64 = 1e-6;
@@ -57,6 +64,10 @@ pub(super) struct DensePath {
     /// The divisor of every row (its largest coefficient in scaled units, or 1).
     nrm: Vec<f64>,
     rows: usize,
+    /// The row capacity (at least [`MAX_ROWS`], at most [`MAX_WIDE_ROWS`]).
+    cap: usize,
+    /// The row limit of the current fill: [`MAX_ROWS`] for the QP, `cap` for the wide fills.
+    limit: usize,
     g: Vec<f64>,
     c: Vec<f64>,
     coef: Vec<f64>,
@@ -80,15 +91,18 @@ impl DensePath {
             return None;
         }
         let pmax = st.lsets.iter().map(|l| l.p).max().unwrap_or(0);
+        let cap = row_bound(st).clamp(MAX_ROWS, MAX_WIDE_ROWS);
         Some(DensePath {
-            qp: DenseQp::new(n, MAX_ROWS),
+            qp: DenseQp::new(n, cap),
             n,
             m,
-            a: vec![0.0; MAX_ROWS * n],
-            b: vec![0.0; MAX_ROWS],
-            owner: vec![(RowKind::InputSet, 0); MAX_ROWS],
-            nrm: vec![1.0; MAX_ROWS],
+            a: vec![0.0; cap * n],
+            b: vec![0.0; cap],
+            owner: vec![(RowKind::InputSet, 0); cap],
+            nrm: vec![1.0; cap],
             rows: 0,
+            cap,
+            limit: MAX_ROWS,
             g: vec![0.0; n * n],
             c: vec![0.0; n],
             coef: vec![0.0; m],
@@ -108,7 +122,7 @@ impl DensePath {
         margin: f64,
         owner: (RowKind, usize),
     ) -> Result<(), NotDense> {
-        if self.rows >= MAX_ROWS {
+        if self.rows >= self.limit {
             return Err(NotDense::TooManyRows);
         }
         let m = self.m;
@@ -183,7 +197,7 @@ impl DensePath {
             }
         }
         let k = self.idx.len();
-        if k >= usize::BITS as usize || (1usize << k) > MAX_ROWS {
+        if k >= usize::BITS as usize || (1usize << k) > self.limit {
             return Err(NotDense::TooManyRows);
         }
         for mask in 0..(1usize << k) {
@@ -237,7 +251,7 @@ impl DensePath {
                     }
                 }
                 let nk = self.kset.len();
-                if nk >= usize::BITS as usize || (1usize << nk) > MAX_ROWS {
+                if nk >= usize::BITS as usize || (1usize << nk) > self.limit {
                     return Err(NotDense::TooManyRows);
                 }
                 for mask in 0..(1usize << nk) {
@@ -299,9 +313,12 @@ impl DensePath {
     }
 
     /// The rows of the QP (17): input set, $\tilde\delta \ge 0$, every robust row; $\delta = d_s\tilde\delta$.
+    /// At most [`MAX_ROWS`] rows, or the full capacity when `wide` (the conflict search of an infeasible
+    /// step).
     #[allow(clippy::too_many_arguments)]
     pub(super) fn fill_qp(
         &mut self,
+        wide: bool,
         st: &Structure,
         mm_b: &[MmRow<'_>],
         mm_c: &[MmRow<'_>],
@@ -313,6 +330,7 @@ impl DensePath {
     ) -> Result<(), NotDense> {
         let n = st.m + usize::from(st.relax.is_some());
         self.rows = 0;
+        self.limit = if wide { self.cap } else { MAX_ROWS };
         self.input_rows(st, n)?;
         let dcoef = if st.relax.is_some() { ds } else { 0.0 };
         if st.relax.is_some() {
@@ -373,6 +391,7 @@ impl DensePath {
     ) -> Result<(), NotDense> {
         let n = st.m + 1;
         self.rows = 0;
+        self.limit = self.cap;
         self.input_rows(st, n)?;
         for (i, row) in mm_b.iter().enumerate() {
             let first = self.rows;
@@ -409,7 +428,7 @@ impl DensePath {
     /// the regularisation, which makes rows active that do not block $t$ at all (a barrier with room to spare
     /// is pulled down to the level $t$ by the pull towards $\tilde k$). The rows carrying $t$ have
     /// $\sum \lambda_r = 1/\epsilon - t$, so a barrier blocks when one of its rows carries at least
-    /// [`BLOCK_FRAC`] of that sum; at least one does (no more than [`MAX_ROWS`] rows share it), and the
+    /// [`BLOCK_FRAC`] of that sum; at least one does (no more than $n$ rows are active), and the
     /// regularisation part stays far below it because $\tilde k$ is clamped (`solve_max_margin`).
     pub(super) fn blocking(&self, n_mm: usize, out: &mut [bool]) {
         let lambda = self.qp.multipliers();
@@ -493,4 +512,32 @@ impl DensePath {
             }
         }
     }
+}
+
+/// The most rows a fill can need for the layout (saturating): the input rows, the $\tilde\delta$ or $t$ row,
+/// $2^m$ vertex rows for every MM row (every entry of $L_g h$ uncertain), $2^p$ for every L row over a box and
+/// one per vertex over a polytope.
+fn row_bound(st: &Structure) -> usize {
+    let pow2 = |k: usize| {
+        if k >= usize::BITS as usize - 1 {
+            usize::MAX
+        } else {
+            1usize << k
+        }
+    };
+    let input = match &st.input {
+        InputSet::Box(_) => 2 * st.m,
+        InputSet::Polytope(poly) => poly.b().len(),
+    };
+    let mut rows = input.saturating_add(1);
+    rows = rows.saturating_add((st.n_mm_b + st.n_mm_c).saturating_mul(pow2(st.m)));
+    for set in &st.lsets {
+        let r = match (&set.form, &set.vertices) {
+            (SetForm::Box { .. }, _) => pow2(set.p),
+            (SetForm::Poly { .. }, Some(v)) => v.len().max(1),
+            (SetForm::Poly { .. }, None) => usize::MAX,
+        };
+        rows = rows.saturating_add(r);
+    }
+    rows
 }
