@@ -878,7 +878,8 @@ impl DenseQp {
                 v += t;
                 mag += t.abs();
             }
-            if !(v >= -rel * mag.max(1.0)) {
+            // (NaN fails.)
+            if v.is_nan() || v < -rel * mag.max(1.0) {
                 return Some(row);
             }
         }

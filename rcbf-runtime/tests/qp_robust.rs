@@ -1011,12 +1011,11 @@ fn many_barriers_fallback_and_conflict_at_every_size() {
                 assert_eq!(margins.len(), n);
                 // The reported margins are those of u, and t is the smallest normalised one.
                 let mut smallest = f64::INFINITY;
-                for i in 0..n {
+                for (i, &reported) in margins.iter().enumerate() {
                     let got = ring.margin(i, &u);
                     assert!(
-                        (margins[i] - got).abs() <= 1e-9,
-                        "{n} barriers (affine {affine}): margin {i} reported {}, recomputed {got}",
-                        margins[i]
+                        (reported - got).abs() <= 1e-9,
+                        "{n} barriers (affine {affine}): margin {i} reported {reported}, recomputed {got}"
                     );
                     smallest = smallest.min(got / ring.norm(i));
                 }
