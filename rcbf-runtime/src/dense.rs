@@ -65,7 +65,9 @@
 //! $|y|$, so a failing row is one the method will act on: it goes on from the current active set with that
 //! reset (the row is added, or found implied, or infeasible with a certificate), at most [`FINAL_PASSES`]
 //! times. An answer that still fails is [`DenseError::Inaccurate`], never `Optimal`. The check costs one pass
-//! over the rows, O(rows · n), and allocates nothing.
+//! over the rows, O(rows · n), and allocates nothing; it is skipped when it cannot fail: the last search for
+//! a violated row ran at the same point with allowances no larger than the final ones, no row is set aside,
+//! and the active rows' residual is below `FINAL_TOL / 4` (the usual case in a control loop).
 //!
 //! The answer is primal and dual: [`DenseQp::z`], [`DenseQp::multipliers`] (one per row, zero for inactive
 //! rows), so that the KKT conditions $G z + c = \sum_i \lambda_i a_i$, $\lambda \ge 0$, $a_i^\top z \ge b_i$,
@@ -521,10 +523,13 @@ impl DenseQp {
         // documentation). A row that fails it sends the method on from the current active set with the
         // rounding allowance reset to the answer's size, at most `FINAL_PASSES` times.
         let mut passes = 0;
+        // Whether the last pass of step 1 used, for some row, a larger allowance than the final check's.
+        let mut loose;
         let status = loop {
             let status = 'outer: loop {
                 // Step 1: the violated row to add (a previously active one first, then the most violated).
                 let mut pick: Option<(usize, bool, f64, f64)> = None;
+                loose = false;
                 for i in 0..rows {
                     if self.is_active[i] || self.skip[i] {
                         continue;
@@ -540,6 +545,8 @@ impl DenseQp {
                     }
                     let slack = v - b[i];
                     let tol = FEAS_TOL * 1f64.max(b[i].abs()).max(mag).max(rz);
+                    // The allowance of the path exceeds the final check's for this row.
+                    loose |= rz > 1f64.max(b[i].abs() + mag);
                     if !(slack.is_finite() && nrm.is_finite()) {
                         return Err(DenseError::NonFinite {
                             what: "a row's value at an iterate (overflow)",
@@ -722,8 +729,19 @@ impl DenseQp {
             if status != DenseStatus::Optimal {
                 break status;
             }
-            self.refine(a, b);
-            match self.final_violation(a, b) {
+            // The last pass of step 1 checked every row that is neither active nor set aside, at this
+            // point, against the iterations' tolerance; when that tolerance was within the final one for
+            // every row (`loose` false), the point has not moved since and the active rows are accurate,
+            // the final check cannot fail and is skipped (the usual case on the hot path).
+            let unchanged = self.refine(a, b);
+            let proven =
+                !loose && !self.skipped && unchanged.is_some_and(|res| res <= 0.25 * FINAL_TOL);
+            let verdict = if proven {
+                None
+            } else {
+                self.final_violation(a, b)
+            };
+            match verdict {
                 None => break status,
                 Some(row) if passes >= FINAL_PASSES => {
                     self.q = self.q.min(n);
@@ -797,20 +815,24 @@ impl DenseQp {
     /// through values far larger than the answer, accumulates in it) is removed by the correction $\Delta y
     /// = J_1 R^{-\top} \rho$ of least $\tilde G$-norm, and the multipliers by $R^{-1} R^{-\top} \rho$, which
     /// keeps stationarity ($N = \tilde G J_1 R$).
-    fn refine(&mut self, a: &[f64], b: &[f64]) {
+    ///
+    /// Returns the relative residual of the active rows when the point is left as it was (the usual case),
+    /// `None` when a step was kept.
+    fn refine(&mut self, a: &[f64], b: &[f64]) -> Option<f64> {
         let (n, s, q) = (self.n, self.cap_n, self.q);
         if q == 0 {
-            return;
+            return Some(0.0);
         }
         let mut before = self.active_residual(a, b);
         // Nothing to gain below a few ulps (the usual case: the path stayed near the answer).
         if before <= 1e-15 || !before.is_finite() {
-            return;
+            return Some(before);
         }
+        let first = before;
         let mut viol_before = self.worst_violation(a, b);
-        for _ in 0..2 {
+        for step in 0..2 {
             if before <= 1e-15 {
-                return;
+                return None;
             }
             // w = R^{-T} rho (forward substitution; R is upper triangular).
             for i in 0..q {
@@ -856,11 +878,12 @@ impl DenseQp {
             if !better || !multipliers_ok {
                 self.z[..n].copy_from_slice(&self.step[..n]);
                 self.u[..q].copy_from_slice(&self.zout[..q]);
-                return;
+                return (step == 0).then_some(first);
             }
             before = after;
             viol_before = viol_after;
         }
+        None
     }
 
     /// The final check of an optimum (module documentation, "Final check"): the first row that the current
