@@ -15,5 +15,6 @@ mod differential;
 mod errors;
 mod forms;
 mod poles;
+mod many_barriers;
 mod soundness;
 mod synthetic;
