@@ -467,7 +467,8 @@ fn run(family: Family, method: Method, seed: u64, save: Option<&str>) -> Outcome
             let model = $model;
             let mut ctrl = RobustController::new(model.clone()).expect("valid boxes");
             if FALLBACK_FAIL.load(Ordering::Relaxed) {
-                ctrl.set_fallback(Fallback::Fail);
+                ctrl.set_fallback(Fallback::Fail)
+                    .expect("Fail needs nothing");
             }
             ctrl.set_cost($cost).expect("valid cost");
             ctrl.set_clf_weight(1.0).expect("valid weight");
@@ -491,7 +492,9 @@ fn run(family: Family, method: Method, seed: u64, save: Option<&str>) -> Outcome
             let model = $model;
             let mut filter = SafetyFilter::new(model.clone()).expect("valid boxes");
             if FALLBACK_FAIL.load(Ordering::Relaxed) {
-                filter.set_fallback(Fallback::Fail);
+                filter
+                    .set_fallback(Fallback::Fail)
+                    .expect("Fail needs nothing");
             }
             let nominal = CruiseController::default();
             run_loop(

@@ -350,8 +350,8 @@ impl<M: Model> Target<M> {
             })),
             (Target::Controller(c), Op::ClfWeight(p)) => drop(c.set_clf_weight(*p)),
             (Target::Filter(_), Op::Cost(_) | Op::ClfWeight(_)) => {}
-            (Target::Controller(c), Op::Fallback(fail)) => c.set_fallback(fallback(*fail)),
-            (Target::Filter(f), Op::Fallback(fail)) => f.set_fallback(fallback(*fail)),
+            (Target::Controller(c), Op::Fallback(fail)) => drop(c.set_fallback(fallback(*fail))),
+            (Target::Filter(f), Op::Fallback(fail)) => drop(f.set_fallback(fallback(*fail))),
             (Target::Controller(c), Op::Solver(s)) => drop(c.set_solver(*s)),
             (Target::Filter(f), Op::Solver(s)) => drop(f.set_solver(*s)),
             (Target::Controller(c), Op::Bounding(i, form, joint)) => drop(c.set_bounding(

@@ -155,17 +155,31 @@ impl<M: Model> RobustController<M> {
     /// The controller (17) for `model` with its declared boxes, its barriers and, if declared, its Lyapunov
     /// function (CLF weight $p = 1$), the declared cost ([`Cost::Declared`]) or else $H = I$,
     /// [`Fallback::MaxMargin`] and [`QpSolver::Auto`]. The input box must be finite.
+    ///
+    /// Errors: [`FilterError::FallbackUnavailable`] for a layout on which the max-margin fallback can never run
+    /// (use [`RobustController::with_fallback`] with [`Fallback::Fail`]), and bad declared boxes.
     pub fn new(model: M) -> Result<Self, FilterError> {
         let with_clf = model.has_lyapunov();
-        Self::build(model, with_clf)
+        Self::build(model, with_clf, Fallback::default())
+    }
+
+    /// As [`RobustController::new`], with the given fallback for infeasible steps.
+    pub fn with_fallback(model: M, fallback: Fallback) -> Result<Self, FilterError> {
+        let with_clf = model.has_lyapunov();
+        Self::build(model, with_clf, fallback)
     }
 
     /// The controller without the CLF row: the safety filter (10) when the reference is the nominal input.
     pub fn without_clf(model: M) -> Result<Self, FilterError> {
-        Self::build(model, false)
+        Self::build(model, false, Fallback::default())
     }
 
-    fn build(model: M, with_clf: bool) -> Result<Self, FilterError> {
+    /// The controller without the CLF row, with the given fallback.
+    pub fn without_clf_with_fallback(model: M, fallback: Fallback) -> Result<Self, FilterError> {
+        Self::build(model, false, fallback)
+    }
+
+    fn build(model: M, with_clf: bool, fallback: Fallback) -> Result<Self, FilterError> {
         let (n, m, p, nb) = (
             model.n_state(),
             model.n_input(),
@@ -254,12 +268,22 @@ impl<M: Model> RobustController<M> {
                 Cost::Identity
             },
             h,
-            fallback: Fallback::default(),
+            fallback,
             solver: QpSolver::Auto,
             qp,
             delta: 0.0,
             status: None,
         })
+        .and_then(|c: Self| c.check_fallback().map(|()| c))
+    }
+
+    /// The premise of the chosen fallback, checked whenever the controller is built or its layout changes:
+    /// [`Fallback::MaxMargin`] needs a layout the dense solver handles.
+    fn check_fallback(&self) -> Result<(), FilterError> {
+        match (self.fallback, self.qp.fallback_unavailable()) {
+            (Fallback::MaxMargin, Some(reason)) => Err(FilterError::FallbackUnavailable { reason }),
+            _ => Ok(()),
+        }
     }
 
     fn make_qp(
@@ -302,7 +326,7 @@ impl<M: Model> RobustController<M> {
             &self.rate_set,
             self.solver,
         )?;
-        Ok(())
+        self.check_fallback()
     }
 
     /// Replace the parameter box $\Theta$.
@@ -438,9 +462,11 @@ impl<M: Model> RobustController<M> {
         self.rebuild()
     }
 
-    /// Choose the fallback for infeasible steps.
-    pub fn set_fallback(&mut self, fallback: Fallback) {
-        self.fallback = fallback;
+    /// Choose the fallback for infeasible steps. Errors: [`FilterError::FallbackUnavailable`] for
+    /// [`Fallback::MaxMargin`] on a layout where it can never run (the fallback is then left unchanged).
+    pub fn set_fallback(&mut self, fallback: Fallback) -> Result<(), FilterError> {
+        let old = std::mem::replace(&mut self.fallback, fallback);
+        self.check_fallback().inspect_err(|_| self.fallback = old)
     }
 
     /// The fallback for infeasible steps.
@@ -559,6 +585,28 @@ impl<M: Model> RobustController<M> {
                 },
             })
             .collect()
+    }
+
+    /// The named conflict of the last infeasible step, or, where the dense solver's certificate is not
+    /// available (a layout or a step beyond it), every barrier row and the input set: the whole problem is an
+    /// infeasible subset too, if not a small one. Never empty after an infeasible step.
+    fn conflict_or_everything(&self) -> Vec<String> {
+        let named = self.describe_conflict();
+        if !named.is_empty() {
+            return named;
+        }
+        let names = self.model.barrier_names();
+        let mut all: Vec<String> = self
+            .methods
+            .iter()
+            .enumerate()
+            .map(|(i, m)| match m {
+                BarrierMethod::MixedMonotone => format!("barrier `{}` (rCBF-MM)", names[i]),
+                BarrierMethod::Affine => format!("barrier `{}` (rCBF-L)", names[i]),
+            })
+            .collect();
+        all.push("the input set".to_string());
+        all
     }
 
     /// Assemble the robust rows at state `x` (also done by [`RobustController::control`]): the MM rows
@@ -854,7 +902,7 @@ impl<M: Model> RobustController<M> {
             }
             Err(RobustQpError::Infeasible) => match self.fallback {
                 Fallback::Fail => Err(FilterError::Infeasible {
-                    conflict: self.describe_conflict(),
+                    conflict: self.conflict_or_everything(),
                 }),
                 Fallback::MaxMargin => {
                     let sol = self.qp.solve_max_margin(reference, mm, mm_c, l, l_c)?;

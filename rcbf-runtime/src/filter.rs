@@ -82,6 +82,14 @@ pub enum FilterError {
         /// An infeasible subset of the rows, e.g. ``["barrier `ttc` (rCBF-MM)", "lower bound of input `u`"]``.
         conflict: Vec<String>,
     },
+    /// [`Fallback::MaxMargin`] was chosen (it is the default) for a layout on which it can never run
+    /// ([`crate::qp_robust::RobustQp::fallback_unavailable`]): reported when the controller is built or its sets
+    /// change, not at the first infeasible step. Build it with `with_fallback(model, Fallback::Fail)` instead;
+    /// an infeasible step then names its conflicting rows.
+    FallbackUnavailable {
+        /// Why.
+        reason: &'static str,
+    },
     /// A CLF setting was given for a model without a Lyapunov function.
     NoLyapunov,
     /// [`crate::controller::Cost::Declared`] was chosen for a model that declares no `cost`.
@@ -138,6 +146,11 @@ impl fmt::Display for FilterError {
                 f,
                 "no input satisfies the robust rows; an infeasible subset: {}",
                 conflict.join(", ")
+            ),
+            FilterError::FallbackUnavailable { reason } => write!(
+                f,
+                "the max-margin fallback cannot run on this layout: {reason}; build the filter with \
+                 `with_fallback(model, Fallback::Fail)`, which reports the conflicting rows instead"
             ),
             FilterError::NoLyapunov => write!(f, "the model declares no Lyapunov function"),
             FilterError::NoCost => write!(f, "the model declares no `cost`"),
@@ -251,9 +264,19 @@ pub struct SafetyFilter<M: Model> {
 
 impl<M: Model> SafetyFilter<M> {
     /// A filter with the model's declared boxes. The input box must be finite.
+    ///
+    /// Errors: [`FilterError::FallbackUnavailable`] for a layout on which the default max-margin fallback can
+    /// never run (use [`SafetyFilter::with_fallback`] with [`Fallback::Fail`]), and bad declared boxes.
     pub fn new(model: M) -> Result<Self, FilterError> {
         Ok(SafetyFilter {
             inner: RobustController::without_clf(model)?,
+        })
+    }
+
+    /// As [`SafetyFilter::new`], with the given fallback for infeasible steps.
+    pub fn with_fallback(model: M, fallback: Fallback) -> Result<Self, FilterError> {
+        Ok(SafetyFilter {
+            inner: RobustController::without_clf_with_fallback(model, fallback)?,
         })
     }
 
@@ -299,7 +322,7 @@ impl<M: Model> SafetyFilter<M> {
     }
 
     /// Choose the fallback for infeasible steps ([`Fallback::MaxMargin`] by default).
-    pub fn set_fallback(&mut self, fallback: Fallback) {
+    pub fn set_fallback(&mut self, fallback: Fallback) -> Result<(), FilterError> {
         self.inner.set_fallback(fallback)
     }
 

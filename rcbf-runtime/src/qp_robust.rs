@@ -1539,6 +1539,17 @@ impl RobustQp {
         &self.conflict
     }
 
+    /// Why [`RobustQp::solve_max_margin`] and the conflict search can never run on this layout, if they cannot:
+    /// both need the dense solver, which does not apply to more than [`DENSE_MAX_VARS`] variables or to a
+    /// polytopic $\Theta$ without enumerated vertices. (A step with more than [`DENSE_MAX_WIDE_ROWS`] vertex rows
+    /// is refused at the step: the row count depends on the state.)
+    pub fn fallback_unavailable(&self) -> Option<&'static str> {
+        self.dense.is_none().then_some(
+            "the max-margin fallback needs the dense solver, which does not apply to more than DENSE_MAX_VARS \
+             variables or to a polytopic parameter set without enumerated vertices",
+        )
+    }
+
     /// The solver of the last successful solve.
     pub fn last_solver(&self) -> QpSolver {
         self.used

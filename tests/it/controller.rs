@@ -159,7 +159,7 @@ fn check_fallback<M: Model>(mut c: RobustController<M>) {
     );
     assert!(c.margin(0, &u).unwrap() < 0.0);
     // With Fallback::Fail the same step is a typed error that names the rows.
-    c.set_fallback(Fallback::Fail);
+    c.set_fallback(Fallback::Fail).unwrap();
     match c.control(&[30.0, 0.0], &[1000.0], &mut u) {
         Err(FilterError::Infeasible { conflict }) => assert_eq!(conflict, names),
         other => panic!("expected Infeasible, got {other:?}"),

@@ -242,3 +242,71 @@ fn bad_numbers_are_typed_errors() {
         assert!(matches!(r, Err(SimError::InvalidConfig { .. })), "{cfg:?}");
     }
 }
+
+rcbf::rcbf_model! {
+    /// 24 inputs: one more variable (with δ) than the dense solver takes, so the max-margin fallback, which
+    /// needs it, can never run. h = x − 10 at x = 0 needs c + Σu ≥ 10 for c ≥ 0.5, and Σu ≤ 2.4: infeasible.
+    pub model WideInput {
+        state x;
+        input u1 in [-0.1, 0.1];
+        input u2 in [-0.1, 0.1];
+        input u3 in [-0.1, 0.1];
+        input u4 in [-0.1, 0.1];
+        input u5 in [-0.1, 0.1];
+        input u6 in [-0.1, 0.1];
+        input u7 in [-0.1, 0.1];
+        input u8 in [-0.1, 0.1];
+        input u9 in [-0.1, 0.1];
+        input u10 in [-0.1, 0.1];
+        input u11 in [-0.1, 0.1];
+        input u12 in [-0.1, 0.1];
+        input u13 in [-0.1, 0.1];
+        input u14 in [-0.1, 0.1];
+        input u15 in [-0.1, 0.1];
+        input u16 in [-0.1, 0.1];
+        input u17 in [-0.1, 0.1];
+        input u18 in [-0.1, 0.1];
+        input u19 in [-0.1, 0.1];
+        input u20 in [-0.1, 0.1];
+        input u21 in [-0.1, 0.1];
+        input u22 in [-0.1, 0.1];
+        input u23 in [-0.1, 0.1];
+        input u24 in [-0.1, 0.1];
+        param c in [0.5, 1.0];
+        f = [c];
+        g = [[1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1]];
+        barrier b = x - 10, alpha(h) = h;
+    }
+}
+
+#[test]
+fn a_fallback_that_cannot_run_is_refused_when_the_filter_is_built() {
+    use rcbf::Fallback;
+    match SafetyFilter::new(WideInput::default()) {
+        Err(e @ FilterError::FallbackUnavailable { .. }) => {
+            assert!(e.to_string().contains("Fallback::Fail"), "{e}");
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(matches!(
+        RobustController::new(WideInput::default()),
+        Err(FilterError::FallbackUnavailable { .. })
+    ));
+    let mut f = SafetyFilter::with_fallback(WideInput::default(), Fallback::Fail).unwrap();
+    // Switching back is refused and leaves the fallback as it was.
+    assert!(matches!(
+        f.set_fallback(Fallback::MaxMargin),
+        Err(FilterError::FallbackUnavailable { .. })
+    ));
+    assert_eq!(f.controller().fallback(), Fallback::Fail);
+    let mut u = [0.0; 24];
+    match f.filter(&[0.0], &[0.0; 24], &mut u) {
+        Err(FilterError::Infeasible { conflict }) => {
+            assert!(!conflict.is_empty());
+            assert!(conflict.iter().any(|c| c.contains("`b`")), "{conflict:?}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // A feasible state is solved as usual.
+    f.filter(&[20.0], &[0.0; 24], &mut u).unwrap();
+}

@@ -14,7 +14,7 @@ mod derivatives;
 mod differential;
 mod errors;
 mod forms;
-mod poles;
 mod many_barriers;
+mod poles;
 mod soundness;
 mod synthetic;

@@ -80,13 +80,13 @@ fn check<M: Model + Clone>(model: M, n: usize) {
              conflict {names:?}"
         );
         // With Fallback::Fail the same step is the typed error, with the same non-empty conflict.
-        c.set_fallback(Fallback::Fail);
+        c.set_fallback(Fallback::Fail).unwrap();
         match c.control(&x, &reference, &mut u) {
             Err(FilterError::Infeasible { conflict }) => assert_eq!(conflict, names),
             other => panic!("{n} barriers ({solver:?}): expected Infeasible, got {other:?}"),
         }
         // A state inside the polygon is solved normally.
-        c.set_fallback(Fallback::MaxMargin);
+        c.set_fallback(Fallback::MaxMargin).unwrap();
         assert_eq!(
             c.control(&[0.1, 0.0], &reference, &mut u).unwrap(),
             ControlStatus::Solved
@@ -94,7 +94,7 @@ fn check<M: Model + Clone>(model: M, n: usize) {
     }
     // The safety filter (the same core) with Fallback::Fail.
     let mut f = SafetyFilter::new(model).unwrap();
-    f.set_fallback(Fallback::Fail);
+    f.set_fallback(Fallback::Fail).unwrap();
     let mut u = [0.0; 2];
     match f.filter(&x, &reference, &mut u) {
         Err(FilterError::Infeasible { conflict }) => {
