@@ -14,5 +14,6 @@ mod derivatives;
 mod differential;
 mod errors;
 mod forms;
+mod singular;
 mod soundness;
 mod synthetic;
