@@ -848,7 +848,7 @@ fn bound_items(strict: Strictness) {
     let model = Singular::default();
     let qs = quantities();
     assert!(qs.len() >= 25, "{} quantities", qs.len());
-    let mut rng = Rng::new(0x5_1A6_0001);
+    let mut rng = Rng::new(0x51A6_0001);
     let mut c = Counts {
         quantities: qs.len(),
         ..Counts::default()
@@ -1089,7 +1089,7 @@ fn every_bounding() -> Vec<Bounding> {
 fn barrier_rows(strict: Strictness) {
     let model = SingularRows::default();
     let boundings = every_bounding();
-    let mut rng = Rng::new(0x5_1A6_0002);
+    let mut rng = Rng::new(0x51A6_0002);
     let mut c = Counts {
         quantities: model.n_barrier(),
         ..Counts::default()
