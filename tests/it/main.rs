@@ -14,6 +14,7 @@ mod derivatives;
 mod differential;
 mod errors;
 mod forms;
+mod poles;
 mod singular;
 mod soundness;
 mod synthetic;
