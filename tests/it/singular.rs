@@ -8,12 +8,15 @@
 //! pole the Jacobian keeps its sign (d/dt (1/t + t) = 1 − 1/t² ≤ 0 on [−1, 1]) and the corners give an inverted
 //! or a finite wrong answer. These tests say what must hold for every form:
 //!
-//! - every finite point value lies inside the enclosure, exactly (no tolerance);
-//! - no enclosure is inverted, and none has a NaN endpoint unless the quantity is undefined somewhere on the
-//!   box (then the interval library's undefined interval [NaN, NaN] is its documented answer);
-//! - an unbounded enclosure is always allowed (counted), and so is an `Err` (if the API returns `Result`), but
-//!   only where the quantity or one of its subexpressions is singular (undefined, unbounded or overflowing) on
-//!   the box: never a wrong finite answer.
+//! - no enclosure is inverted or has a NaN endpoint; an `Err` (the bound items' `Result`) only where the
+//!   quantity or one of its subexpressions is singular (undefined, unbounded or overflowing) on the box, and
+//!   never `EnclosureError::Inconsistent` (documented as a bug); an unbounded enclosure is always allowed
+//!   (counted): never a wrong finite answer;
+//! - at every *regular* point (one whose point-box natural enclosure is finite), the real value is inside:
+//!   an enclosure that excludes the point's whole point-box enclosure is wrong; the natural form contains the
+//!   f64 value exactly; a Jacobian-based form may be left by the f64 value by rounding only (at most 1e−9
+//!   relative to 1 + |value|; counted and printed). The `..._exactly` variants require every finite f64 value,
+//!   also at exact poles, inside every form with no tolerance (the bound-item one is ignored: see its doc).
 //!
 //! Points per box: every vertex, points along every edge, probes at each known singular point and at
 //! 10^−k (k = 1..16) and one ulp on either side of it, random interior points, and a random-restart hill climb
@@ -705,7 +708,10 @@ fn check_outcome(
         Ok(e) => e,
         Err(msg) => {
             c.errors += 1;
-            if !bad {
+            // `Inconsistent` (an empty intersection of the forms) is documented as a bug in rcbf.
+            if msg.contains("Inconsistent") {
+                c.fail(key(), format!("{}: {msg}", what()));
+            } else if !bad {
                 c.fail(
                     key(),
                     format!(
@@ -891,13 +897,17 @@ fn singular_quantities_every_form_contains_every_point() {
     bound_items(Strictness::Real);
 }
 
-/// The same with every finite f64 value, also at the singular points, inside every form exactly. Fails for two
-/// reasons that are not the continuity issue: the Jacobian-based forms enclose the real function and a tight
-/// one can be left by the f64 evaluation's rounding (e.g. `sqrt(t1^-2 + 1) - 1/abs(t1)` near t1 = 4.4e−4,
-/// `exp(x + t1) - exp(x + t1)*t2` near overflow); and at a pole hit exactly the f64 value follows the sign of
-/// zero (tanh(1/+0) = 1 with t1 ∈ [−2e−12, 0], whose natural enclosure is [−1, −1 + 2e−12]).
+/// The same with every finite f64 value, also at the singular points, inside every form exactly. Fails, with
+/// the continuity analysis in place, for two reasons that are not about continuity:
+///
+/// - at a pole hit exactly, the f64 value follows the sign of zero: with t1 ∈ [c, 0] (the endpoint is +0),
+///   `tanh(1/t1) - t1` is tanh(1/+0) = 1 in f64, but the interval hull of 1/[c, 0] is [−∞, 1/c], so every form
+///   (natural included) is [−1, −1 + |c|]; likewise `atan(t2/t1)*t3`. The real function is undefined there;
+/// - the Jacobian-based forms enclose the real function, and a tight one can be left by the f64 evaluation's
+///   rounding: `exp(x + t1) - exp(x + t1)*t2` at x + t1 ≈ 709.09 (the rounding of x + t1, amplified by exp)
+///   exceeds the centered, mixed, default and tightest bounds by 1.2e−14 relative.
 #[test]
-#[ignore = "f64 rounding past tight Jacobian forms, and f64 values at exact poles; see the doc comment"]
+#[ignore = "f64 values at exact poles (sign of zero) and f64 rounding past tight Jacobian forms; see the doc comment"]
 fn singular_quantities_every_form_contains_every_f64_value_exactly() {
     bound_items(Strictness::Exact);
 }
@@ -1173,9 +1183,10 @@ fn singular_barrier_rows_every_bounding_contains_every_point() {
     barrier_rows(Strictness::Real);
 }
 
-/// The same, exactly (see [`singular_quantities_every_form_contains_every_f64_value_exactly`]).
+/// The same, exactly: every finite f64 value, also at the singular points, inside every `Bounding`'s enclosure
+/// (passes with the continuity analysis; see
+/// [`singular_quantities_every_form_contains_every_f64_value_exactly`] for why the bound items do not).
 #[test]
-#[ignore = "f64 rounding past tight Jacobian forms, and f64 values at exact poles"]
 fn singular_barrier_rows_every_bounding_contains_every_f64_value_exactly() {
     barrier_rows(Strictness::Exact);
 }
