@@ -16,5 +16,6 @@ mod errors;
 mod forms;
 mod many_barriers;
 mod poles;
+mod singular;
 mod soundness;
 mod synthetic;
