@@ -19,7 +19,9 @@
 //!   the Jacobian is bounded over the box in which only the coordinates relaxed so far are intervals (the others
 //!   at the centre), which is narrower than the full box.
 //!
-//! Every step is rounded outward, so every form is an enclosure, and so is their intersection.
+//! Every step is rounded outward, so every form is an enclosure of the real values of q over the box, and so is
+//! their intersection. (The natural enclosure also contains every `f64` point value that generated code
+//! computes; a tight Jacobian form may be exceeded by such a value by the value's own rounding error.)
 //!
 //! # Where the Jacobian-based forms are valid
 //!
