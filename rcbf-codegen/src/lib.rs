@@ -41,7 +41,7 @@ pub fn guarded(f: impl FnOnce() -> syn::Result<TokenStream>) -> TokenStream {
 
 /// Expand, returning the error instead of `compile_error!` tokens.
 pub fn try_expand(input: TokenStream) -> syn::Result<TokenStream> {
-    let models: parse::Models = syn::parse2(input)?;
+    let models = parse_models(input)?;
     let mut out = TokenStream::new();
     let mut errors: Option<syn::Error> = None;
     for decl in models.0 {
@@ -57,6 +57,13 @@ pub fn try_expand(input: TokenStream) -> syn::Result<TokenStream> {
         Some(e) => Err(e),
         None => Ok(out),
     }
+}
+
+/// Parse an invocation body, first rejecting nesting deeper than [`parse::MAX_NESTING`] (`syn` recurses on the
+/// nesting of groups).
+fn parse_models(input: TokenStream) -> syn::Result<parse::Models> {
+    parse::check_nesting(&input)?;
+    syn::parse2(input)
 }
 
 /// Every message of a (combined) error, one per line (`syn::Error`'s `Display` shows only the first).
@@ -126,14 +133,14 @@ pub fn find_invocations(file_src: &str) -> Result<Vec<TokenStream>, String> {
 
 /// Names of the models declared in an invocation body.
 pub fn model_names(body: &TokenStream) -> Result<Vec<String>, String> {
-    let models: parse::Models = syn::parse2(body.clone()).map_err(|e| e.to_string())?;
+    let models = parse_models(body.clone()).map_err(|e| e.to_string())?;
     Ok(models.0.iter().map(|m| m.name.to_string()).collect())
 }
 
 /// Lower and derive every model of an invocation body: the symbolic model and its derived quantities, exactly
 /// as code generation sees them (used by the differential tests and by tools).
 pub fn analyse(body: TokenStream) -> Result<Vec<(lower::Lowered, rcbf_symbolic::Derived)>, String> {
-    let models: parse::Models = syn::parse2(body).map_err(messages)?;
+    let models = parse_models(body).map_err(messages)?;
     let mut out = Vec::new();
     for decl in models.0 {
         let mut l = lower::lower(decl).map_err(messages)?;

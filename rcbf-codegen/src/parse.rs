@@ -324,9 +324,60 @@ fn parse_options(input: ParseStream<'_>) -> syn::Result<Vec<OptionDecl>> {
     Ok(options)
 }
 
+/// The deepest nesting the parser accepts: of parentheses, brackets and braces in an invocation (checked by
+/// [`check_nesting`] before `syn` sees the tokens, since `syn` recurses on group nesting), and of the
+/// expression parser's own recursion (parentheses, function calls, unary minus, the exponent of `^`, an operand
+/// of higher precedence: `- - - x` is three levels, `2^2^2` two).
+///
+/// The parser recurses once per level, and a user crate runs the macro unoptimised on rustc's main thread
+/// (8 MiB of stack, part of it used by rustc itself). The measured stack use is in the repository's
+/// `docs/compile_time.md` ("Large declarations"); the limit keeps the deepest accepted declaration far
+/// from an overflow. Chains of left-associative operators (`x + x + ... + x`) are not nesting: they are parsed
+/// in a loop and every later stage walks them without recursion, so their length is not limited.
+pub const MAX_NESTING: usize = 256;
+
+fn nesting_error(span: proc_macro2::Span, depth: usize) -> syn::Error {
+    syn::Error::new(
+        span,
+        format!(
+            "expression nested {depth} levels deep; the limit is {MAX_NESTING}: write it with less nesting \
+             (long sums and products are not nesting and have no limit)"
+        ),
+    )
+}
+
+/// Reject an invocation whose groups (`(...)`, `[...]`, `{...}`) nest deeper than [`MAX_NESTING`], at the
+/// first group past the limit, before anything recursive sees the tokens. Iterative.
+pub fn check_nesting(input: &proc_macro2::TokenStream) -> syn::Result<()> {
+    use proc_macro2::TokenTree;
+    let mut stack = vec![input.clone().into_iter()];
+    let mut first_too_deep: Option<proc_macro2::Span> = None;
+    let mut deepest = 0usize;
+    while let Some(top) = stack.last_mut() {
+        match top.next() {
+            Some(TokenTree::Group(g)) => {
+                let depth = stack.len();
+                deepest = deepest.max(depth);
+                if depth > MAX_NESTING && first_too_deep.is_none() {
+                    first_too_deep = Some(g.span_open());
+                }
+                stack.push(g.stream().into_iter());
+            }
+            Some(_) => {}
+            None => {
+                stack.pop();
+            }
+        }
+    }
+    match first_too_deep {
+        Some(span) => Err(nesting_error(span, deepest)),
+        None => Ok(()),
+    }
+}
+
 /// Parse one expression (stops before `,`, `;` or the end).
 pub fn parse_expr_top(input: ParseStream<'_>) -> syn::Result<Expr> {
-    parse_expr(input, 0)
+    parse_expr(input, 0, 0)
 }
 
 fn peek_op(input: ParseStream<'_>) -> Option<BinOp> {
@@ -362,8 +413,12 @@ fn binding(op: BinOp) -> (u8, u8) {
 
 const UNARY_BP: u8 = 5;
 
-fn parse_expr(input: ParseStream<'_>, min_bp: u8) -> syn::Result<Expr> {
-    let mut lhs = parse_prefix(input)?;
+/// `depth`: how many levels of the parser's recursion are active (see [`MAX_NESTING`]).
+fn parse_expr(input: ParseStream<'_>, min_bp: u8, depth: usize) -> syn::Result<Expr> {
+    if depth > MAX_NESTING {
+        return Err(nesting_error(input.span(), depth));
+    }
+    let mut lhs = parse_prefix(input, depth)?;
     while let Some(op) = peek_op(input) {
         let (l_bp, r_bp) = binding(op);
         if l_bp < min_bp {
@@ -376,7 +431,7 @@ fn parse_expr(input: ParseStream<'_>, min_bp: u8) -> syn::Result<Expr> {
             BinOp::Div => drop(input.parse::<Token![/]>()?),
             BinOp::Pow => drop(input.parse::<Token![^]>()?),
         }
-        let rhs = parse_expr(input, r_bp)?;
+        let rhs = parse_expr(input, r_bp, depth + 1)?;
         let span = lhs.span.to(rhs.span);
         lhs = Expr {
             kind: ExprKind::Bin(op, Box::new(lhs), Box::new(rhs)),
@@ -386,11 +441,11 @@ fn parse_expr(input: ParseStream<'_>, min_bp: u8) -> syn::Result<Expr> {
     Ok(lhs)
 }
 
-fn parse_prefix(input: ParseStream<'_>) -> syn::Result<Expr> {
+fn parse_prefix(input: ParseStream<'_>, depth: usize) -> syn::Result<Expr> {
     let start = span_of(input);
     if input.peek(Token![-]) {
         input.parse::<Token![-]>()?;
-        let inner = parse_expr(input, UNARY_BP)?;
+        let inner = parse_expr(input, UNARY_BP, depth + 1)?;
         let span = start.to(inner.span);
         return Ok(Expr {
             kind: ExprKind::Neg(Box::new(inner)),
@@ -400,7 +455,7 @@ fn parse_prefix(input: ParseStream<'_>) -> syn::Result<Expr> {
     if input.peek(syn::token::Paren) {
         let content;
         let p = parenthesized!(content in input);
-        let mut e = parse_expr(&content, 0)?;
+        let mut e = parse_expr(&content, 0, depth + 1)?;
         if !content.is_empty() {
             return Err(content.error("expected an operator or `)`"));
         }
@@ -419,9 +474,17 @@ fn parse_prefix(input: ParseStream<'_>) -> syn::Result<Expr> {
         if input.peek(syn::token::Paren) {
             let content;
             let p = parenthesized!(content in input);
-            let args = content.parse_terminated(parse_expr_top, Token![,])?;
+            // As `parse_terminated` (comma-separated, optional trailing comma), carrying the depth.
+            let mut args = Vec::new();
+            while !content.is_empty() {
+                args.push(parse_expr(&content, 0, depth + 1)?);
+                if content.is_empty() {
+                    break;
+                }
+                content.parse::<Token![,]>()?;
+            }
             return Ok(Expr {
-                kind: ExprKind::Call(name.clone(), args.into_iter().collect()),
+                kind: ExprKind::Call(name.clone(), args),
                 span: SpanRange::single(name.span()).to(SpanRange::single(p.span.close())),
             });
         }
