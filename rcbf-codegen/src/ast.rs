@@ -50,7 +50,13 @@ pub enum BinOp {
 }
 
 /// An expression as written.
-#[derive(Clone, Debug)]
+///
+/// A chain of left-associative operators (`a + b + c + ...`) is a left-deep tree as deep as the chain is long,
+/// and the declaration language cannot name intermediate parts, so nothing that walks an expression may recurse
+/// on its depth: [`Expr`]'s `Clone` and `Drop` are iterative, and so are lowering and every other walk in this
+/// crate. (Nesting that the parser itself recurses on is bounded by [`crate::parse::MAX_NESTING`].) The derived
+/// `Debug` is recursive: it is for tests and small expressions only.
+#[derive(Debug)]
 pub enum ExprKind {
     /// A number.
     Num(f64),
@@ -65,12 +71,95 @@ pub enum ExprKind {
 }
 
 /// A spanned expression.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct Expr {
     /// What it is.
     pub kind: ExprKind,
     /// Where it was written.
     pub span: SpanRange,
+}
+
+impl Expr {
+    /// The direct subexpressions, in source order.
+    pub fn children(&self) -> Vec<&Expr> {
+        match &self.kind {
+            ExprKind::Num(_) | ExprKind::Name(_) => Vec::new(),
+            ExprKind::Neg(a) => vec![a],
+            ExprKind::Bin(_, a, b) => vec![a, b],
+            ExprKind::Call(_, args) => args.iter().collect(),
+        }
+    }
+}
+
+/// Move the children of `kind` out (leaving number leaves behind) onto `stack`.
+fn take_children(kind: &mut ExprKind, stack: &mut Vec<ExprKind>) {
+    let mut take = |e: &mut Expr| {
+        if matches!(
+            e.kind,
+            ExprKind::Neg(_) | ExprKind::Bin(..) | ExprKind::Call(..)
+        ) {
+            stack.push(std::mem::replace(&mut e.kind, ExprKind::Num(0.0)));
+        }
+    };
+    match kind {
+        ExprKind::Num(_) | ExprKind::Name(_) => {}
+        ExprKind::Neg(a) => take(a),
+        ExprKind::Bin(_, a, b) => {
+            take(a);
+            take(b);
+        }
+        ExprKind::Call(_, args) => args.iter_mut().for_each(take),
+    }
+}
+
+/// Iterative, so that dropping a 100 000-term sum does not overflow the stack.
+impl Drop for Expr {
+    fn drop(&mut self) {
+        let mut stack = Vec::new();
+        take_children(&mut self.kind, &mut stack);
+        while let Some(mut kind) = stack.pop() {
+            take_children(&mut kind, &mut stack);
+        }
+    }
+}
+
+/// Iterative (post-order with an explicit stack), for the same reason as `Drop`.
+impl Clone for Expr {
+    fn clone(&self) -> Self {
+        enum Task<'a> {
+            Visit(&'a Expr),
+            Build(&'a Expr),
+        }
+        let mut tasks = vec![Task::Visit(self)];
+        let mut done: Vec<Expr> = Vec::new();
+        while let Some(task) = tasks.pop() {
+            match task {
+                Task::Visit(e) => {
+                    tasks.push(Task::Build(e));
+                    tasks.extend(e.children().into_iter().rev().map(Task::Visit));
+                }
+                Task::Build(e) => {
+                    let mut pop = || Box::new(done.pop().expect("children are built first"));
+                    let kind = match &e.kind {
+                        ExprKind::Num(v) => ExprKind::Num(*v),
+                        ExprKind::Name(n) => ExprKind::Name(n.clone()),
+                        ExprKind::Neg(_) => ExprKind::Neg(pop()),
+                        ExprKind::Bin(op, ..) => {
+                            let b = pop();
+                            let a = pop();
+                            ExprKind::Bin(*op, a, b)
+                        }
+                        ExprKind::Call(f, args) => {
+                            let k = done.len() - args.len();
+                            ExprKind::Call(f.clone(), done.drain(k..).collect())
+                        }
+                    };
+                    done.push(Expr { kind, span: e.span });
+                }
+            }
+        }
+        done.pop().expect("the root is built last")
+    }
 }
 
 /// `[lo, hi]` as written.

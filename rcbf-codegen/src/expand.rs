@@ -506,19 +506,20 @@ fn derivation_text(l: &Lowered, d: &Derived) -> String {
     s
 }
 
-/// Does the AST mention a name?
+/// Does the AST mention a name? Iterative.
 fn mentions(e: &crate::ast::Expr, name: &str) -> bool {
-    use crate::ast::ExprKind::*;
-    match &e.kind {
-        Num(_) => false,
-        Name(n) => *n == name,
-        Neg(a) => mentions(a, name),
-        Bin(_, a, b) => mentions(a, name) || mentions(b, name),
-        Call(_, args) => args.iter().any(|a| mentions(a, name)),
+    let mut stack = vec![e];
+    while let Some(e) = stack.pop() {
+        match &e.kind {
+            crate::ast::ExprKind::Name(n) if *n == name => return true,
+            _ => stack.extend(e.children()),
+        }
     }
+    false
 }
 
-/// The first sub-expression (outermost first) that breaks affinity in the way `reason` says.
+/// The first sub-expression (outermost first, then left to right) that breaks affinity in the way `reason`
+/// says. Iterative (a pre-order walk with an explicit stack).
 fn find_culprit(
     e: &crate::ast::Expr,
     reason: &rcbf_symbolic::NotAffineReason,
@@ -526,32 +527,31 @@ fn find_culprit(
 ) -> Option<crate::ast::SpanRange> {
     use crate::ast::{BinOp, ExprKind::*};
     use rcbf_symbolic::NotAffineReason as R;
-    let hit = match (reason, &e.kind) {
-        (R::Nonlinear { var, func }, Call(f, args)) => {
-            (*f == func.as_str() || func.starts_with(&f.to_string()))
-                && args.iter().any(|a| mentions(a, &name(*var)))
+    let mut stack = vec![e];
+    while let Some(e) = stack.pop() {
+        let hit = match (reason, &e.kind) {
+            (R::Nonlinear { var, func }, Call(f, args)) => {
+                (*f == func.as_str() || func.starts_with(&f.to_string()))
+                    && args.iter().any(|a| mentions(a, &name(*var)))
+            }
+            (R::Nonlinear { var, func }, Bin(BinOp::Div, _, b)) => {
+                func == "/" && mentions(b, &name(*var))
+            }
+            (R::Nonlinear { var, func }, Bin(BinOp::Pow, a, _)) => {
+                (func.starts_with("powi") || func == "pow") && mentions(a, &name(*var))
+            }
+            (R::Product { a, b }, Bin(BinOp::Mul | BinOp::Pow, x, y)) => {
+                let (na, nb) = (name(*a), name(*b));
+                (mentions(x, &na) && mentions(y, &nb)) || (mentions(x, &nb) && mentions(y, &na))
+            }
+            _ => false,
+        };
+        if hit {
+            return Some(e.span);
         }
-        (R::Nonlinear { var, func }, Bin(BinOp::Div, _, b)) => {
-            func == "/" && mentions(b, &name(*var))
-        }
-        (R::Nonlinear { var, func }, Bin(BinOp::Pow, a, _)) => {
-            (func.starts_with("powi") || func == "pow") && mentions(a, &name(*var))
-        }
-        (R::Product { a, b }, Bin(BinOp::Mul | BinOp::Pow, x, y)) => {
-            let (na, nb) = (name(*a), name(*b));
-            (mentions(x, &na) && mentions(y, &nb)) || (mentions(x, &nb) && mentions(y, &na))
-        }
-        _ => false,
-    };
-    if hit {
-        return Some(e.span);
+        stack.extend(e.children().into_iter().rev());
     }
-    match &e.kind {
-        Num(_) | Name(_) => None,
-        Neg(a) => find_culprit(a, reason, name),
-        Bin(_, a, b) => find_culprit(a, reason, name).or_else(|| find_culprit(b, reason, name)),
-        Call(_, args) => args.iter().find_map(|a| find_culprit(a, reason, name)),
-    }
+    None
 }
 
 /// The affine split (7) of ḣ + α(h) (barrier) or (15) of V̇ + α_V(V) (Lyapunov), or a spanned error that names

@@ -152,20 +152,64 @@ fn is_function_name(s: &str) -> bool {
 
 /// Whether `e` may stand as the exponent of `^`: a number, or an expression built of numbers alone (unary
 /// minus, `+ - * / ^` and parentheses; no name, no function call). See the [module documentation](self).
+/// Iterative.
 pub fn exponent_is_a_number(e: &Expr) -> bool {
-    match &e.kind {
-        ExprKind::Num(_) => true,
-        ExprKind::Neg(a) => exponent_is_a_number(a),
-        ExprKind::Bin(_, a, b) => exponent_is_a_number(a) && exponent_is_a_number(b),
-        ExprKind::Name(_) | ExprKind::Call(..) => false,
+    let mut stack = vec![e];
+    while let Some(e) = stack.pop() {
+        match &e.kind {
+            ExprKind::Name(_) | ExprKind::Call(..) => return false,
+            _ => stack.extend(e.children()),
+        }
     }
+    true
 }
 
 struct Scope {
     names: HashMap<String, Var>,
 }
 
+/// A step of [`Scope::lower`]'s walk.
+enum Task<'a> {
+    /// Check the node, then lower its children.
+    Enter(&'a Expr),
+    /// Combine the children's ids (the top of the value stack) into the node's.
+    Exit(&'a Expr),
+}
+
 impl Scope {
+    fn name(
+        &self,
+        g: &mut Graph,
+        id: &Ident,
+        errs: &mut Errors,
+        extra: Option<(&Ident, Var)>,
+    ) -> Id {
+        let s = id.to_string();
+        if let Some((a, v)) = extra {
+            if *a == s {
+                return g.var(v);
+            }
+        }
+        match self.names.get(&s) {
+            Some(&v) => g.var(v),
+            None => {
+                let hint = if is_function_name(&s) {
+                    format!("; `{s}` is a function, call it as `{s}(...)`")
+                } else {
+                    String::new()
+                };
+                errs.push(syn::Error::new(
+                    id.span(),
+                    format!("unknown name `{s}`: declare it as a `state`, `input`, `param` or `const`{hint}"),
+                ));
+                g.num(0.0)
+            }
+        }
+    }
+
+    /// Lower an expression into the graph. Iterative (an explicit stack in place of recursion, children
+    /// left to right, so nodes are created in the order of a recursive post-order walk): a sum of many terms is
+    /// a tree as deep as it is long.
     fn lower(
         &self,
         g: &mut Graph,
@@ -173,83 +217,91 @@ impl Scope {
         errs: &mut Errors,
         extra: Option<(&Ident, Var)>,
     ) -> Id {
-        match &e.kind {
-            ExprKind::Num(v) => g.num(*v),
-            ExprKind::Name(id) => {
-                let s = id.to_string();
-                if let Some((a, v)) = extra {
-                    if *a == s {
-                        return g.var(v);
+        let mut tasks = vec![Task::Enter(e)];
+        let mut vals: Vec<Id> = Vec::new();
+        while let Some(task) = tasks.pop() {
+            match task {
+                Task::Enter(e) => match &e.kind {
+                    ExprKind::Num(v) => vals.push(g.num(*v)),
+                    ExprKind::Name(id) => vals.push(self.name(g, id, errs, extra)),
+                    ExprKind::Neg(a) => {
+                        tasks.push(Task::Exit(e));
+                        tasks.push(Task::Enter(a));
                     }
-                }
-                match self.names.get(&s) {
-                    Some(&v) => g.var(v),
-                    None => {
-                        let hint = if is_function_name(&s) {
-                            format!("; `{s}` is a function, call it as `{s}(...)`")
+                    ExprKind::Bin(op, a, b) => {
+                        if *op == BinOp::Pow && !exponent_is_a_number(b) {
+                            errs.push(b.span.error(
+                                "the exponent of `^` must be a number: write `pow(a, b)` for a real power (defined for a > 0)",
+                            ));
+                        }
+                        tasks.push(Task::Exit(e));
+                        tasks.push(Task::Enter(b));
+                        tasks.push(Task::Enter(a));
+                    }
+                    ExprKind::Call(f, args) => {
+                        let name = f.to_string();
+                        let arity = if FUNCS2.contains(&name.as_str()) {
+                            2
+                        } else if Func::from_name(&name).is_some() {
+                            1
                         } else {
-                            String::new()
+                            errs.push(syn::Error::new(
+                                f.span(),
+                                format!(
+                                    "unknown function `{name}`: the functions are sin, cos, tan, atan, exp, ln, sqrt, abs, sign, tanh, min, max, pow"
+                                ),
+                            ));
+                            vals.push(g.num(0.0));
+                            continue;
                         };
-                        errs.push(syn::Error::new(
-                            id.span(),
-                            format!("unknown name `{s}`: declare it as a `state`, `input`, `param` or `const`{hint}"),
-                        ));
-                        g.num(0.0)
+                        if args.len() != arity {
+                            errs.push(e.span.error(format!(
+                                "`{name}` takes {arity} argument{}, found {}",
+                                if arity == 1 { "" } else { "s" },
+                                args.len()
+                            )));
+                            vals.push(g.num(0.0));
+                            continue;
+                        }
+                        tasks.push(Task::Exit(e));
+                        tasks.extend(args.iter().rev().map(Task::Enter));
                     }
-                }
-            }
-            ExprKind::Neg(a) => {
-                let a = self.lower(g, a, errs, extra);
-                g.neg(a)
-            }
-            ExprKind::Bin(op, a, b) => {
-                if *op == BinOp::Pow && !exponent_is_a_number(b) {
-                    errs.push(b.span.error(
-                        "the exponent of `^` must be a number: write `pow(a, b)` for a real power (defined for a > 0)",
-                    ));
-                }
-                let x = self.lower(g, a, errs, extra);
-                let y = self.lower(g, b, errs, extra);
-                match op {
-                    BinOp::Add => g.add(x, y),
-                    BinOp::Sub => g.sub(x, y),
-                    BinOp::Mul => g.mul(x, y),
-                    BinOp::Div => g.div(x, y),
-                    BinOp::Pow => g.pow(x, y),
-                }
-            }
-            ExprKind::Call(f, args) => {
-                let name = f.to_string();
-                let arity = if FUNCS2.contains(&name.as_str()) {
-                    2
-                } else if Func::from_name(&name).is_some() {
-                    1
-                } else {
-                    errs.push(syn::Error::new(
-                        f.span(),
-                        format!(
-                            "unknown function `{name}`: the functions are sin, cos, tan, atan, exp, ln, sqrt, abs, sign, tanh, min, max, pow"
-                        ),
-                    ));
-                    return g.num(0.0);
-                };
-                if args.len() != arity {
-                    errs.push(e.span.error(format!(
-                        "`{name}` takes {arity} argument{}, found {}",
-                        if arity == 1 { "" } else { "s" },
-                        args.len()
-                    )));
-                    return g.num(0.0);
-                }
-                let a: Vec<Id> = args.iter().map(|x| self.lower(g, x, errs, extra)).collect();
-                match name.as_str() {
-                    "min" => g.min(a[0], a[1]),
-                    "max" => g.max(a[0], a[1]),
-                    "pow" => g.pow(a[0], a[1]),
-                    other => g.func(Func::from_name(other).expect("checked above"), a[0]),
+                },
+                Task::Exit(e) => {
+                    let id = match &e.kind {
+                        ExprKind::Num(_) | ExprKind::Name(_) => unreachable!("leaves have no exit"),
+                        ExprKind::Neg(_) => {
+                            let a = vals.pop().expect("operand lowered");
+                            g.neg(a)
+                        }
+                        ExprKind::Bin(op, ..) => {
+                            let y = vals.pop().expect("right operand lowered");
+                            let x = vals.pop().expect("left operand lowered");
+                            match op {
+                                BinOp::Add => g.add(x, y),
+                                BinOp::Sub => g.sub(x, y),
+                                BinOp::Mul => g.mul(x, y),
+                                BinOp::Div => g.div(x, y),
+                                BinOp::Pow => g.pow(x, y),
+                            }
+                        }
+                        ExprKind::Call(f, args) => {
+                            let a = vals.split_off(vals.len() - args.len());
+                            match f.to_string().as_str() {
+                                "min" => g.min(a[0], a[1]),
+                                "max" => g.max(a[0], a[1]),
+                                "pow" => g.pow(a[0], a[1]),
+                                other => {
+                                    g.func(Func::from_name(other).expect("checked on entry"), a[0])
+                                }
+                            }
+                        }
+                    };
+                    vals.push(id);
                 }
             }
         }
+        vals.pop().expect("the root is lowered last")
     }
 }
 
