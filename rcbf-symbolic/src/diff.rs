@@ -20,13 +20,42 @@ impl Differentiator {
     }
 
     /// ∂e/∂v.
+    ///
+    /// Iterative: the derivatives of the children are computed first with an explicit stack (children left
+    /// to right, so nodes are created in the order of a recursive walk), then each node's rule reads them from
+    /// the memo. Expressions may be far deeper than the stack allows (a sum of many terms is as deep as it is
+    /// long).
     pub fn diff(&mut self, g: &mut Graph, e: Id, v: Var) -> Id {
         if let Some(&d) = self.memo.get(&(e, v)) {
             return d;
         }
-        let d = self.diff_node(g, e, v);
-        self.memo.insert((e, v), d);
-        d
+        let mut stack = vec![(e, false)];
+        while let Some((id, expanded)) = stack.pop() {
+            if self.memo.contains_key(&(id, v)) {
+                continue;
+            }
+            if !expanded {
+                let kids = g.node(id).children();
+                if !kids.is_empty() {
+                    stack.push((id, true));
+                    stack.extend(
+                        kids.into_iter()
+                            .rev()
+                            .filter(|&k| !self.memo.contains_key(&(k, v)))
+                            .map(|k| (k, false)),
+                    );
+                    continue;
+                }
+            }
+            let d = self.diff_node(g, id, v);
+            self.memo.insert((id, v), d);
+        }
+        self.memo[&(e, v)]
+    }
+
+    /// The derivative of a child, already in the memo.
+    fn child(&self, a: Id, v: Var) -> Id {
+        self.memo[&(a, v)]
     }
 
     fn diff_node(&mut self, g: &mut Graph, e: Id, v: Var) -> Id {
@@ -35,26 +64,26 @@ impl Differentiator {
             Node::Num(_) => g.num(0.0),
             Node::Var(w) => g.num(if w == v { 1.0 } else { 0.0 }),
             Node::Neg(a) => {
-                let da = self.diff(g, a, v);
+                let da = self.child(a, v);
                 g.neg(da)
             }
             Node::Add(a, b) => {
-                let (da, db) = (self.diff(g, a, v), self.diff(g, b, v));
+                let (da, db) = (self.child(a, v), self.child(b, v));
                 g.add(da, db)
             }
             Node::Sub(a, b) => {
-                let (da, db) = (self.diff(g, a, v), self.diff(g, b, v));
+                let (da, db) = (self.child(a, v), self.child(b, v));
                 g.sub(da, db)
             }
             Node::Mul(a, b) => {
-                let (da, db) = (self.diff(g, a, v), self.diff(g, b, v));
+                let (da, db) = (self.child(a, v), self.child(b, v));
                 let l = g.mul(da, b);
                 let r = g.mul(a, db);
                 g.add(l, r)
             }
             Node::Div(a, b) => {
                 // (a/b)' = a'/b − a b'/b²
-                let (da, db) = (self.diff(g, a, v), self.diff(g, b, v));
+                let (da, db) = (self.child(a, v), self.child(b, v));
                 let l = g.div(da, b);
                 let ab = g.mul(a, db);
                 let b2 = g.powi(b, 2);
@@ -62,7 +91,7 @@ impl Differentiator {
                 g.sub(l, r)
             }
             Node::Powi(a, n) => {
-                let da = self.diff(g, a, v);
+                let da = self.child(a, v);
                 let nn = g.num(f64::from(n));
                 let p = g.powi(a, n - 1);
                 let np = g.mul(nn, p);
@@ -70,7 +99,7 @@ impl Differentiator {
             }
             Node::Pow(a, b) => {
                 // (a^b)' = a^b (b' ln a + b a'/a)
-                let (da, db) = (self.diff(g, a, v), self.diff(g, b, v));
+                let (da, db) = (self.child(a, v), self.child(b, v));
                 let ln_a = g.func(Func::Ln, a);
                 let t1 = g.mul(db, ln_a);
                 let ba = g.mul(b, da);
@@ -79,7 +108,7 @@ impl Differentiator {
                 g.mul(e, s)
             }
             Node::Func(f, a) => {
-                let da = self.diff(g, a, v);
+                let da = self.child(a, v);
                 if g.num_value(da) == Some(0.0) {
                     return da;
                 }
@@ -126,7 +155,7 @@ impl Differentiator {
                 // a'·step(b − a) + b'·step(a − b) with step(t) = (1 + sign t)/2. max: the same with the
                 // arguments of step swapped. Each branch's slope is multiplied by exactly 1 or 0 away from a tie,
                 // so a huge slope of the inactive branch cannot round the active one away.
-                let (da, db) = (self.diff(g, a, v), self.diff(g, b, v));
+                let (da, db) = (self.child(a, v), self.child(b, v));
                 if da == db {
                     return da;
                 }

@@ -474,44 +474,48 @@ impl Graph {
         }
     }
 
-    /// Replace variables by expressions (`subst` returns `Some` for the variables to replace).
+    /// Replace variables by expressions (`subst` returns `Some` for the variables to replace). Iterative
+    /// (post-order with an explicit stack, children first and left to right, so nodes are created in the order
+    /// of the recursive walk): expressions may be far deeper than the stack allows.
     pub fn substitute(&mut self, root: Id, subst: &dyn Fn(Var) -> Option<Id>) -> Id {
         let mut memo: HashMap<Id, Id> = HashMap::new();
-        self.substitute_rec(root, subst, &mut memo)
-    }
-
-    fn substitute_rec(
-        &mut self,
-        id: Id,
-        subst: &dyn Fn(Var) -> Option<Id>,
-        memo: &mut HashMap<Id, Id>,
-    ) -> Id {
-        if let Some(&r) = memo.get(&id) {
-            return r;
-        }
-        let node = self.node(id);
-        let r = match node {
-            Node::Var(v) => subst(v).unwrap_or(id),
-            Node::Num(_) => id,
-            _ => {
-                let kids: Vec<Id> = node
-                    .children()
-                    .into_iter()
-                    .map(|k| self.substitute_rec(k, subst, memo))
-                    .collect();
-                self.rebuild(node, &kids)
+        let mut stack = vec![(root, false)];
+        while let Some((id, expanded)) = stack.pop() {
+            if memo.contains_key(&id) {
+                continue;
             }
-        };
-        memo.insert(id, r);
-        r
+            let node = self.node(id);
+            let r = match node {
+                Node::Var(v) => subst(v).unwrap_or(id),
+                Node::Num(_) => id,
+                _ if !expanded => {
+                    stack.push((id, true));
+                    let kids = node.children();
+                    stack.extend(
+                        kids.into_iter()
+                            .rev()
+                            .filter(|k| !memo.contains_key(k))
+                            .map(|k| (k, false)),
+                    );
+                    continue;
+                }
+                _ => {
+                    let kids: Vec<Id> = node.children().iter().map(|k| memo[k]).collect();
+                    self.rebuild(node, &kids)
+                }
+            };
+            memo.insert(id, r);
+        }
+        memo[&root]
     }
 
-    /// Whether the expression mentions a variable for which `pred` holds.
+    /// Whether the expression mentions a variable for which `pred` holds. The cost is linear in the part of
+    /// the graph reachable from `root`, not in the whole graph.
     pub fn depends_on(&self, root: Id, pred: &dyn Fn(Var) -> bool) -> bool {
-        let mut seen = vec![false; self.nodes.len()];
+        let mut seen = std::collections::HashSet::new();
         let mut stack = vec![root];
         while let Some(id) = stack.pop() {
-            if std::mem::replace(&mut seen[id.index()], true) {
+            if !seen.insert(id) {
                 continue;
             }
             match self.node(id) {
@@ -522,20 +526,21 @@ impl Graph {
         false
     }
 
-    /// All nodes reachable from `roots`, in topological (id) order.
+    /// All nodes reachable from `roots`, in topological (id) order. The cost is O(k log k) for k reachable
+    /// nodes, independent of the size of the graph (the derivation calls this once per quantity).
     pub fn reachable(&self, roots: &[Id]) -> Vec<Id> {
-        let mut seen = vec![false; self.nodes.len()];
+        let mut seen = std::collections::HashSet::new();
+        let mut out = Vec::new();
         let mut stack: Vec<Id> = roots.to_vec();
         while let Some(id) = stack.pop() {
-            if std::mem::replace(&mut seen[id.index()], true) {
+            if !seen.insert(id) {
                 continue;
             }
+            out.push(id);
             stack.extend(self.node(id).children());
         }
-        (0..self.nodes.len())
-            .filter(|&i| seen[i])
-            .map(|i| Id(i as u32))
-            .collect()
+        out.sort_unstable();
+        out
     }
 
     /// Number of distinct nodes reachable from `root`.
@@ -582,64 +587,57 @@ fn latex_prec(node: &Node) -> u8 {
     }
 }
 
+/// A piece of printed output: text, or a subexpression to print at a minimum precedence. The printers
+/// expand a node into its pieces and keep the pieces still to print on an explicit stack, so that printing
+/// does not recurse on the depth of the expression.
+enum Piece {
+    Str(&'static str),
+    Text(String),
+    Node(Id, u8),
+}
+
+/// Print `root`: `expand` turns a node and its minimum precedence into its pieces, in order.
+fn print_pieces(
+    f: &mut fmt::Formatter<'_>,
+    root: Id,
+    mut expand: impl FnMut(Id, u8) -> Vec<Piece>,
+) -> fmt::Result {
+    let mut stack = vec![Piece::Node(root, 0)];
+    while let Some(p) = stack.pop() {
+        match p {
+            Piece::Str(s) => f.write_str(s)?,
+            Piece::Text(s) => f.write_str(&s)?,
+            Piece::Node(id, min_prec) => stack.extend(expand(id, min_prec).into_iter().rev()),
+        }
+    }
+    Ok(())
+}
+
 impl Latex<'_> {
-    fn write(&self, f: &mut fmt::Formatter<'_>, id: Id, min_prec: u8) -> fmt::Result {
+    fn pieces(&self, id: Id, min_prec: u8) -> Vec<Piece> {
+        use Piece::{Node as N, Str as S};
         let node = self.graph.node(id);
         let paren = latex_prec(&node) < min_prec;
+        let mut out = Vec::new();
         if paren {
-            f.write_str("\\left(")?;
+            out.push(S("\\left("));
         }
         match node {
-            Node::Num(b) => write!(f, "{}", f64::from_bits(b))?,
-            Node::Var(v) => f.write_str(&(self.names)(v))?,
-            Node::Neg(a) => {
-                f.write_str("-")?;
-                self.write(f, a, 4)?;
-            }
-            Node::Add(a, b) => {
-                self.write(f, a, 1)?;
-                f.write_str(" + ")?;
-                self.write(f, b, 2)?;
-            }
-            Node::Sub(a, b) => {
-                self.write(f, a, 1)?;
-                f.write_str(" - ")?;
-                self.write(f, b, 2)?;
-            }
-            Node::Mul(a, b) => {
-                self.write(f, a, 2)?;
-                f.write_str(" \\cdot ")?;
-                self.write(f, b, 3)?;
-            }
+            Node::Num(b) => out.push(Piece::Text(format!("{}", f64::from_bits(b)))),
+            Node::Var(v) => out.push(Piece::Text((self.names)(v))),
+            Node::Neg(a) => out.extend([S("-"), N(a, 4)]),
+            Node::Add(a, b) => out.extend([N(a, 1), S(" + "), N(b, 2)]),
+            Node::Sub(a, b) => out.extend([N(a, 1), S(" - "), N(b, 2)]),
+            Node::Mul(a, b) => out.extend([N(a, 2), S(" \\cdot "), N(b, 3)]),
             Node::Div(a, b) => {
-                f.write_str("\\frac{")?;
-                self.write(f, a, 0)?;
-                f.write_str("}{")?;
-                self.write(f, b, 0)?;
-                f.write_str("}")?;
+                out.extend([S("\\frac{"), N(a, 0), S("}{"), N(b, 0), S("}")]);
             }
-            Node::Powi(a, n) => {
-                self.write(f, a, 5)?;
-                write!(f, "^{{{n}}}")?;
-            }
-            Node::Pow(a, b) => {
-                self.write(f, a, 5)?;
-                f.write_str("^{")?;
-                self.write(f, b, 0)?;
-                f.write_str("}")?;
-            }
-            Node::Func(Func::Sqrt, a) => {
-                f.write_str("\\sqrt{")?;
-                self.write(f, a, 0)?;
-                f.write_str("}")?;
-            }
-            Node::Func(Func::Abs, a) => {
-                f.write_str("\\left|")?;
-                self.write(f, a, 0)?;
-                f.write_str("\\right|")?;
-            }
+            Node::Powi(a, n) => out.extend([N(a, 5), Piece::Text(format!("^{{{n}}}"))]),
+            Node::Pow(a, b) => out.extend([N(a, 5), S("^{"), N(b, 0), S("}")]),
+            Node::Func(Func::Sqrt, a) => out.extend([S("\\sqrt{"), N(a, 0), S("}")]),
+            Node::Func(Func::Abs, a) => out.extend([S("\\left|"), N(a, 0), S("\\right|")]),
             Node::Func(func, a) => {
-                f.write_str(match func {
+                out.push(S(match func {
                     Func::Sin => "\\sin",
                     Func::Cos => "\\cos",
                     Func::Tan => "\\tan",
@@ -649,33 +647,28 @@ impl Latex<'_> {
                     Func::Sign => "\\operatorname{sign}",
                     Func::Tanh => "\\tanh",
                     Func::Sqrt | Func::Abs => unreachable!("written above"),
-                })?;
-                f.write_str("\\left(")?;
-                self.write(f, a, 0)?;
-                f.write_str("\\right)")?;
+                }));
+                out.extend([S("\\left("), N(a, 0), S("\\right)")]);
             }
             Node::Min(a, b) | Node::Max(a, b) => {
-                f.write_str(if matches!(node, Node::Min(..)) {
+                out.push(S(if matches!(node, Node::Min(..)) {
                     "\\min\\left("
                 } else {
                     "\\max\\left("
-                })?;
-                self.write(f, a, 0)?;
-                f.write_str(", ")?;
-                self.write(f, b, 0)?;
-                f.write_str("\\right)")?;
+                }));
+                out.extend([N(a, 0), S(", "), N(b, 0), S("\\right)")]);
             }
         }
         if paren {
-            f.write_str("\\right)")?;
+            out.push(S("\\right)"));
         }
-        Ok(())
+        out
     }
 }
 
 impl fmt::Display for Latex<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        self.write(f, self.root, 0)
+        print_pieces(f, self.root, |id, p| self.pieces(id, p))
     }
 }
 
@@ -698,79 +691,52 @@ fn prec(node: &Node) -> u8 {
 }
 
 impl Display<'_> {
-    fn write(&self, f: &mut fmt::Formatter<'_>, id: Id, min_prec: u8) -> fmt::Result {
+    fn pieces(&self, id: Id, min_prec: u8) -> Vec<Piece> {
+        use Piece::{Node as N, Str as S};
         let node = self.graph.node(id);
-        let p = prec(&node);
-        let paren = p < min_prec;
+        let paren = prec(&node) < min_prec;
+        let mut out = Vec::new();
         if paren {
-            f.write_str("(")?;
+            out.push(S("("));
         }
         match node {
-            Node::Num(b) => write!(f, "{}", f64::from_bits(b))?,
-            Node::Var(v) => f.write_str(&(self.names)(v))?,
-            Node::Neg(a) => {
-                f.write_str("-")?;
-                self.write(f, a, 4)?;
-            }
-            Node::Add(a, b) => {
-                self.write(f, a, 1)?;
-                f.write_str(" + ")?;
-                self.write(f, b, 2)?;
-            }
-            Node::Sub(a, b) => {
-                self.write(f, a, 1)?;
-                f.write_str(" - ")?;
-                self.write(f, b, 2)?;
-            }
-            Node::Mul(a, b) => {
-                self.write(f, a, 2)?;
-                f.write_str("*")?;
-                self.write(f, b, 3)?;
-            }
-            Node::Div(a, b) => {
-                self.write(f, a, 2)?;
-                f.write_str("/")?;
-                self.write(f, b, 3)?;
-            }
-            Node::Powi(a, n) => {
-                self.write(f, a, 5)?;
-                if n < 0 {
-                    write!(f, "^({n})")?;
+            Node::Num(b) => out.push(Piece::Text(format!("{}", f64::from_bits(b)))),
+            Node::Var(v) => out.push(Piece::Text((self.names)(v))),
+            Node::Neg(a) => out.extend([S("-"), N(a, 4)]),
+            Node::Add(a, b) => out.extend([N(a, 1), S(" + "), N(b, 2)]),
+            Node::Sub(a, b) => out.extend([N(a, 1), S(" - "), N(b, 2)]),
+            Node::Mul(a, b) => out.extend([N(a, 2), S("*"), N(b, 3)]),
+            Node::Div(a, b) => out.extend([N(a, 2), S("/"), N(b, 3)]),
+            Node::Powi(a, n) => out.extend([
+                N(a, 5),
+                Piece::Text(if n < 0 {
+                    format!("^({n})")
                 } else {
-                    write!(f, "^{n}")?;
-                }
-            }
-            Node::Pow(a, b) => {
-                self.write(f, a, 5)?;
-                f.write_str("^")?;
-                self.write(f, b, 4)?;
-            }
+                    format!("^{n}")
+                }),
+            ]),
+            Node::Pow(a, b) => out.extend([N(a, 5), S("^"), N(b, 4)]),
             Node::Func(func, a) => {
-                write!(f, "{}(", func.name())?;
-                self.write(f, a, 0)?;
-                f.write_str(")")?;
+                out.extend([Piece::Text(format!("{}(", func.name())), N(a, 0), S(")")]);
             }
             Node::Min(a, b) | Node::Max(a, b) => {
-                f.write_str(if matches!(node, Node::Min(..)) {
+                out.push(S(if matches!(node, Node::Min(..)) {
                     "min("
                 } else {
                     "max("
-                })?;
-                self.write(f, a, 0)?;
-                f.write_str(", ")?;
-                self.write(f, b, 0)?;
-                f.write_str(")")?;
+                }));
+                out.extend([N(a, 0), S(", "), N(b, 0), S(")")]);
             }
         }
         if paren {
-            f.write_str(")")?;
+            out.push(S(")"));
         }
-        Ok(())
+        out
     }
 }
 
 impl fmt::Display for Display<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        self.write(f, self.root, 0)
+        print_pieces(f, self.root, |id, p| self.pieces(id, p))
     }
 }

@@ -265,14 +265,21 @@ pub enum Kink {
 /// order. Jacobian-based enclosures are not valid across them (a jump for `sign`).
 pub fn kinks(g: &Graph, root: Id, uncertain: &dyn Fn(Var) -> bool) -> Vec<Kink> {
     let mut out = Vec::new();
+    // Whether each reachable node depends on an uncertain variable, in one pass in topological order (one
+    // `depends_on` per kink would be quadratic for nested kinks).
+    let mut dep: std::collections::HashMap<Id, bool> = std::collections::HashMap::new();
     for id in g.reachable(&[root]) {
-        match g.node(id) {
-            Node::Func(Func::Sign | Func::Abs, a) if g.depends_on(a, uncertain) => {
+        let node = g.node(id);
+        let d = match node {
+            Node::Var(v) => uncertain(v),
+            n => n.children().iter().any(|c| dep[c]),
+        };
+        dep.insert(id, d);
+        match node {
+            Node::Func(Func::Sign | Func::Abs, a) if dep[&a] => {
                 out.push(Kink::Zero(a));
             }
-            Node::Min(a, b) | Node::Max(a, b)
-                if g.depends_on(a, uncertain) || g.depends_on(b, uncertain) =>
-            {
+            Node::Min(a, b) | Node::Max(a, b) if dep[&a] || dep[&b] => {
                 out.push(Kink::Equal(a, b));
             }
             _ => {}
