@@ -4,13 +4,13 @@
 //! `min`/`max` select the derivative of the active argument through `sign`. These are point derivatives;
 //! they are not Jacobian bounds across a kink.
 
+use crate::expr::FxHashMap;
 use crate::expr::{Func, Graph, Id, Node, Var};
-use std::collections::HashMap;
 
 /// Differentiates expressions of one graph, memoising per (node, variable).
 #[derive(Default)]
 pub struct Differentiator {
-    memo: HashMap<(Id, Var), Id>,
+    memo: FxHashMap<(Id, Var), Id>,
 }
 
 impl Differentiator {

@@ -4,8 +4,65 @@
 //! constructors drop additions of zero and multiplications by one or zero, and fold constants only where the
 //! `f64` result is exact (integers below 2^53), so folding never changes what a bound encloses.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::fmt;
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// The multiply-rotate hash of rustc's `FxHasher`, for the maps keyed by ids, variables and nodes (the
+/// derivation hashes millions of such small keys; the standard SipHash dominated its time). Deterministic and
+/// not DoS-resistant, which does not matter for keys made by the engine itself. No iteration order of these
+/// maps is observable in the output.
+#[derive(Clone, Copy, Default)]
+pub struct FxHasher {
+    hash: u64,
+}
+
+impl FxHasher {
+    #[inline]
+    fn add(&mut self, w: u64) {
+        self.hash = (self.hash.rotate_left(5) ^ w).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
+
+impl Hasher for FxHasher {
+    #[inline]
+    fn write(&mut self, bytes: &[u8]) {
+        for chunk in bytes.chunks(8) {
+            let mut b = [0u8; 8];
+            b[..chunk.len()].copy_from_slice(chunk);
+            self.add(u64::from_le_bytes(b));
+        }
+    }
+    #[inline]
+    fn write_u8(&mut self, i: u8) {
+        self.add(u64::from(i));
+    }
+    #[inline]
+    fn write_u16(&mut self, i: u16) {
+        self.add(u64::from(i));
+    }
+    #[inline]
+    fn write_u32(&mut self, i: u32) {
+        self.add(u64::from(i));
+    }
+    #[inline]
+    fn write_u64(&mut self, i: u64) {
+        self.add(i);
+    }
+    #[inline]
+    fn write_usize(&mut self, i: usize) {
+        self.add(i as u64);
+    }
+    #[inline]
+    fn finish(&self) -> u64 {
+        self.hash
+    }
+}
+
+/// A `HashMap` with [`FxHasher`].
+pub type FxHashMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
+/// A `HashSet` with [`FxHasher`].
+pub type FxHashSet<K> = HashSet<K, BuildHasherDefault<FxHasher>>;
 
 /// Index of a node in a [`Graph`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -243,7 +300,7 @@ pub(crate) fn fold_powi(a: f64, n: i32) -> Option<f64> {
 #[derive(Clone, Default, Debug)]
 pub struct Graph {
     nodes: Vec<Node>,
-    memo: HashMap<Node, Id>,
+    memo: FxHashMap<Node, Id>,
 }
 
 impl Graph {
@@ -478,7 +535,7 @@ impl Graph {
     /// (post-order with an explicit stack, children first and left to right, so nodes are created in the order
     /// of the recursive walk): expressions may be far deeper than the stack allows.
     pub fn substitute(&mut self, root: Id, subst: &dyn Fn(Var) -> Option<Id>) -> Id {
-        let mut memo: HashMap<Id, Id> = HashMap::new();
+        let mut memo: FxHashMap<Id, Id> = FxHashMap::default();
         let mut stack = vec![(root, false)];
         while let Some((id, expanded)) = stack.pop() {
             if memo.contains_key(&id) {
@@ -512,7 +569,7 @@ impl Graph {
     /// Whether the expression mentions a variable for which `pred` holds. The cost is linear in the part of
     /// the graph reachable from `root`, not in the whole graph.
     pub fn depends_on(&self, root: Id, pred: &dyn Fn(Var) -> bool) -> bool {
-        let mut seen = std::collections::HashSet::new();
+        let mut seen = FxHashSet::default();
         let mut stack = vec![root];
         while let Some(id) = stack.pop() {
             if !seen.insert(id) {
@@ -529,7 +586,7 @@ impl Graph {
     /// All nodes reachable from `roots`, in topological (id) order. The cost is O(k log k) for k reachable
     /// nodes, independent of the size of the graph (the derivation calls this once per quantity).
     pub fn reachable(&self, roots: &[Id]) -> Vec<Id> {
-        let mut seen = std::collections::HashSet::new();
+        let mut seen = FxHashSet::default();
         let mut out = Vec::new();
         let mut stack: Vec<Id> = roots.to_vec();
         while let Some(id) = stack.pop() {

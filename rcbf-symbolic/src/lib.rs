@@ -267,7 +267,7 @@ pub fn kinks(g: &Graph, root: Id, uncertain: &dyn Fn(Var) -> bool) -> Vec<Kink> 
     let mut out = Vec::new();
     // Whether each reachable node depends on an uncertain variable, in one pass in topological order (one
     // `depends_on` per kink would be quadratic for nested kinks).
-    let mut dep: std::collections::HashMap<Id, bool> = std::collections::HashMap::new();
+    let mut dep: expr::FxHashMap<Id, bool> = expr::FxHashMap::default();
     for id in g.reachable(&[root]) {
         let node = g.node(id);
         let d = match node {
@@ -296,8 +296,8 @@ pub fn occurrences(
     pred: &dyn Fn(Var) -> bool,
 ) -> std::collections::BTreeMap<Var, u64> {
     let order = g.reachable(&[root]);
-    let mut per: std::collections::HashMap<Id, std::collections::BTreeMap<Var, u64>> =
-        std::collections::HashMap::new();
+    let mut per: expr::FxHashMap<Id, std::collections::BTreeMap<Var, u64>> =
+        expr::FxHashMap::default();
     for id in order {
         let mut m = std::collections::BTreeMap::new();
         match g.node(id) {
