@@ -37,6 +37,19 @@ fn expand(src: String) -> Result<String, String> {
     on_rustc_stack(move || rcbf_codegen::expand_to_string(&src))
 }
 
+/// As [`assert_compiles`] without pretty-printing: for the very large expansions (tens of megabytes of
+/// generated code), where `prettyplease` would take minutes of the test suite.
+fn assert_expands(what: &str, src: String) {
+    let out = on_rustc_stack(move || {
+        let ts: proc_macro2::TokenStream = src.parse().expect("tokens");
+        rcbf_codegen::try_expand(ts).map(|ts| ts.to_string())
+    });
+    match out {
+        Ok(out) => assert!(out.contains("pub struct Big"), "{what}: no struct"),
+        Err(e) => panic!("{what}: expected an expansion, got: {e}"),
+    }
+}
+
 fn assert_compiles(what: &str, src: String) {
     match expand(src) {
         Ok(out) => assert!(out.contains("pub struct Big"), "{what}: no struct"),
@@ -61,15 +74,15 @@ fn nested(open: &str, inner: &str, close: &str, depth: usize) -> String {
 #[test]
 fn a_sum_of_100_000_terms_compiles() {
     let sum = vec!["x"; 100_000].join(" + ");
-    assert_compiles("100 000-term sum", model(&sum));
+    assert_expands("100 000-term sum", model(&sum));
 }
 
 #[test]
 fn a_product_and_a_difference_of_20_000_factors_compile() {
     let prod = vec!["x"; 20_000].join(" * ");
-    assert_compiles("20 000-factor product", model(&prod));
+    assert_expands("20 000-factor product", model(&prod));
     let diff = vec!["x"; 20_000].join(" - ");
-    assert_compiles("20 000-term difference", model(&diff));
+    assert_expands("20 000-term difference", model(&diff));
 }
 
 #[test]
