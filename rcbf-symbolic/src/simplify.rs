@@ -6,7 +6,7 @@
 //! time, and egg is built with its `deterministic` feature, so the output depends only on the input.
 //! Extraction takes the smallest term; if saturation produced nothing smaller, the input is kept.
 
-use crate::expr::{fold_exact, fold_powi, Func, Graph, Id, Node, Var, VarKind};
+use crate::expr::{fold_exact, fold_powi, Func, FxHashMap, Graph, Id, Node, Var, VarKind};
 use egg::{rewrite as rw, Analysis, AstSize, DidMerge, Extractor, RecExpr, Rewrite, Runner};
 use std::fmt;
 use std::str::FromStr;
@@ -196,12 +196,23 @@ impl Default for Limits {
     }
 }
 
+/// The expression as an egg `RecExpr`, built as a `Vec` of nodes: `RecExpr::add` returns `RecExpr::root()`,
+/// which walks the whole expression (`ids().last()`), so building by `add` is quadratic in an unoptimised
+/// build, that is inside a user crate's compiler (minutes for a sum of 100 000 terms).
 fn to_rec(g: &Graph, root: Id) -> RecExpr<Math> {
+    /// A `Vec` standing in for `RecExpr` during the build: `add` returns the new node's index.
+    struct Nodes(Vec<Math>);
+    impl Nodes {
+        fn add(&mut self, node: Math) -> egg::Id {
+            self.0.push(node);
+            egg::Id::from(self.0.len() - 1)
+        }
+    }
     let order = g.reachable(&[root]);
-    let mut map = vec![egg::Id::from(0usize); g.len()];
-    let mut rec = RecExpr::default();
+    let mut map: FxHashMap<Id, egg::Id> = FxHashMap::default();
+    let mut rec = Nodes(Vec::with_capacity(order.len()));
     for id in order {
-        let m = |i: Id| map[i.index()];
+        let m = |i: Id| map[&i];
         let node = match g.node(id) {
             Node::Num(b) => Math::Num(Num(b)),
             Node::Var(v) => Math::Var(VarLeaf(v)),
@@ -233,9 +244,10 @@ fn to_rec(g: &Graph, root: Id) -> RecExpr<Math> {
                 }
             }
         };
-        map[id.index()] = rec.add(node);
+        let e = rec.add(node);
+        map.insert(id, e);
     }
-    rec
+    RecExpr::from(rec.0)
 }
 
 fn from_rec(g: &mut Graph, rec: &RecExpr<Math>) -> Option<Id> {
