@@ -449,6 +449,24 @@ fn box_array(bounds: impl Iterator<Item = (f64, f64)>) -> TokenStream {
     quote!([#(#items),*])
 }
 
+/// The largest expression tree (in nodes, a shared subexpression counted per use) that the derivation texts
+/// print. A DAG's tree can be quadratically or exponentially larger than the DAG (the derivative of a product of
+/// n factors prints in O(n²)); larger expressions are summarised by their size.
+pub const MAX_PRINTED_TREE: u64 = 20_000;
+
+/// `print(id)`, or a one-line summary when the expression's tree exceeds [`MAX_PRINTED_TREE`] nodes.
+fn printable(g: &Graph, id: Id, print: impl FnOnce(Id) -> String) -> String {
+    let size = g.tree_size(id);
+    if size > MAX_PRINTED_TREE {
+        format!(
+            "(not printed: an expression tree of {size} nodes, {} distinct)",
+            g.dag_size(id)
+        )
+    } else {
+        print(id)
+    }
+}
+
 /// A human-readable account of what was derived, kept on the generated type as `DERIVATION`.
 fn derivation_text(l: &Lowered, d: &Derived) -> String {
     let decl = &l.decl;
@@ -463,7 +481,7 @@ fn derivation_text(l: &Lowered, d: &Derived) -> String {
             VarKind::Const => decl.consts[i].name.to_string(),
         }
     };
-    let show = |id: Id| g.display(id, &names).to_string();
+    let show = |id: Id| printable(g, id, |id| g.display(id, &names).to_string());
     let mut s = String::new();
     use std::fmt::Write;
     let _ = writeln!(s, "model {}", decl.name);
@@ -1350,11 +1368,13 @@ impl ReportStyle<'_> {
 
     fn expr(&self, id: Id) -> String {
         let names = |v: Var| self.var(v);
-        if self.latex {
-            self.g.latex(id, &names).to_string()
-        } else {
-            self.g.display(id, &names).to_string()
-        }
+        printable(self.g, id, |id| {
+            if self.latex {
+                self.g.latex(id, &names).to_string()
+            } else {
+                self.g.display(id, &names).to_string()
+            }
+        })
     }
 
     /// `label = expr` (text, indented) or `label &= expr \\` (a line of an `align*`).

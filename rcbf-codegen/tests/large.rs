@@ -135,3 +135,20 @@ fn a_model_of_1000_states_compiles() {
     );
     assert_compiles("1000 states", src);
 }
+
+#[test]
+fn derivation_text_summarises_expressions_too_large_to_print() {
+    // The derivative of a product of n factors prints in O(n²) characters: 5000 factors would be ~10^8.
+    let prod = vec!["x"; 5_000].join(" * ");
+    let src = format!(
+        "pub model Big {{ state x; input u in [-10, 10]; param a in [-1, 1]; f = [a*x]; g = [[1]]; \
+         barrier b = 1 - {prod}, alpha(h) = h; }}"
+    );
+    let texts = on_rustc_stack(move || rcbf_codegen::derivations(&src)).expect("derives");
+    assert!(
+        texts[0].contains("not printed: an expression tree of"),
+        "{}",
+        &texts[0][..500.min(texts[0].len())]
+    );
+    assert!(texts[0].len() < 1_000_000, "{} bytes", texts[0].len());
+}

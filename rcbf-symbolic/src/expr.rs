@@ -600,6 +600,21 @@ impl Graph {
         out
     }
 
+    /// Number of nodes of the expression *tree* of `root` (a shared subexpression counts once per use), the
+    /// size of its printed form; saturates at `u64::MAX`. Linear in the reachable part of the DAG.
+    pub fn tree_size(&self, root: Id) -> u64 {
+        let mut size: FxHashMap<Id, u64> = FxHashMap::default();
+        for id in self.reachable(&[root]) {
+            let s = self
+                .node(id)
+                .children()
+                .iter()
+                .fold(1u64, |acc, c| acc.saturating_add(size[c]));
+            size.insert(id, s);
+        }
+        size[&root]
+    }
+
     /// Number of distinct nodes reachable from `root`.
     pub fn dag_size(&self, root: Id) -> usize {
         self.reachable(&[root]).len()
