@@ -460,6 +460,24 @@ fn box_array(bounds: impl Iterator<Item = (f64, f64)>) -> TokenStream {
     quote!([#(#items),*])
 }
 
+/// The largest expression tree (in nodes, a shared subexpression counted per use) that the derivation texts
+/// print. A DAG's tree can be quadratically or exponentially larger than the DAG (the derivative of a product of
+/// n factors prints in O(n²)); larger expressions are summarised by their size.
+pub const MAX_PRINTED_TREE: u64 = 20_000;
+
+/// `print(id)`, or a one-line summary when the expression's tree exceeds [`MAX_PRINTED_TREE`] nodes.
+fn printable(g: &Graph, id: Id, print: impl FnOnce(Id) -> String) -> String {
+    let size = g.tree_size(id);
+    if size > MAX_PRINTED_TREE {
+        format!(
+            "(not printed: an expression tree of {size} nodes, {} distinct)",
+            g.dag_size(id)
+        )
+    } else {
+        print(id)
+    }
+}
+
 /// A human-readable account of what was derived, kept on the generated type as `DERIVATION`.
 fn derivation_text(l: &Lowered, d: &Derived) -> String {
     let decl = &l.decl;
@@ -474,7 +492,7 @@ fn derivation_text(l: &Lowered, d: &Derived) -> String {
             VarKind::Const => decl.consts[i].name.to_string(),
         }
     };
-    let show = |id: Id| g.display(id, &names).to_string();
+    let show = |id: Id| printable(g, id, |id| g.display(id, &names).to_string());
     let mut s = String::new();
     use std::fmt::Write;
     let _ = writeln!(s, "model {}", decl.name);
@@ -517,19 +535,20 @@ fn derivation_text(l: &Lowered, d: &Derived) -> String {
     s
 }
 
-/// Does the AST mention a name?
+/// Does the AST mention a name? Iterative.
 fn mentions(e: &crate::ast::Expr, name: &str) -> bool {
-    use crate::ast::ExprKind::*;
-    match &e.kind {
-        Num(_) => false,
-        Name(n) => *n == name,
-        Neg(a) => mentions(a, name),
-        Bin(_, a, b) => mentions(a, name) || mentions(b, name),
-        Call(_, args) => args.iter().any(|a| mentions(a, name)),
+    let mut stack = vec![e];
+    while let Some(e) = stack.pop() {
+        match &e.kind {
+            crate::ast::ExprKind::Name(n) if *n == name => return true,
+            _ => stack.extend(e.children()),
+        }
     }
+    false
 }
 
-/// The first sub-expression (outermost first) that breaks affinity in the way `reason` says.
+/// The first sub-expression (outermost first, then left to right) that breaks affinity in the way `reason`
+/// says. Iterative (a pre-order walk with an explicit stack).
 fn find_culprit(
     e: &crate::ast::Expr,
     reason: &rcbf_symbolic::NotAffineReason,
@@ -537,32 +556,31 @@ fn find_culprit(
 ) -> Option<crate::ast::SpanRange> {
     use crate::ast::{BinOp, ExprKind::*};
     use rcbf_symbolic::NotAffineReason as R;
-    let hit = match (reason, &e.kind) {
-        (R::Nonlinear { var, func }, Call(f, args)) => {
-            (*f == func.as_str() || func.starts_with(&f.to_string()))
-                && args.iter().any(|a| mentions(a, &name(*var)))
+    let mut stack = vec![e];
+    while let Some(e) = stack.pop() {
+        let hit = match (reason, &e.kind) {
+            (R::Nonlinear { var, func }, Call(f, args)) => {
+                (*f == func.as_str() || func.starts_with(&f.to_string()))
+                    && args.iter().any(|a| mentions(a, &name(*var)))
+            }
+            (R::Nonlinear { var, func }, Bin(BinOp::Div, _, b)) => {
+                func == "/" && mentions(b, &name(*var))
+            }
+            (R::Nonlinear { var, func }, Bin(BinOp::Pow, a, _)) => {
+                (func.starts_with("powi") || func == "pow") && mentions(a, &name(*var))
+            }
+            (R::Product { a, b }, Bin(BinOp::Mul | BinOp::Pow, x, y)) => {
+                let (na, nb) = (name(*a), name(*b));
+                (mentions(x, &na) && mentions(y, &nb)) || (mentions(x, &nb) && mentions(y, &na))
+            }
+            _ => false,
+        };
+        if hit {
+            return Some(e.span);
         }
-        (R::Nonlinear { var, func }, Bin(BinOp::Div, _, b)) => {
-            func == "/" && mentions(b, &name(*var))
-        }
-        (R::Nonlinear { var, func }, Bin(BinOp::Pow, a, _)) => {
-            (func.starts_with("powi") || func == "pow") && mentions(a, &name(*var))
-        }
-        (R::Product { a, b }, Bin(BinOp::Mul | BinOp::Pow, x, y)) => {
-            let (na, nb) = (name(*a), name(*b));
-            (mentions(x, &na) && mentions(y, &nb)) || (mentions(x, &nb) && mentions(y, &na))
-        }
-        _ => false,
-    };
-    if hit {
-        return Some(e.span);
+        stack.extend(e.children().into_iter().rev());
     }
-    match &e.kind {
-        Num(_) | Name(_) => None,
-        Neg(a) => find_culprit(a, reason, name),
-        Bin(_, a, b) => find_culprit(a, reason, name).or_else(|| find_culprit(b, reason, name)),
-        Call(_, args) => args.iter().find_map(|a| find_culprit(a, reason, name)),
-    }
+    None
 }
 
 /// The affine split (7) of ḣ + α(h) (barrier) or (15) of V̇ + α_V(V) (Lyapunov), or a spanned error that names
@@ -1363,11 +1381,13 @@ impl ReportStyle<'_> {
 
     fn expr(&self, id: Id) -> String {
         let names = |v: Var| self.var(v);
-        if self.latex {
-            self.g.latex(id, &names).to_string()
-        } else {
-            self.g.display(id, &names).to_string()
-        }
+        printable(self.g, id, |id| {
+            if self.latex {
+                self.g.latex(id, &names).to_string()
+            } else {
+                self.g.display(id, &names).to_string()
+            }
+        })
     }
 
     /// `label = expr` (text, indented) or `label &= expr \\` (a line of an `align*`).

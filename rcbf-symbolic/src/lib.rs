@@ -282,10 +282,9 @@ pub enum Kink {
 pub fn kinks(g: &Graph, root: Id, uncertain: &dyn Fn(Var) -> bool) -> Vec<Kink> {
     // Dependence on the uncertain variables, in one pass over the reachable nodes in topological order (a
     // `depends_on` per node would be quadratic in the size of the quantity).
-    let order = g.reachable(&[root]);
-    let mut dep = std::collections::HashMap::with_capacity(order.len());
+    let mut dep: expr::FxHashMap<Id, bool> = expr::FxHashMap::default();
     let mut out = Vec::new();
-    for id in order {
+    for id in g.reachable(&[root]) {
         let node = g.node(id);
         let d = match node {
             Node::Var(v) => uncertain(v),
@@ -317,8 +316,8 @@ pub fn occurrences(
     pred: &dyn Fn(Var) -> bool,
 ) -> std::collections::BTreeMap<Var, u64> {
     let order = g.reachable(&[root]);
-    let mut per: std::collections::HashMap<Id, std::collections::BTreeMap<Var, u64>> =
-        std::collections::HashMap::new();
+    let mut per: expr::FxHashMap<Id, std::collections::BTreeMap<Var, u64>> =
+        expr::FxHashMap::default();
     for id in order {
         let mut m = std::collections::BTreeMap::new();
         match g.node(id) {
