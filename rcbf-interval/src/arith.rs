@@ -112,16 +112,22 @@ impl Interval {
 
     /// `self / o`, rounded outward.
     ///
-    /// If `0` is not in `o`, the endpoints are divided directly with directed rounding. Otherwise the result
-    /// is the IEEE 1788 hull of the set of quotients:
+    /// If `0` is not in `o`, the endpoints are divided directly with directed rounding. Otherwise:
     ///
     /// * `o = [0, 0]`: undefined, [`Interval::NAN`];
-    /// * `0` in `self`, or `o.lo < 0 < o.hi`: [`Interval::ENTIRE`];
-    /// * `o = [0, d]`: `[a/d, inf]` if `self > 0`, `[-inf, b/d]` if `self < 0`;
-    /// * `o = [c, 0]`: `[-inf, a/c]` if `self > 0`, `[b/c, inf]` if `self < 0`;
+    /// * any other `o` containing `0`, including `o = [0, d]` and `o = [c, 0]`: [`Interval::ENTIRE`].
     ///
-    /// where `self = [a, b]`. The `f64` quotient by a zero divisor is infinite or NaN, and such results are
-    /// never finite.
+    /// The second rule is wider than the IEEE 1788 hull of the real quotients (which is `[a/d, inf]` for
+    /// `self = [a, b] > 0` and `o = [0, d]`) because it must also contain the `f64` quotients: `0` is an
+    /// endpoint, so both `+0.0` and `-0.0` are `f64` points of `o`, and `a / -0.0 = -inf` while
+    /// `a / +0.0 = +inf`. Such results are never finite, so they are rejected by callers either way.
+    ///
+    /// ```
+    /// use rcbf_interval::Interval;
+    ///
+    /// let q = Interval::ONE / Interval::new(-1.0, 0.0);
+    /// assert!(q.contains(1.0 / 0.0) && q.contains(1.0 / -0.0) && q.contains(-1.0));
+    /// ```
     pub fn div(self, o: Interval) -> Interval {
         if self.is_nan() || o.is_nan() {
             return Interval::NAN;
@@ -143,24 +149,7 @@ impl Interval {
         if c == 0.0 && d == 0.0 {
             return Interval::NAN;
         }
-        if a <= 0.0 && b >= 0.0 {
-            return Interval::ENTIRE;
-        }
-        if c < 0.0 && d > 0.0 {
-            return Interval::ENTIRE;
-        }
-        let inf = f64::INFINITY;
-        if c == 0.0 {
-            if a > 0.0 {
-                Interval::new(div_dn(a, d), inf)
-            } else {
-                Interval::new(-inf, div_up(b, d))
-            }
-        } else if a > 0.0 {
-            Interval::new(-inf, div_up(a, c))
-        } else {
-            Interval::new(div_dn(b, c), inf)
-        }
+        Interval::ENTIRE
     }
 
     /// `1 / self`, rounded outward (division rules for divisors containing zero).
@@ -189,7 +178,12 @@ impl Interval {
     ///
     /// The square-and-multiply chain of [`scalar::powi`] is evaluated on endpoint magnitudes once with every
     /// product rounded down and once rounded up. `n = 0` gives `[1, 1]`; negative `n` gives the reciprocal of
-    /// the positive power (so division rules apply if the power contains zero).
+    /// the positive power `r`. If `r` reaches `0` (the base reaches `0`, or the chain underflows), the `f64`
+    /// result `1 / r` is an infinity whose sign is that of the zero `r`: [`scalar::powi`] computes
+    /// `r = +|x|^m`, negated only for odd `m` and `x < 0`, so for even `m` or a base `>= 0` every zero `r` is
+    /// `+0.0` and the result is `[1 / r.hi, inf]`; for odd `m` and a base `< 0` it is `-0.0` and the result
+    /// is `[-inf, 1 / r.lo]`; otherwise both signs occur and the result is [`Interval::ENTIRE`]. The power
+    /// `[0, 0]` (base `[0, 0]`) is undefined, as is division by `[0, 0]`.
     pub fn powi(self, n: i32) -> Interval {
         if self.is_nan() {
             return Interval::NAN;
@@ -215,7 +209,7 @@ impl Interval {
             Interval::new(lo, hi)
         };
         if n < 0 {
-            p.recip()
+            powi_recip(p, m, a, b)
         } else {
             p
         }
@@ -254,6 +248,36 @@ impl Interval {
             return Interval::NAN;
         }
         Interval::new(self.lo.max(o.lo), self.hi.max(o.hi))
+    }
+}
+
+/// `1 / p` for the positive power `p = |x|^m` (signed) of the base `[a, b]` in [`Interval::powi`].
+fn powi_recip(p: Interval, m: u32, a: f64, b: f64) -> Interval {
+    if p.is_nan() || !(p.lo <= 0.0 && p.hi >= 0.0) || (p.lo == 0.0 && p.hi == 0.0) {
+        return p.recip();
+    }
+    if m & 1 == 0 || a >= 0.0 {
+        // Every f64 power is >= +0.0 (never -0.0): the reciprocals lie in (0, inf].
+        Interval::new(
+            if p.hi == f64::INFINITY {
+                0.0
+            } else {
+                div_dn(1.0, p.hi)
+            },
+            f64::INFINITY,
+        )
+    } else if b < 0.0 {
+        // Odd power of a negative base: every f64 power is <= -0.0, the reciprocals lie in [-inf, 0).
+        Interval::new(
+            f64::NEG_INFINITY,
+            if p.lo == f64::NEG_INFINITY {
+                0.0
+            } else {
+                div_up(1.0, p.lo)
+            },
+        )
+    } else {
+        Interval::ENTIRE
     }
 }
 

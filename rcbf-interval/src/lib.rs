@@ -1,11 +1,23 @@
 //! Outward-rounded interval arithmetic on `f64`.
 //!
 //! An [`Interval`] `[lo, hi]` stands for the set of reals between its endpoints (infinite endpoints mean
-//! unbounded). Every operation returns an enclosure: it contains the exact real result for every real point of
-//! the operand intervals, **and** the `f64` result that the point versions (plain `f64` operators and methods,
-//! or the [`scalar`] functions) compute for every `f64` point of the operands. Generated code relies on the
-//! second property: it evaluates the same expression in `f64` and in intervals, and the interval must contain
-//! the `f64` value exactly, with no tolerance.
+//! unbounded). Every operation returns an enclosure: unless the result is undefined ([`Interval::NAN`], see
+//! below), it contains
+//!
+//! 1. the exact real result for every real point of the operand intervals where the operation is defined, and
+//! 2. the `f64` result that the point versions (plain `f64` operators and methods, or the [`scalar`]
+//!    functions) compute for every `f64` point of the operands, whenever that `f64` result is not NaN. This
+//!    includes infinite results at poles and both signed zeros: an interval with an endpoint `0` contains the
+//!    `f64` points `+0.0` and `-0.0`, so `1 / x` over `[-1, 0]` or `[0, 1]` may be `-inf` or `+inf` in `f64`,
+//!    and the enclosure contains both (it is [`Interval::ENTIRE`]). A NaN `f64` result (`0 / 0`, `inf - inf`,
+//!    `0 * inf`, `sqrt(-1)`) is not a number and is not claimed to be inside; such points make the enclosure
+//!    non-finite or undefined wherever the crate documents it.
+//!
+//! Generated code relies on the second property: it evaluates the same expression in `f64` and in intervals,
+//! and the interval must contain the `f64` value exactly, with no tolerance.
+//!
+//! Decimal numerals (constants in source code) are enclosed from their text by [`Interval::from_decimal`]
+//! (module [`decimal`]): exactly when the numeral equals an `f64`, else by the two `f64`s around it.
 //!
 //! # Rounding policy
 //!
@@ -33,8 +45,9 @@
 //! An interval with a NaN endpoint means "undefined"; it is never finite ([`Interval::is_finite`] is false),
 //! so callers detect it. Any NaN operand endpoint gives [`Interval::NAN`]. Operations outside their domain
 //! also give [`Interval::NAN`] instead of silently dropping part of the box: `sqrt` of an interval with
-//! `lo < 0`, `ln` with `lo <= 0`, `pow` with base `lo <= 0`, and division by `[0, 0]`. Division by any other
-//! interval containing zero follows the IEEE 1788 hull (see [`Interval::div`]).
+//! `lo < 0`, `ln` with `lo <= 0`, `pow` with base `lo <= 0`, and division (or a negative power) by `[0, 0]`.
+//! Division by any other interval containing zero gives [`Interval::ENTIRE`] (see [`Interval::div`]): the
+//! `f64` quotients by `+0.0` and `-0.0` are infinities of both signs.
 //!
 //! Operations assume valid operands (`lo <= hi`, no NaN other than [`Interval::NAN`]); use
 //! [`Interval::try_new`] to validate untrusted endpoints.
@@ -42,6 +55,7 @@
 #![warn(missing_docs)]
 
 mod arith;
+pub mod decimal;
 mod elementary;
 mod round;
 pub mod scalar;
@@ -114,25 +128,6 @@ impl Interval {
             Err(IntervalError::Inverted { lo, hi })
         } else {
             Ok(Interval { lo, hi })
-        }
-    }
-
-    /// Encloses the real number denoted by a decimal literal in source code, given the nearest `f64` `v`.
-    ///
-    /// An integer-valued `v` with `|v| < 2^53` is taken as exact (`point(v)`): every integer literal of that
-    /// size is representable. (At `2^53` and beyond, an integer literal may have been rounded, e.g.
-    /// `9007199254740993` becomes `2^53`, so those are widened.) Any other `v` gives
-    /// `[v.next_down(), v.next_up()]`, which contains every real that rounds to `v`. The caller must not pass
-    /// a non-integer literal whose nearest `f64` is an integer (such as `3.0000000000000001`) expecting it to
-    /// be enclosed; use [`Interval::new`] for such inputs. NaN gives [`Interval::NAN`].
-    pub fn literal(v: f64) -> Interval {
-        const TWO_53: f64 = 9_007_199_254_740_992.0;
-        if v.is_nan() {
-            Interval::NAN
-        } else if v.fract() == 0.0 && v.abs() < TWO_53 {
-            Interval::point(v)
-        } else {
-            Interval::new(v.next_down(), v.next_up())
         }
     }
 

@@ -219,12 +219,13 @@ fn points(x: Interval, s: &[Sample]) -> Vec<f64> {
     out
 }
 
-/// The crate's rule for a point value against a defined enclosure.
+/// The crate's rule for a point value against a defined enclosure: every non-NaN `f64` result, finite or
+/// infinite (poles, overflow), is inside; a NaN one only with a non-finite result. Infinite point values used
+/// to be accepted by any non-finite enclosure, which hid `[1, 1] / [-1, 0] = [-inf, -1]` missing
+/// `1 / -0.0 = -inf`... and `1 / +0.0 = +inf` (`regression_poles_and_signed_zeros`).
 fn accepts(iv: Interval, v: f64) -> bool {
     if v.is_nan() {
         !iv.is_finite()
-    } else if v.is_infinite() {
-        iv.contains(v) || !iv.is_finite()
     } else {
         iv.contains(v)
     }
@@ -402,11 +403,20 @@ fn accessors(x: Interval, s: &[Sample]) -> Result<(), TestCaseError> {
         }
     }
     for e in [x.lo, x.hi] {
-        let l = Interval::literal(e);
-        if e.is_nan() {
-            prop_assert!(l.is_nan());
-        } else {
-            prop_assert!(l.contains(e), "literal({e:e}) = {} misses it", show(l));
+        // The exact decimal expansion of a finite f64 is exact; one more digit moves it off the f64.
+        if e.is_finite() {
+            let t = format!("{e:.1100e}");
+            let r = rcbf_interval::decimal::round_decimal(&t).unwrap();
+            prop_assert!(r.is_exact() && r.nearest == e, "{t} is not exact");
+            let (mant, ex) = t.split_once('e').unwrap();
+            let off = format!("{mant}1e{ex}");
+            let r = rcbf_interval::decimal::round_decimal(&off).unwrap();
+            prop_assert!(!r.is_exact() && r.nearest == e, "{off}");
+            if e > 0.0 || (e == 0.0 && e.is_sign_positive()) {
+                prop_assert!(r.down == e && r.up == e.next_up(), "{off}");
+            } else {
+                prop_assert!(r.up == e && r.down == e.next_down(), "{off}");
+            }
         }
     }
     // `mid` of an inverted interval is NaN (`regression_mid_of_inverted_interval`).
@@ -431,8 +441,6 @@ fn accessors(x: Interval, s: &[Sample]) -> Result<(), TestCaseError> {
     for p in points(x, s) {
         prop_assert!(x.contains(p));
         prop_assert!(p.abs() <= mag);
-        let l = Interval::literal(p);
-        prop_assert!(l.contains(p), "literal({p:e}) = {} misses it", show(l));
     }
     Ok(())
 }
@@ -622,4 +630,55 @@ proptest! {
 // Fixed: `mid` of an inverted interval is NaN; kept as a regression test.
 fn regression_mid_of_inverted_interval() {
     assert!(Interval::new(1.0, 0.0).mid().is_nan());
+}
+
+/// Poles and signed zeros: the `f64` quotient by `-0.0` or `+0.0` is an infinity of either sign, and every
+/// divisor with an endpoint `0` has both zeros as `f64` points. Before the fix, `[1, 1] / [-1, 0]` was
+/// `[-inf, -1]`, which misses `1 / +0.0 = +inf` (and `[1, 1] / [0, 1] = [1, inf]` missed `1 / -0.0`).
+#[test]
+fn regression_poles_and_signed_zeros() {
+    let one = Interval::ONE;
+    for d in [
+        Interval::new(-1.0, 0.0),
+        Interval::new(-1.0, -0.0),
+        Interval::new(0.0, 1.0),
+        Interval::new(-0.0, 1.0),
+        Interval::new(-1.0, 1.0),
+    ] {
+        for z in [0.0, -0.0] {
+            let q = one / d;
+            assert!(
+                q.contains(1.0 / z),
+                "1 / {z:?} = {} not in {q} for {d}",
+                1.0 / z
+            );
+            assert!(d.recip().contains(scalar::recip(z)));
+        }
+    }
+    // Negative powers at zero: scalar::powi(±0, -n) = +inf; a negative base whose odd power underflows to
+    // -0.0 gives -inf.
+    for n in [-1, -2, -3] {
+        for x in [
+            Interval::new(-1.0, 0.0),
+            Interval::new(0.0, 1.0),
+            Interval::new(-1.0, 1.0),
+        ] {
+            for z in [0.0, -0.0] {
+                let v = scalar::powi(z, n);
+                assert!(
+                    x.powi(n).contains(v),
+                    "powi({z:?}, {n}) = {v} not in {}",
+                    x.powi(n)
+                );
+            }
+        }
+    }
+    let t = Interval::new(-1e-200, -1e-300);
+    assert_eq!(scalar::powi(-1e-200, -3), f64::NEG_INFINITY);
+    assert!(t.powi(-3).contains(f64::NEG_INFINITY) && t.powi(-3).hi < 0.0);
+    // Even powers stay one-sided: every f64 result is positive.
+    assert_eq!(Interval::new(-1.0, 2.0).powi(-2).hi, f64::INFINITY);
+    assert_eq!(Interval::new(-1.0, 2.0).powi(-2).lo, 0.25);
+    // 0 / 0 is NaN in f64: no claim, and the enclosure is not finite.
+    assert!(!(Interval::new(0.0, 1.0) / Interval::new(0.0, 1.0)).is_finite());
 }

@@ -26,7 +26,8 @@ fn one_third_needs_outward_rounding() {
 
 #[test]
 fn decimal_literals_need_widening() {
-    let s = Interval::literal(0.1) + Interval::literal(0.2);
+    let lit = |t: &str| Interval::from_decimal(t).unwrap();
+    let s = lit("0.1") + lit("0.2");
     // The real 0.3 lies in [0.3f64, 0.3f64.next_up()]: 0.3f64 = 0.299999999999999988897769753748... is the
     // nearest double, just below 0.3 (its decimal expansion is exact; checked through 10 * 0.3f64 < 3 with fma).
     assert!(10.0f64.mul_add(0.3, -3.0) < 0.0);
@@ -36,24 +37,27 @@ fn decimal_literals_need_widening() {
     assert_ne!(p, 0.3);
     assert!(!Interval::point(p).contains(0.3));
     assert!(s.contains(p));
-    assert!(s.intersect(Interval::literal(0.3)).is_some());
+    assert!(s.intersect(lit("0.3")).is_some());
 }
 
 #[test]
 fn literals() {
-    let l = Interval::literal(0.1);
-    assert!(l.lo < 0.1 && 0.1 < l.hi);
+    let lit = |t: &str| Interval::from_decimal(t).unwrap();
+    // 0.1f64 is above one tenth: the enclosure is [0.1f64.next_down(), 0.1f64].
+    let l = lit("0.1");
+    assert!(l.lo < 0.1 && 0.1 == l.hi);
     assert_eq!(l.lo.next_up(), 0.1);
-    assert_eq!(l.hi.next_down(), 0.1);
-    assert_eq!(Interval::literal(3.0), Interval::point(3.0));
-    assert_eq!(Interval::literal(-1e15), Interval::point(-1e15));
-    assert_eq!(Interval::literal(0.0), Interval::ZERO);
+    assert_eq!(lit("3"), Interval::point(3.0));
+    assert_eq!(lit("-1e15"), Interval::point(-1e15));
+    assert_eq!(lit("0.0"), Interval::ZERO);
+    // 2^53 + 1 is not an f64.
     let big = 2f64.powi(53);
-    assert!(Interval::literal(big).contains(big + 2.0) && !Interval::literal(big).is_point());
-    assert!(!Interval::literal(0.5).is_point());
-    let inf = Interval::literal(f64::INFINITY);
-    assert_eq!(inf, Interval::new(f64::MAX, f64::INFINITY));
-    assert!(is_nan(Interval::literal(f64::NAN)));
+    assert_eq!(lit("9007199254740993"), Interval::new(big, big + 2.0));
+    assert_eq!(lit("9007199254740992"), Interval::point(big));
+    // Exact binary fractions are points.
+    assert!(lit("0.5").is_point());
+    assert_eq!(lit("1e400"), Interval::new(f64::MAX, f64::INFINITY));
+    assert!(Interval::from_decimal("NaN").is_err());
 }
 
 #[test]
@@ -203,10 +207,15 @@ fn division_by_zero_containing_intervals() {
     let inf = f64::INFINITY;
     assert!(is_nan(pos / Interval::ZERO));
     assert!(is_nan(Interval::ZERO / Interval::ZERO));
-    assert_eq!(pos / Interval::new(0.0, 4.0), Interval::new(0.25, inf));
-    assert_eq!(neg / Interval::new(0.0, 4.0), Interval::new(-inf, -0.25));
-    assert_eq!(pos / Interval::new(-4.0, 0.0), Interval::new(-inf, -0.25));
-    assert_eq!(neg / Interval::new(-4.0, 0.0), Interval::new(0.25, inf));
+    // A divisor with an endpoint 0 has both f64 zeros as points, so both infinities are f64 quotients
+    // (`1 / -0.0 = -inf`, `1 / 0.0 = inf`): the result is ENTIRE, not the IEEE 1788 half-line
+    // (`[1, 2] / [0, 4]` used to be `[0.25, inf]`, which misses `1 / -0.0`).
+    assert_eq!(pos / Interval::new(0.0, 4.0), Interval::ENTIRE);
+    assert_eq!(neg / Interval::new(0.0, 4.0), Interval::ENTIRE);
+    assert_eq!(pos / Interval::new(-4.0, 0.0), Interval::ENTIRE);
+    assert_eq!(neg / Interval::new(-4.0, 0.0), Interval::ENTIRE);
+    assert!((pos / Interval::new(0.0, 4.0)).contains(1.0 / -0.0));
+    assert!((pos / Interval::new(-4.0, 0.0)).contains(1.0 / 0.0));
     assert_eq!(pos / Interval::new(-1.0, 1.0), Interval::ENTIRE);
     assert_eq!(
         Interval::new(-1.0, 1.0) / Interval::new(0.0, 1.0),

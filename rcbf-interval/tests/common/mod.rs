@@ -106,7 +106,9 @@ pub(crate) fn points(r: &mut Rng, x: Interval, out: &mut Vec<f64>) {
         }
     }
     if x.contains(0.0) {
+        // Both zeros: they differ at poles (`1 / -0.0 = -inf`).
         out.push(0.0);
+        out.push(-0.0);
     }
     for _ in 0..4 {
         let p = if x.is_finite() {
@@ -136,13 +138,11 @@ pub(crate) fn points(r: &mut Rng, x: Interval, out: &mut Vec<f64>) {
     }
 }
 
-/// Whether an enclosure is acceptable for a point value: a finite value must be contained; a NaN (outside
-/// the domain) or infinite value (pole, overflow) needs the enclosure to contain it or be non-finite.
+/// Whether an enclosure is acceptable for a point value: a finite or infinite value (pole, overflow) must be
+/// contained; a NaN (outside the domain) needs the enclosure to be non-finite.
 pub(crate) fn accepts(iv: Interval, v: f64) -> bool {
     if v.is_nan() {
         !iv.is_finite()
-    } else if v.is_infinite() {
-        iv.contains(v) || !iv.is_finite()
     } else {
         iv.contains(v)
     }
