@@ -1,6 +1,7 @@
 //! The spanned parse tree of an `rcbf_model!` declaration.
 
 use proc_macro2::Span;
+pub use rcbf_interval::decimal::Rounded;
 use syn::{Attribute, Ident, Visibility};
 
 /// A span range: first and last token of a construct, so that errors underline all of it.
@@ -49,11 +50,32 @@ pub enum BinOp {
     Pow,
 }
 
+/// A number as written: its decimal text and the roundings of its exact decimal value.
+///
+/// A number stands for its decimal value, not for the nearest `f64`: `0.1` is one tenth, enclosed by the two
+/// `f64`s around it; `3.0000000000000001` is not `3`; `1e-400` is not `0`. The rounding is computed from the
+/// text ([`rcbf_interval::decimal`]); point code uses [`Rounded::nearest`].
+#[derive(Clone, Debug)]
+pub struct Number {
+    /// The decimal digits as written (`base10_digits` of the literal, with a leading `-` for a signed bound
+    /// or constant).
+    pub text: String,
+    /// Nearest, downward and upward `f64` roundings of the decimal value.
+    pub value: Rounded,
+}
+
+impl std::fmt::Display for Number {
+    /// The nearest `f64`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.value.nearest)
+    }
+}
+
 /// An expression as written.
 #[derive(Clone, Debug)]
 pub enum ExprKind {
-    /// A number.
-    Num(f64),
+    /// A number (unsigned: a minus sign is [`ExprKind::Neg`]).
+    Num(Number),
     /// A name.
     Name(Ident),
     /// Unary minus.
@@ -73,15 +95,30 @@ pub struct Expr {
     pub span: SpanRange,
 }
 
-/// `[lo, hi]` as written.
+/// `[lo, hi]` as written, with the decimal bounds rounded from their text.
+///
+/// A parameter or rate box becomes the outward-rounded box `[lo.down, hi.up]`, which contains the declared
+/// decimal interval ([`Bounds::outer`]); an input box, a limit the controller must respect, becomes the
+/// inward-rounded box `[lo.up, hi.down]`, contained in it ([`Bounds::inner`]).
 #[derive(Clone, Copy, Debug)]
 pub struct Bounds {
     /// Lower bound.
-    pub lo: f64,
+    pub lo: Rounded,
     /// Upper bound.
-    pub hi: f64,
+    pub hi: Rounded,
     /// Where.
     pub span: SpanRange,
+}
+
+impl Bounds {
+    /// The smallest `f64` box containing the decimal interval.
+    pub fn outer(&self) -> (f64, f64) {
+        (self.lo.down, self.hi.up)
+    }
+    /// The largest `f64` box inside the decimal interval (empty, `lo > hi`, if no `f64` lies in it).
+    pub fn inner(&self) -> (f64, f64) {
+        (self.lo.up, self.hi.down)
+    }
 }
 
 /// `input u in [lo, hi]`.
@@ -109,7 +146,8 @@ pub struct ParamDecl {
 pub struct ConstDecl {
     /// Name.
     pub name: Ident,
-    /// Default value.
+    /// Default value: the `f64` nearest the declared decimal (a constant is a run-time `f64` field, so its
+    /// value is that `f64`, not the decimal).
     pub value: f64,
     /// Where the value was written.
     pub span: SpanRange,

@@ -24,6 +24,13 @@ struct Emitter<'a> {
 }
 
 fn f64_lit(v: f64) -> TokenStream {
+    if v == f64::INFINITY {
+        return quote!(f64::INFINITY);
+    } else if v == f64::NEG_INFINITY {
+        return quote!(f64::NEG_INFINITY);
+    } else if v.is_nan() {
+        return quote!(f64::NAN);
+    }
     let lit = Literal::f64_suffixed(v.abs());
     if v.is_sign_negative() {
         quote!((-#lit))
@@ -81,20 +88,22 @@ impl Emitter<'_> {
                 quote!(#n)
             }
             Node::Num(b) => {
-                let v = f64::from_bits(b);
-                let lit = f64_lit(v);
+                // An exact number: the f64 is the value.
+                let lit = f64_lit(f64::from_bits(b));
                 match mode {
                     Mode::Point => lit,
+                    Mode::Interval => quote!(::rcbf::__private::Interval::point(#lit)),
+                }
+            }
+            Node::Lit(k) => {
+                // An inexact decimal literal: the nearest f64 in point code, the enclosure computed from
+                // its text at expansion time in interval code.
+                let l = self.g.lit(k);
+                match mode {
+                    Mode::Point => f64_lit(l.nearest),
                     Mode::Interval => {
-                        // The enclosure of the decimal literal, computed once at expansion time (exact for
-                        // integers below 2^53, else one ulp either side of the nearest f64).
-                        let iv = rcbf_interval::Interval::literal(v);
-                        if iv.lo == iv.hi {
-                            quote!(::rcbf::__private::Interval::point(#lit))
-                        } else {
-                            let (lo, hi) = (f64_lit(iv.lo), f64_lit(iv.hi));
-                            quote!(::rcbf::__private::Interval::new(#lo, #hi))
-                        }
+                        let (lo, hi) = (f64_lit(l.enclosure.lo), f64_lit(l.enclosure.hi));
+                        quote!(::rcbf::__private::Interval::new(#lo, #hi))
                     }
                 }
             }
@@ -178,7 +187,7 @@ impl Emitter<'_> {
                 let name = format_ident!("{}", f.name());
                 quote!(#a.#name())
             }
-            (Node::Num(_) | Node::Var(_), _) => self.operand(id, mode),
+            (Node::Num(_) | Node::Lit(_) | Node::Var(_), _) => self.operand(id, mode),
         }
     }
 
@@ -190,7 +199,7 @@ impl Emitter<'_> {
         for &id in &order {
             match self.g.node(id) {
                 Node::Var(v) => loads.push(self.load(v, mode)),
-                Node::Num(_) => {}
+                Node::Num(_) | Node::Lit(_) => {}
                 _ => {
                     let t = format_ident!("__rcbf_t{}", id.0);
                     let e = self.node_expr(id, mode);
@@ -433,16 +442,7 @@ fn names_array(names: impl Iterator<Item = String>) -> TokenStream {
 fn box_array(bounds: impl Iterator<Item = (f64, f64)>) -> TokenStream {
     let items: Vec<TokenStream> = bounds
         .map(|(lo, hi)| {
-            let f = |v: f64| {
-                if v == f64::INFINITY {
-                    quote!(f64::INFINITY)
-                } else if v == f64::NEG_INFINITY {
-                    quote!(f64::NEG_INFINITY)
-                } else {
-                    f64_lit(v)
-                }
-            };
-            let (lo, hi) = (f(lo), f(hi));
+            let (lo, hi) = (f64_lit(lo), f64_lit(hi));
             quote!(::rcbf::__private::Interval::new(#lo, #hi))
         })
         .collect();
@@ -809,16 +809,18 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
     let input_names = names_array(decl.inputs.iter().map(|s| s.name.to_string()));
     let param_names = names_array(decl.params.iter().map(|s| s.name.to_string()));
     let barrier_names = names_array(decl.barriers.iter().map(|s| s.name.to_string()));
+    // Declared decimal boxes, rounded from their text: parameter and rate boxes outward (they must contain
+    // the declared uncertainty), input boxes inward (a limit the controller must respect).
     let input_box = box_array(decl.inputs.iter().map(|u| {
         u.bounds
-            .map(|b| (b.lo, b.hi))
+            .map(|b| b.inner())
             .unwrap_or((f64::NEG_INFINITY, f64::INFINITY))
     }));
-    let param_box = box_array(decl.params.iter().map(|q| (q.bounds.lo, q.bounds.hi)));
+    let param_box = box_array(decl.params.iter().map(|q| q.bounds.outer()));
     let rate_box = box_array(
         decl.params
             .iter()
-            .map(|q| q.rate.map(|b| (b.lo, b.hi)).unwrap_or((0.0, 0.0))),
+            .map(|q| q.rate.map(|b| b.outer()).unwrap_or((0.0, 0.0))),
     );
 
     let writes = |outs: &[TokenStream], target: TokenStream| -> TokenStream {

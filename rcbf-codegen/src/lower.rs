@@ -174,7 +174,13 @@ impl Scope {
         extra: Option<(&Ident, Var)>,
     ) -> Id {
         match &e.kind {
-            ExprKind::Num(v) => g.num(*v),
+            ExprKind::Num(v) => match g.literal(&v.text) {
+                Ok(id) => id,
+                Err(err) => {
+                    errs.push(e.span.error(format!("`{}` is not a number: {err}", v.text)));
+                    g.num(0.0)
+                }
+            },
             ExprKind::Name(id) => {
                 let s = id.to_string();
                 if let Some((a, v)) = extra {
@@ -254,12 +260,22 @@ impl Scope {
 }
 
 fn check_bounds(b: &Bounds, what: &str, errs: &mut Errors) {
-    if !b.lo.is_finite() || !b.hi.is_finite() {
+    let (lo, hi) = (b.lo.nearest, b.hi.nearest);
+    if !lo.is_finite() || !hi.is_finite() {
         errs.push(b.span.error(format!("the {what} must have finite bounds")));
-    } else if b.lo > b.hi {
+    } else if lo > hi {
         errs.push(b.span.error(format!(
-            "expected an interval `[lo, hi]` with lo <= hi, found `[{}, {}]` for the {what}",
-            b.lo, b.hi
+            "expected an interval `[lo, hi]` with lo <= hi, found `[{lo}, {hi}]` for the {what}"
+        )));
+    }
+}
+
+/// An input box is rounded inward (it is a limit the controller must respect): it must keep an `f64`.
+fn check_input_box(b: &Bounds, what: &str, errs: &mut Errors) {
+    let (lo, hi) = b.inner();
+    if lo.is_finite() && hi.is_finite() && b.lo.nearest <= b.hi.nearest && lo > hi {
+        errs.push(b.span.error(format!(
+            "the {what} contains no f64: it is rounded inward, to the f64s inside the declared decimal interval"
         )));
     }
 }
@@ -321,6 +337,7 @@ pub fn lower(decl: ModelDecl) -> Result<Lowered, syn::Error> {
         declare(&u.name, Var::input(i), &mut errs);
         if let Some(b) = &u.bounds {
             check_bounds(b, &format!("box of input `{}`", u.name), &mut errs);
+            check_input_box(b, &format!("box of input `{}`", u.name), &mut errs);
         }
     }
     for (i, p) in decl.params.iter().enumerate() {

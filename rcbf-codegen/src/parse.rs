@@ -40,8 +40,8 @@ fn span_of(input: ParseStream<'_>) -> SpanRange {
     SpanRange::single(input.span())
 }
 
-/// A signed number: `1.5`, `-3`, `2e-3`.
-fn parse_signed(input: ParseStream<'_>) -> syn::Result<(f64, SpanRange)> {
+/// A signed number: `1.5`, `-3`, `2e-3`, read from its decimal text (see [`Number`]).
+fn parse_signed(input: ParseStream<'_>) -> syn::Result<(Number, SpanRange)> {
     let start = span_of(input);
     let neg = if input.peek(Token![-]) {
         input.parse::<Token![-]>()?;
@@ -50,10 +50,10 @@ fn parse_signed(input: ParseStream<'_>) -> syn::Result<(f64, SpanRange)> {
         false
     };
     let end = span_of(input);
-    let (v, suffix, span, text) = if input.peek(LitFloat) {
+    let (digits, suffix, span, text) = if input.peek(LitFloat) {
         let l = input.parse::<LitFloat>()?;
         (
-            l.base10_parse::<f64>()?,
+            l.base10_digits().to_string(),
             l.suffix().to_string(),
             l.span(),
             l.to_string(),
@@ -61,7 +61,7 @@ fn parse_signed(input: ParseStream<'_>) -> syn::Result<(f64, SpanRange)> {
     } else if input.peek(LitInt) {
         let l = input.parse::<LitInt>()?;
         (
-            l.base10_parse::<f64>()?,
+            l.base10_digits().to_string(),
             l.suffix().to_string(),
             l.span(),
             l.to_string(),
@@ -77,13 +77,30 @@ fn parse_signed(input: ParseStream<'_>) -> syn::Result<(f64, SpanRange)> {
             format!("`{text}` is not a number: write `{digits}*{suffix}` for a product"),
         ));
     }
-    if !v.is_finite() {
+    let value = rcbf_interval::decimal::round_decimal(&digits)
+        .map_err(|e| syn::Error::new(span, format!("`{text}` is not a decimal number: {e}")))?;
+    if !value.nearest.is_finite() {
         return Err(syn::Error::new(
             span,
             format!("`{text}` is too large for an f64: numbers must be finite"),
         ));
     }
-    Ok((if neg { -v } else { v }, start.to(end)))
+    let number = if neg {
+        Number {
+            text: format!("-{digits}"),
+            value: Rounded {
+                nearest: -value.nearest,
+                down: -value.up,
+                up: -value.down,
+            },
+        }
+    } else {
+        Number {
+            text: digits,
+            value,
+        }
+    };
+    Ok((number, start.to(end)))
 }
 
 fn parse_bounds(input: ParseStream<'_>) -> syn::Result<Bounds> {
@@ -97,8 +114,8 @@ fn parse_bounds(input: ParseStream<'_>) -> syn::Result<Bounds> {
     }
     let s = br.span.join();
     Ok(Bounds {
-        lo,
-        hi,
+        lo: lo.value,
+        hi: hi.value,
         span: SpanRange::single(s),
     })
 }
@@ -216,7 +233,11 @@ fn parse_item(input: ParseStream<'_>, m: &mut ModelDecl) -> syn::Result<()> {
             let name: Ident = input.parse()?;
             input.parse::<Token![=]>()?;
             let (value, span) = parse_signed(input)?;
-            m.consts.push(ConstDecl { name, value, span });
+            m.consts.push(ConstDecl {
+                name,
+                value: value.value.nearest,
+                span,
+            });
             if input.peek(Token![;]) {
                 break;
             }

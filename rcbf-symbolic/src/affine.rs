@@ -397,7 +397,7 @@ fn form_of(g: &mut Graph, id: Id, forms: &[Option<Form>]) -> Result<Form, NotAff
     let node = g.node(id);
     let kid = |k: Id| -> &Form { forms[k.index()].as_ref().expect("children come first") };
     match node {
-        Node::Num(_) => Ok(Form::constant(g, id, id)),
+        Node::Num(_) | Node::Lit(_) => Ok(Form::constant(g, id, id)),
         Node::Var(v) if !is_uncertain(v) => Ok(Form::constant(g, id, id)),
         Node::Var(v) => {
             let one = g.num(1.0);

@@ -32,7 +32,7 @@ impl Differentiator {
     fn diff_node(&mut self, g: &mut Graph, e: Id, v: Var) -> Id {
         let node = g.node(e);
         match node {
-            Node::Num(_) => g.num(0.0),
+            Node::Num(_) | Node::Lit(_) => g.num(0.0),
             Node::Var(w) => g.num(if w == v { 1.0 } else { 0.0 }),
             Node::Neg(a) => {
                 let da = self.diff(g, a, v);

@@ -1,7 +1,8 @@
 //! Evaluators of the IR in `f64` and in intervals: the oracle that generated code is tested against.
 //!
 //! Both use exactly the operations that generated code uses (`rcbf_interval::scalar` for sign, powi, pow,
-//! min and max; `Interval::literal` for numbers), so a generated function and the evaluator agree bit for bit
+//! min and max; for numbers, the exact point of a [`Node::Num`] and the nearest `f64` or the text-derived
+//! enclosure of a [`Node::Lit`]), so a generated function and the evaluator agree bit for bit
 //! up to the evaluation order that common-subexpression elimination leaves unchanged.
 
 use crate::expr::{Func, Graph, Id, Node, Var, VarKind};
@@ -76,6 +77,7 @@ pub fn eval_f64_many(g: &Graph, roots: &[Id], env: &Env<'_, f64>) -> Vec<f64> {
         let v = |i: Id| val[i.index()];
         let r = match g.node(id) {
             Node::Num(b) => f64::from_bits(b),
+            Node::Lit(k) => g.lit(k).nearest,
             Node::Var(var) => env.get(var),
             Node::Neg(a) => -v(a),
             Node::Add(a, b) => v(a) + v(b),
@@ -105,7 +107,8 @@ pub fn eval_interval_many(g: &Graph, roots: &[Id], env: &Env<'_, Interval>) -> V
     for id in order {
         let v = |i: Id| val[i.index()];
         let r = match g.node(id) {
-            Node::Num(b) => Interval::literal(f64::from_bits(b)),
+            Node::Num(b) => Interval::point(f64::from_bits(b)),
+            Node::Lit(k) => g.lit(k).enclosure,
             Node::Var(var) => env.get(var),
             Node::Neg(a) => -v(a),
             Node::Add(a, b) => v(a) + v(b),

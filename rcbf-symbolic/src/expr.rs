@@ -3,7 +3,12 @@
 //! Children are always created before their parents, so node ids are a topological order. Smart
 //! constructors drop additions of zero and multiplications by one or zero, and fold constants only where the
 //! `f64` result is exact (integers below 2^53), so folding never changes what a bound encloses.
+//!
+//! Numbers are exact ([`Node::Num`], the value of an `f64`) or inexact decimal literals ([`Node::Lit`]),
+//! told apart from the literal's text by [`Graph::literal`]; only exact numbers take part in folding.
 
+use rcbf_interval::decimal::{round_decimal, DecimalError};
+use rcbf_interval::Interval;
 use std::collections::HashMap;
 use std::fmt;
 
@@ -145,9 +150,15 @@ impl Func {
 /// One node of the IR. Numbers are stored as `f64` bits so that nodes can be hashed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Node {
-    /// A number as written in the declaration. A non-integer literal such as `1.8` denotes the decimal value,
-    /// which its `f64` may not represent exactly: interval evaluation encloses it (see `Interval::literal`).
+    /// An exact number: the real value of the `f64` with these bits (`-0.0` is stored as `0.0`). A decimal
+    /// literal becomes a `Num` only when its decimal value equals its nearest `f64` (`2`, `0.5`, `1e22`), as
+    /// decided from its text by [`Graph::literal`]; folding and simplification treat `Num`s as exact.
     Num(u64),
+    /// A decimal literal whose value is not an `f64` (`0.1`, `3.0000000000000001`, `1e-400`,
+    /// `9007199254740993`): an index into the graph's literal table ([`Graph::lit`]), which holds its text,
+    /// its nearest `f64` (the point value) and its tightest enclosure. Never folded: `1e-400 * a` is not `0`
+    /// and `3.0000000000000001 * a` is not `3 * a`. Equal texts share one node.
+    Lit(u32),
     /// A variable.
     Var(Var),
     /// −a
@@ -176,7 +187,7 @@ impl Node {
     /// The children of the node.
     pub fn children(&self) -> Vec<Id> {
         match *self {
-            Node::Num(_) | Node::Var(_) => vec![],
+            Node::Num(_) | Node::Lit(_) | Node::Var(_) => vec![],
             Node::Neg(a) | Node::Powi(a, _) | Node::Func(_, a) => vec![a],
             Node::Add(a, b)
             | Node::Sub(a, b)
@@ -239,11 +250,24 @@ pub(crate) fn fold_powi(a: f64, n: i32) -> Option<f64> {
     Some(r)
 }
 
+/// An inexact decimal literal of a [`Graph`] ([`Node::Lit`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Literal {
+    /// The numeral as written (its decimal digits, without sign).
+    pub text: String,
+    /// The nearest `f64` (round-to-nearest-even): the value point evaluation uses.
+    pub nearest: f64,
+    /// The tightest enclosure `[down, up]` of the decimal value, `down < up`: interval evaluation uses it.
+    pub enclosure: Interval,
+}
+
 /// A hash-consed expression arena.
 #[derive(Clone, Default, Debug)]
 pub struct Graph {
     nodes: Vec<Node>,
     memo: HashMap<Node, Id>,
+    lits: Vec<Literal>,
+    lit_memo: HashMap<String, u32>,
 }
 
 impl Graph {
@@ -290,7 +314,43 @@ impl Graph {
         self.num_value(id) == Some(v)
     }
 
-    /// A number. `-0.0` is stored as `0.0`.
+    /// A decimal literal, read exactly from its text (`[+-]digits[.digits][e[+-]digits]`, see
+    /// [`rcbf_interval::decimal`]): an exact [`Node::Num`] when its value is an `f64`, else a [`Node::Lit`]
+    /// carrying its nearest `f64` and its enclosure. A leading `-` is kept as a [`Node::Neg`] of the
+    /// unsigned literal.
+    pub fn literal(&mut self, text: &str) -> Result<Id, DecimalError> {
+        let text = text.trim();
+        if let Some(rest) = text.strip_prefix('-') {
+            let a = self.literal(rest)?;
+            return Ok(self.neg(a));
+        }
+        let r = round_decimal(text)?;
+        if r.is_exact() {
+            return Ok(self.num(r.nearest));
+        }
+        let k = match self.lit_memo.get(text) {
+            Some(&k) => k,
+            None => {
+                let k = self.lits.len() as u32;
+                self.lits.push(Literal {
+                    text: text.to_string(),
+                    nearest: r.nearest,
+                    enclosure: r.enclosure(),
+                });
+                self.lit_memo.insert(text.to_string(), k);
+                k
+            }
+        };
+        Ok(self.intern(Node::Lit(k)))
+    }
+
+    /// The literal behind [`Node::Lit`]`(k)`.
+    pub fn lit(&self, k: u32) -> &Literal {
+        &self.lits[k as usize]
+    }
+
+    /// An exact number: the `f64` `v` itself (not a decimal it approximates; use [`Graph::literal`] for
+    /// source text). `-0.0` is stored as `0.0`.
     pub fn num(&mut self, v: f64) -> Id {
         let v = if v == 0.0 { 0.0 } else { v };
         self.intern(Node::Num(v.to_bits()))
@@ -460,7 +520,7 @@ impl Graph {
     /// Rebuild a node of this graph with new children through the smart constructors.
     pub fn rebuild(&mut self, node: Node, kids: &[Id]) -> Id {
         match node {
-            Node::Num(_) | Node::Var(_) => self.intern(node),
+            Node::Num(_) | Node::Lit(_) | Node::Var(_) => self.intern(node),
             Node::Neg(_) => self.neg(kids[0]),
             Node::Add(..) => self.add(kids[0], kids[1]),
             Node::Sub(..) => self.sub(kids[0], kids[1]),
@@ -492,7 +552,7 @@ impl Graph {
         let node = self.node(id);
         let r = match node {
             Node::Var(v) => subst(v).unwrap_or(id),
-            Node::Num(_) => id,
+            Node::Num(_) | Node::Lit(_) => id,
             _ => {
                 let kids: Vec<Id> = node
                     .children()
@@ -591,6 +651,7 @@ impl Latex<'_> {
         }
         match node {
             Node::Num(b) => write!(f, "{}", f64::from_bits(b))?,
+            Node::Lit(k) => f.write_str(&self.graph.lit(k).text)?,
             Node::Var(v) => f.write_str(&(self.names)(v))?,
             Node::Neg(a) => {
                 f.write_str("-")?;
@@ -707,6 +768,7 @@ impl Display<'_> {
         }
         match node {
             Node::Num(b) => write!(f, "{}", f64::from_bits(b))?,
+            Node::Lit(k) => f.write_str(&self.graph.lit(k).text)?,
             Node::Var(v) => f.write_str(&(self.names)(v))?,
             Node::Neg(a) => {
                 f.write_str("-")?;

@@ -20,7 +20,7 @@ pub mod simplify;
 pub use affine::{affine_split, uncertain_vars_in, AffineSplit, NotAffine, NotAffineReason};
 pub use diff::Differentiator;
 pub use eval::{eval_f64, eval_f64_many, eval_interval, eval_interval_many, Env};
-pub use expr::{Func, Graph, Id, Node, Var, VarKind};
+pub use expr::{Func, Graph, Id, Literal, Node, Var, VarKind};
 pub use simplify::{simplify, simplify_occurrences, Limits, SimplifyReport};
 
 /// A barrier function as declared: $h$ and $\alpha(h)$ with the argument already replaced by $h$.

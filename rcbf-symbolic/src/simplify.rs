@@ -2,7 +2,8 @@
 //!
 //! The rule set holds identities that are true for every real value where both sides are defined, and none
 //! that are only sometimes true (`x/x → 1`, `sqrt(x)^2 → x`, `exp(ln x) → x` are left out). Constant folding
-//! happens only where the `f64` result is exact. Runs are bounded by iterations and e-graph nodes, never by
+//! happens only on exact numbers ([`Node::Num`]) and only where the `f64` result is exact; inexact decimal
+//! literals ([`Node::Lit`]) are opaque leaves. Runs are bounded by iterations and e-graph nodes, never by
 //! time, and egg is built with its `deterministic` feature, so the output depends only on the input.
 //! Extraction takes the smallest term; if saturation produced nothing smaller, the input is kept.
 
@@ -32,6 +33,25 @@ impl FromStr for Num {
     type Err = ();
     fn from_str(s: &str) -> Result<Self, ()> {
         s.parse::<f64>().map(|v| Num(v.to_bits())).map_err(|_| ())
+    }
+}
+
+/// An inexact literal leaf for egg: `lit#k`, the index of the literal in the graph's table. It is opaque to
+/// constant folding, so no rule can treat `0.1` as its `f64` or `1e-400` as zero.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct LitLeaf(u32);
+
+impl fmt::Display for LitLeaf {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "lit#{}", self.0)
+    }
+}
+
+impl FromStr for LitLeaf {
+    type Err = ();
+    fn from_str(s: &str) -> Result<Self, ()> {
+        let rest = s.strip_prefix("lit#").ok_or(())?;
+        rest.parse().map(LitLeaf).map_err(|_| ())
     }
 }
 
@@ -74,7 +94,7 @@ pub use lang::Math;
 
 mod lang {
     #![allow(missing_docs)]
-    use super::{Num, VarLeaf};
+    use super::{LitLeaf, Num, VarLeaf};
     egg::define_language! {
     /// The egg mirror of [`crate::Node`].
     pub enum Math {
@@ -99,6 +119,7 @@ mod lang {
         "tanh" = Tanh(egg::Id),
         Num(Num),
         Var(VarLeaf),
+        Lit(LitLeaf),
     }
     }
 }
@@ -204,6 +225,7 @@ fn to_rec(g: &Graph, root: Id) -> RecExpr<Math> {
         let m = |i: Id| map[i.index()];
         let node = match g.node(id) {
             Node::Num(b) => Math::Num(Num(b)),
+            Node::Lit(k) => Math::Lit(LitLeaf(k)),
             Node::Var(v) => Math::Var(VarLeaf(v)),
             Node::Neg(a) => Math::Neg(m(a)),
             Node::Add(a, b) => Math::Add([m(a), m(b)]),
@@ -245,6 +267,7 @@ fn from_rec(g: &mut Graph, rec: &RecExpr<Math>) -> Option<Id> {
         let id = match node {
             Math::Num(n) => g.num(n.value()),
             Math::Var(v) => g.var(v.0),
+            Math::Lit(k) => g.intern(Node::Lit(k.0)),
             Math::Neg(a) => g.neg(m(a)),
             Math::Add([a, b]) => g.add(m(a), m(b)),
             Math::Sub([a, b]) => g.sub(m(a), m(b)),
