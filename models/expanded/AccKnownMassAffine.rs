@@ -82,9 +82,15 @@ impl ::rcbf::__private::Model for AccKnownMassAffine {
     }
     fn default_param_box(&self) -> &'static [::rcbf::__private::Interval] {
         const B: [::rcbf::__private::Interval; 4] = [
-            ::rcbf::__private::Interval::new(0.05f64, 0.15f64),
+            ::rcbf::__private::Interval::new(
+                0.049999999999999996f64,
+                0.15000000000000002f64,
+            ),
             ::rcbf::__private::Interval::new(4f64, 6f64),
-            ::rcbf::__private::Interval::new(0.2f64, 0.3f64),
+            ::rcbf::__private::Interval::new(
+                0.19999999999999998f64,
+                0.30000000000000004f64,
+            ),
             ::rcbf::__private::Interval::new(10f64, 16f64),
         ];
         &B

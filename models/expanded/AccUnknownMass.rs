@@ -420,9 +420,15 @@ impl ::rcbf::__private::Model for AccUnknownMass {
         const B: [::rcbf::__private::Interval; 5] = [
             ::rcbf::__private::Interval::new((-0.0000031416f64), 0.0000031416f64),
             ::rcbf::__private::Interval::new(0.0021f64, 0.0043f64),
-            ::rcbf::__private::Interval::new(0.000105f64, 0.000215f64),
+            ::rcbf::__private::Interval::new(
+                0.00010499999999999999f64,
+                0.00021500000000000002f64,
+            ),
             ::rcbf::__private::Interval::new(10f64, 16f64),
-            ::rcbf::__private::Interval::new(0.0005263f64, 0.0007143f64),
+            ::rcbf::__private::Interval::new(
+                0.0005262999999999999f64,
+                0.0007143000000000001f64,
+            ),
         ];
         &B
     }

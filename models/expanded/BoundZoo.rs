@@ -470,9 +470,8 @@ impl BoundZoo {
         let __rcbf_t43: ::rcbf::__private::Interval = t1.abs();
         let __rcbf_t44: ::rcbf::__private::Interval = t2.abs();
         let __rcbf_t45: ::rcbf::__private::Interval = __rcbf_t43 - __rcbf_t44;
-        let __rcbf_t47: ::rcbf::__private::Interval = ::rcbf::__private::Interval::new(
-            0.49999999999999994f64,
-            0.5000000000000001f64,
+        let __rcbf_t47: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            0.5f64,
         ) * t1;
         let __rcbf_t48: ::rcbf::__private::Interval = t3.max(__rcbf_t47);
         let __rcbf_t49: ::rcbf::__private::Interval = __rcbf_t45 + __rcbf_t48;
@@ -988,9 +987,8 @@ impl BoundZoo {
         let __rcbf_t43: ::rcbf::__private::Interval = t1.abs();
         let __rcbf_t44: ::rcbf::__private::Interval = t2.abs();
         let __rcbf_t45: ::rcbf::__private::Interval = __rcbf_t43 - __rcbf_t44;
-        let __rcbf_t47: ::rcbf::__private::Interval = ::rcbf::__private::Interval::new(
-            0.49999999999999994f64,
-            0.5000000000000001f64,
+        let __rcbf_t47: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            0.5f64,
         ) * t1;
         let __rcbf_t48: ::rcbf::__private::Interval = t3.max(__rcbf_t47);
         let __rcbf_t49: ::rcbf::__private::Interval = __rcbf_t45 + __rcbf_t48;
@@ -1009,9 +1007,8 @@ impl BoundZoo {
         let t1: ::rcbf::__private::Interval = __rcbf_theta[1];
         let t2: ::rcbf::__private::Interval = __rcbf_theta[2];
         let t3: ::rcbf::__private::Interval = __rcbf_theta[3];
-        let __rcbf_t47: ::rcbf::__private::Interval = ::rcbf::__private::Interval::new(
-            0.49999999999999994f64,
-            0.5000000000000001f64,
+        let __rcbf_t47: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            0.5f64,
         ) * t1;
         let __rcbf_t77: ::rcbf::__private::Interval = t1.sign();
         let __rcbf_t78: ::rcbf::__private::Interval = t3 - __rcbf_t47;
@@ -1028,9 +1025,8 @@ impl BoundZoo {
         ) + __rcbf_t83;
         let __rcbf_t85: ::rcbf::__private::Interval = __rcbf_t84
             / ::rcbf::__private::Interval::point(2f64);
-        let __rcbf_t86: ::rcbf::__private::Interval = ::rcbf::__private::Interval::new(
-            0.49999999999999994f64,
-            0.5000000000000001f64,
+        let __rcbf_t86: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            0.5f64,
         ) * __rcbf_t85;
         let __rcbf_t87: ::rcbf::__private::Interval = __rcbf_t77 + __rcbf_t86;
         let __rcbf_t88: ::rcbf::__private::Interval = t2.sign();
@@ -1061,9 +1057,8 @@ impl BoundZoo {
             1 => {
                 let t1: ::rcbf::__private::Interval = __rcbf_theta[1];
                 let t3: ::rcbf::__private::Interval = __rcbf_theta[3];
-                let __rcbf_t47: ::rcbf::__private::Interval = ::rcbf::__private::Interval::new(
-                    0.49999999999999994f64,
-                    0.5000000000000001f64,
+                let __rcbf_t47: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    0.5f64,
                 ) * t1;
                 let __rcbf_t77: ::rcbf::__private::Interval = t1.sign();
                 let __rcbf_t79: ::rcbf::__private::Interval = __rcbf_t47 - t3;
@@ -1073,9 +1068,8 @@ impl BoundZoo {
                 ) + __rcbf_t83;
                 let __rcbf_t85: ::rcbf::__private::Interval = __rcbf_t84
                     / ::rcbf::__private::Interval::point(2f64);
-                let __rcbf_t86: ::rcbf::__private::Interval = ::rcbf::__private::Interval::new(
-                    0.49999999999999994f64,
-                    0.5000000000000001f64,
+                let __rcbf_t86: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    0.5f64,
                 ) * __rcbf_t85;
                 let __rcbf_t87: ::rcbf::__private::Interval = __rcbf_t77 + __rcbf_t86;
                 __rcbf_out[0] = __rcbf_t87;
@@ -1089,9 +1083,8 @@ impl BoundZoo {
             3 => {
                 let t1: ::rcbf::__private::Interval = __rcbf_theta[1];
                 let t3: ::rcbf::__private::Interval = __rcbf_theta[3];
-                let __rcbf_t47: ::rcbf::__private::Interval = ::rcbf::__private::Interval::new(
-                    0.49999999999999994f64,
-                    0.5000000000000001f64,
+                let __rcbf_t47: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    0.5f64,
                 ) * t1;
                 let __rcbf_t78: ::rcbf::__private::Interval = t3 - __rcbf_t47;
                 let __rcbf_t80: ::rcbf::__private::Interval = __rcbf_t78.sign();
@@ -1266,9 +1259,15 @@ impl ::rcbf::__private::Model for BoundZoo {
             ::rcbf::__private::Interval::new((-1f64), 1f64),
             ::rcbf::__private::Interval::new((-1f64), 1f64),
             ::rcbf::__private::Interval::new((-1f64), 1f64),
-            ::rcbf::__private::Interval::new(0.0005f64, 0.0007f64),
+            ::rcbf::__private::Interval::new(
+                0.0004999999999999999f64,
+                0.0007000000000000001f64,
+            ),
             ::rcbf::__private::Interval::new(4f64, 6f64),
-            ::rcbf::__private::Interval::new(0.2f64, 0.3f64),
+            ::rcbf::__private::Interval::new(
+                0.19999999999999998f64,
+                0.30000000000000004f64,
+            ),
         ];
         &B
     }

@@ -58,12 +58,6 @@ impl Rounded {
     pub fn enclosure(&self) -> Interval {
         Interval::new(self.down, self.up)
     }
-
-    /// The largest interval of `f64` endpoints inside `[self, hi]` (both numerals): `[self.up, hi.down]`,
-    /// which may be empty (`lo > hi`) when no `f64` lies between the two.
-    pub fn inner_to(&self, hi: &Rounded) -> (f64, f64) {
-        (self.up, hi.down)
-    }
 }
 
 /// Why a text is not a decimal numeral.

@@ -10,8 +10,8 @@
 //!   crate documents it (`sqrt` with `lo < 0`, `ln` with `lo <= 0`, `pow` with base `lo <= 0`, division and
 //!   negative powers by `[0, 0]`); otherwise it is a valid interval that contains the point value (the `f64`
 //!   operator or method, or the `scalar` function the crate names as the counterpart) at every sampled finite
-//!   point of the operands: a finite point value must be inside, an infinite one inside or the result not
-//!   finite, a NaN one only with a non-finite result (the crate's own soundness tests use the same rule).
+//!   point of the operands, both signed zeros included: a finite or infinite point value must be inside, a
+//!   NaN one only with a non-finite result (the crate's own soundness tests use the same rule).
 //!
 //! Number of cases per property: `PROPTEST_CASES` (default [`DEFAULT_CASES`], a few seconds in all in the dev
 //! profile). Long run:

@@ -291,7 +291,8 @@ impl Graph {
         self.nodes.is_empty()
     }
 
-    /// Insert a node as it is (no simplification), returning the existing id for an equal node.
+    /// Insert a node as it is (no simplification), returning the existing id for an equal node. A
+    /// [`Node::Lit`] must name a literal of this graph (one made by [`Graph::literal`]).
     pub fn intern(&mut self, node: Node) -> Id {
         if let Some(&id) = self.memo.get(&node) {
             return id;
