@@ -113,6 +113,19 @@ fn parse_bounds(input: ParseStream<'_>) -> syn::Result<Bounds> {
         return Err(content.error("expected `]`: an interval is `[lo, hi]`"));
     }
     let s = br.span.join();
+    // Bounds whose nearest f64s coincide may still be inverted (`[0.10000000000000001, 0.1]`); lowering
+    // compares the f64s, this compares the decimals.
+    if lo.value.nearest == hi.value.nearest
+        && rcbf_interval::decimal::compare(&lo.text, &hi.text) == Ok(std::cmp::Ordering::Greater)
+    {
+        return Err(syn::Error::new(
+            s,
+            format!(
+                "expected an interval `[lo, hi]` with lo <= hi, found `[{}, {}]`",
+                lo.text, hi.text
+            ),
+        ));
+    }
     Ok(Bounds {
         lo: lo.value,
         hi: hi.value,

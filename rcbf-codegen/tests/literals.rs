@@ -175,3 +175,15 @@ fn a_literal_beyond_f64_is_an_error() {
     let err = rcbf_codegen::expand_to_string(&src).unwrap_err();
     assert!(err.contains("too large for an f64"), "{err}");
 }
+
+#[test]
+fn bounds_inverted_below_f64_resolution_are_an_error() {
+    let src = MODEL.replace("[0.05, 0.15]", "[0.10000000000000001, 0.1]");
+    let err = rcbf_codegen::expand_to_string(&src).unwrap_err();
+    assert!(err.contains("with lo <= hi"), "{err}");
+    // The other order is a valid (narrow) box, enclosed outward.
+    let src = MODEL.replace("[0.05, 0.15]", "[0.1, 0.10000000000000001]");
+    let code = rcbf_codegen::expand_to_string(&src).unwrap();
+    let (lo, hi) = box_of(&code, "default_param_box");
+    assert!(10.0f64.mul_add(lo, -1.0) < 0.0 && hi >= 0.1);
+}

@@ -296,6 +296,46 @@ pub fn round_decimal(text: &str) -> Result<Rounded, DecimalError> {
     })
 }
 
+/// Compares the exact values of two decimal numerals (see [`round_decimal`] for the accepted forms), for
+/// example `"0.10000000000000001"` > `"0.1"`, although both round to the same `f64`.
+pub fn compare(a: &str, b: &str) -> Result<Ordering, DecimalError> {
+    let (a, b) = (parse(a)?, parse(b)?);
+    let sign = |p: &Parsed| -> i8 {
+        if p.digits.is_empty() {
+            0
+        } else if p.neg {
+            -1
+        } else {
+            1
+        }
+    };
+    let (sa, sb) = (sign(&a), sign(&b));
+    if sa != sb || sa == 0 {
+        return Ok(sa.cmp(&sb));
+    }
+    let mag = cmp_magnitudes(&a, &b);
+    Ok(if sa < 0 { mag.reverse() } else { mag })
+}
+
+/// `|a|` against `|b|`, both nonzero.
+fn cmp_magnitudes(a: &Parsed, b: &Parsed) -> Ordering {
+    // |x| lies in [10^(k-1), 10^k) with k = exp + number of digits.
+    let ka = a.exp + a.digits.len() as i64;
+    let kb = b.exp + b.digits.len() as i64;
+    if ka != kb {
+        return ka.cmp(&kb);
+    }
+    // Equal k: the exponents differ by at most the digit counts, so scaling to a common exponent is cheap.
+    let mut x = Big::from_digits(&a.digits);
+    let mut y = Big::from_digits(&b.digits);
+    if a.exp > b.exp {
+        x.mul_pow10((a.exp - b.exp) as u64);
+    } else {
+        y.mul_pow10((b.exp - a.exp) as u64);
+    }
+    x.cmp(&y)
+}
+
 fn round_magnitude(digits: &[u8], exp: i64) -> Rounded {
     if digits.is_empty() {
         return Rounded {
@@ -447,6 +487,27 @@ mod tests {
         ]);
         u.trim();
         assert_eq!(t.cmp(&u), Ordering::Equal);
+    }
+
+    #[test]
+    fn exact_comparison() {
+        use Ordering::*;
+        for (a, b, o) in [
+            ("0.10000000000000001", "0.1", Greater),
+            ("0.1", "0.10", Equal),
+            ("-0.1", "-0.10000000000000001", Greater),
+            ("1e-400", "0", Greater),
+            ("-0.0", "0", Equal),
+            ("-1", "1e-400", Less),
+            ("100", "1e2", Equal),
+            ("99.999", "1e2", Less),
+            ("1e400", "1e399", Greater),
+            ("123.456", "123.4560001", Less),
+        ] {
+            assert_eq!(compare(a, b), Ok(o), "{a} vs {b}");
+            assert_eq!(compare(b, a), Ok(o.reverse()), "{b} vs {a}");
+        }
+        assert!(compare("x", "1").is_err());
     }
 
     #[test]
