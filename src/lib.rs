@@ -1,8 +1,56 @@
 #![doc = include_str!("../README.md")]
+//! # Crate layout
+//!
+//! The crate root holds what a user of a model needs: the [`rcbf_model!`] macro, the [`Model`] trait and the
+//! values it returns, the [`SafetyFilter`] and [`RobustController`] with their settings, errors and the row
+//! and conflict types they report, [`Polytope`], [`Interval`], and the closed-loop [`simulate`]. Each item has
+//! exactly one path. The QP layer underneath ([`solver::RobustQp`], the dense active-set solver
+//! [`solver::DenseQp`], the standalone Clarabel QP [`solver::FilterQp`], their limits and tolerances) is in
+//! [`solver`], for code that builds robust QPs without a model. [`bounds`] (the enclosure forms behind
+//! [`BoundForm`]) and [`scalar`] (the `f64` point functions whose values the intervals enclose) are there for
+//! hand-written [`Model`] implementations.
 #![warn(missing_docs)]
 
 pub use rcbf_macros::rcbf_model;
-pub use rcbf_runtime::*;
+
+// The model: the trait, the values its methods return and the per-barrier settings.
+pub use rcbf_runtime::{
+    BarrierEnclosure, BarrierMethod, BarrierPoint, BoundForm, Bounding, LyapunovEnclosure, LyapunovPoint,
+    Model,
+};
+
+// The filter and the controller, their settings, and the types their methods and errors expose (rows from
+// `mm_row`/`affine_row`, `conflict()`'s `RowRef`, `input_set()`'s `InputSet`, `FilterError::RobustQp`).
+pub use rcbf_runtime::{
+    AffineRow, ControlStatus, Cost, Fallback, FilterError, InputSet, QpSolver, RobustController,
+    RobustQpError, RobustRow, RowKind, RowRef, SafetyFilter,
+};
+
+pub use rcbf_runtime::controller::CostFn;
+
+// Sets and intervals.
+pub use rcbf_runtime::{Interval, IntervalError, Polytope, PolytopeError};
+
+// The closed-loop simulator.
+pub use rcbf_runtime::{simulate, Record, SimConfig, SimError, StepStatus, Trajectory};
+
+pub use rcbf_runtime::{bounds, scalar};
+
+/// The QP layer under [`SafetyFilter`] and [`RobustController`]: the robust QP in $(u, \delta)$
+/// ([`RobustQp`](solver::RobustQp)), the dense Goldfarb–Idnani solver ([`DenseQp`](solver::DenseQp)), the
+/// paper's shared-split Clarabel QP ([`FilterQp`](solver::FilterQp)), the row data they take, the worst-case
+/// values of rCBF-L/rCLF-L rows, and their size limits and tolerances. A controller chooses and checks all of
+/// this itself; use it to build or test QPs directly.
+pub mod solver {
+    pub use rcbf_runtime::controller::VIEW_CAPACITY;
+    pub use rcbf_runtime::dense::{DenseError, DenseQp, DenseStatus};
+    pub use rcbf_runtime::qp::{FilterQp, MmRow, QpError};
+    pub use rcbf_runtime::qp_robust::{
+        l_clf_max, l_margin, robust_l_value, LClfData, LRowData, MaxMarginSolution, RobustQp,
+        RobustQpLayout, RobustSolution, DENSE_MAX_ROWS, DENSE_MAX_VARS, MAX_VERTEX_COST, MAX_VERTEX_DIM,
+        ROW_MARGIN, VERIFY_TOL,
+    };
+}
 
 /// Items that generated code names by absolute path (`::rcbf::__private::...`). Not a public API.
 #[doc(hidden)]

@@ -34,7 +34,7 @@ use std::cell::Cell;
 
 use proptest::prelude::*;
 use proptest::test_runner::Config;
-use rcbf::qp_robust::VERIFY_TOL;
+use rcbf::solver::VERIFY_TOL;
 use rcbf::{
     simulate, BoundForm, Bounding, ControlStatus, Cost, Fallback, FilterError, Interval, Model,
     Polytope, QpSolver, RobustController, SafetyFilter, SimConfig,

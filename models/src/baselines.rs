@@ -86,7 +86,8 @@
 
 use std::fmt;
 
-use rcbf::{InputSet, Interval, MmRow, Model, RobustQp, RobustQpError, RobustQpLayout};
+use rcbf::solver::{MmRow, RobustQp, RobustQpLayout};
+use rcbf::{InputSet, Interval, Model, RobustQpError};
 
 use crate::acc::AccKnownMass;
 use crate::scenario::{Profile, Scenario};

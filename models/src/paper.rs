@@ -85,9 +85,10 @@
 use std::fmt;
 use std::time::Instant;
 
+use rcbf::solver::{MmRow, RobustQp, RobustQpLayout};
 use rcbf::{
-    simulate, ControlStatus, Cost, FilterError, InputSet, Interval, MmRow, Model, RobustController,
-    RobustQp, RobustQpError, RobustQpLayout, SimConfig, SimError, StepStatus, Trajectory,
+    simulate, ControlStatus, Cost, FilterError, InputSet, Interval, Model, RobustController,
+    RobustQpError, SimConfig, SimError, StepStatus, Trajectory,
 };
 
 use crate::baselines::{

@@ -2,9 +2,8 @@
 //! point functions, the dual formulation against vertex enumeration (box and non-box Θ), MM ⊆ L, and the
 //! closed loop.
 
-use rcbf::polytope::Polytope;
-use rcbf::qp_robust::{robust_l_value, LRowData};
-use rcbf::{ControlStatus, Model, SafetyFilter};
+use rcbf::solver::{robust_l_value, LRowData};
+use rcbf::{ControlStatus, Model, Polytope, SafetyFilter};
 use rcbf_models::rng::Rng;
 use rcbf_models::{AccKnownMass, AccKnownMassAffine};
 
