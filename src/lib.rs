@@ -15,8 +15,8 @@ pub use rcbf_macros::rcbf_model;
 
 // The model: the trait, the values its methods return and the per-barrier settings.
 pub use rcbf_runtime::{
-    BarrierEnclosure, BarrierMethod, BarrierPoint, BoundForm, Bounding, LyapunovEnclosure, LyapunovPoint,
-    Model,
+    BarrierEnclosure, BarrierMethod, BarrierPoint, BoundForm, Bounding, LyapunovEnclosure,
+    LyapunovPoint, Model,
 };
 
 // The filter and the controller, their settings, and the types their methods and errors expose (rows from
@@ -47,8 +47,8 @@ pub mod solver {
     pub use rcbf_runtime::qp::{FilterQp, MmRow, QpError};
     pub use rcbf_runtime::qp_robust::{
         l_clf_max, l_margin, robust_l_value, LClfData, LRowData, MaxMarginSolution, RobustQp,
-        RobustQpLayout, RobustSolution, DENSE_MAX_ROWS, DENSE_MAX_VARS, MAX_VERTEX_COST, MAX_VERTEX_DIM,
-        ROW_MARGIN, VERIFY_TOL,
+        RobustQpLayout, RobustSolution, DENSE_MAX_ROWS, DENSE_MAX_VARS, MAX_VERTEX_COST,
+        MAX_VERTEX_DIM, ROW_MARGIN, VERIFY_TOL,
     };
 }
 
