@@ -41,7 +41,27 @@ impl AccKnownMassAffine {
     /// Number of barrier functions.
     pub const N_BARRIER: usize = 1;
     ///What `rcbf_model!` derived for this model, in readable form.
-    pub const DERIVATION: &'static str = "model AccKnownMassAffine\nf[v] = -(f0 + f1*v + f2*v^2)/m\nf[d] = vl - v\ng[v, u] = 1/m\ng[d, u] = 0\nbarrier ttc:\n  h = d - tc*(v - vl)\n  alpha(h) = gamma*(d - tc*(v - vl))\n  L_f h = vl - v + tc*((f0 + f1*v + f2*v^2)/m)\n  L_g h[u] = -(tc/m)\n  dh/df0 = 0\n  dh/df1 = 0\n  dh/df2 = 0\n  dh/dvl = tc\n  L_f h + alpha(h) = vl - v + tc*((f0 + f1*v + f2*v^2)/m) + gamma*(d - tc*(v - vl))\nlyapunov speed:\n  V = (v - vd)^2\n  alpha(V) = 5*(v - vd)^2\n  L_f V = 2*(v - vd)*(-(f0 + f1*v + f2*v^2)/m)\n  L_g V[u] = 2*(v - vd)/m\n";
+    pub const DERIVATION: &'static str = r"model AccKnownMassAffine
+f[v] = -(f0 + f1*v + f2*v^2)/m
+f[d] = vl - v
+g[v, u] = 1/m
+g[d, u] = 0
+barrier ttc:
+  h = d - tc*(v - vl)
+  alpha(h) = gamma*(d - tc*(v - vl))
+  L_f h = vl - v + tc*((f0 + f1*v + f2*v^2)/m)
+  L_g h[u] = -(tc/m)
+  dh/df0 = 0
+  dh/df1 = 0
+  dh/df2 = 0
+  dh/dvl = tc
+  L_f h + alpha(h) = vl - v + tc*((f0 + f1*v + f2*v^2)/m) + gamma*(d - tc*(v - vl))
+lyapunov speed:
+  V = (v - vd)^2
+  alpha(V) = 5*(v - vd)^2
+  L_f V = 2*(v - vd)*(-(f0 + f1*v + f2*v^2)/m)
+  L_g V[u] = 2*(v - vd)/m
+";
 }
 #[automatically_derived]
 #[allow(

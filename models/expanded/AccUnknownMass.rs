@@ -51,7 +51,28 @@ impl AccUnknownMass {
     /// Number of barrier functions.
     pub const N_BARRIER: usize = 1;
     ///What `rcbf_model!` derived for this model, in readable form.
-    pub const DERIVATION: &'static str = "model AccUnknownMass\nf[v] = -(mus*grav*sin(cs*atan(sf*xi) - es*(sf*xi - atan(sf*xi)))) - f1m*v - f2m*v^2\nf[d] = vl - v\ng[v, u] = minv\ng[d, u] = 0\nbarrier ttc:\n  h = d - tc*(v - vl)\n  alpha(h) = gamma*(d - tc*(v - vl))\n  L_f h = vl - v - (-(mus*grav*sin(cs*atan(sf*xi) - es*(sf*xi - atan(sf*xi)))) - f1m*v - f2m*v^2)*tc\n  L_g h[u] = -(tc*minv)\n  dh/dxi = 0\n  dh/df1m = 0\n  dh/df2m = 0\n  dh/dvl = tc\n  dh/dminv = 0\n  L_f h + alpha(h) = vl - v - (-(mus*grav*sin(cs*atan(sf*xi) - es*(sf*xi - atan(sf*xi)))) - f1m*v - f2m*v^2)*tc + gamma*(d - tc*(v - vl))\nlyapunov speed:\n  V = (v - vd)^2\n  alpha(V) = 5*(v - vd)^2\n  L_f V = 2*(v - vd)*(-(mus*grav*sin(cs*atan(sf*xi) - es*(sf*xi - atan(sf*xi)))) - f1m*v - f2m*v^2)\n  L_g V[u] = 2*(v - vd)*minv\n";
+    pub const DERIVATION: &'static str = r"model AccUnknownMass
+f[v] = -(mus*grav*sin(cs*atan(sf*xi) - es*(sf*xi - atan(sf*xi)))) - f1m*v - f2m*v^2
+f[d] = vl - v
+g[v, u] = minv
+g[d, u] = 0
+barrier ttc:
+  h = d - tc*(v - vl)
+  alpha(h) = gamma*(d - tc*(v - vl))
+  L_f h = vl - v - (-(mus*grav*sin(cs*atan(sf*xi) - es*(sf*xi - atan(sf*xi)))) - f1m*v - f2m*v^2)*tc
+  L_g h[u] = -(tc*minv)
+  dh/dxi = 0
+  dh/df1m = 0
+  dh/df2m = 0
+  dh/dvl = tc
+  dh/dminv = 0
+  L_f h + alpha(h) = vl - v - (-(mus*grav*sin(cs*atan(sf*xi) - es*(sf*xi - atan(sf*xi)))) - f1m*v - f2m*v^2)*tc + gamma*(d - tc*(v - vl))
+lyapunov speed:
+  V = (v - vd)^2
+  alpha(V) = 5*(v - vd)^2
+  L_f V = 2*(v - vd)*(-(mus*grav*sin(cs*atan(sf*xi) - es*(sf*xi - atan(sf*xi)))) - f1m*v - f2m*v^2)
+  L_g V[u] = 2*(v - vd)*minv
+";
 }
 #[automatically_derived]
 #[allow(

@@ -41,7 +41,12 @@ impl BoundZoo {
     /// Number of barrier functions.
     pub const N_BARRIER: usize = 0;
     ///What `rcbf_model!` derived for this model, in readable form.
-    pub const DERIVATION: &'static str = "model BoundZoo\nf[v] = 0\nf[u] = 0\ng[v, w] = 0\ng[u, w] = 0\n";
+    pub const DERIVATION: &'static str = r"model BoundZoo
+f[v] = 0
+f[u] = 0
+g[v, w] = 0
+g[u, w] = 0
+";
     ///The enclosure form declared for `friction`.
     #[allow(non_upper_case_globals)]
     pub const FRICTION_FORM: ::rcbf::__private::BoundForm = ::rcbf::__private::BoundForm::Default;

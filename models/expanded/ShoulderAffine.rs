@@ -52,7 +52,72 @@ impl ShoulderAffine {
     /// Number of barrier functions.
     pub const N_BARRIER: usize = 3;
     ///What `rcbf_model!` derived for this model, in readable form.
-    pub const DERIVATION: &'static str = "model ShoulderAffine\nf[phi1] = w1\nf[phi2] = w2\nf[phi3] = w3\nf[w1] = (taue - k*(phi1 - phie) - w1*bh1)/inertia\nf[w2] = (taue - k*(phi2 - phie) - w2*bh2)/inertia\nf[w3] = (taue - k*(phi3 - phie) - w3*bh3)/inertia\ng[phi1, br1] = 0\ng[phi1, br2] = 0\ng[phi1, br3] = 0\ng[phi2, br1] = 0\ng[phi2, br2] = 0\ng[phi2, br3] = 0\ng[phi3, br1] = 0\ng[phi3, br2] = 0\ng[phi3, br3] = 0\ng[w1, br1] = -w1/inertia\ng[w1, br2] = 0\ng[w1, br3] = 0\ng[w2, br1] = 0\ng[w2, br2] = -w2/inertia\ng[w2, br3] = 0\ng[w3, br1] = 0\ng[w3, br2] = 0\ng[w3, br3] = -w3/inertia\nbarrier joint1:\n  h = phimax - sign(w1)*phi1 - w1^2/(2*accmax)\n  alpha(h) = gamma*(phimax - sign(w1)*phi1 - w1^2/(2*accmax))\n  L_f h = -(sign(w1)*w1) - 2*w1/(2*accmax)*((taue - k*(phi1 - phie) - w1*bh1)/inertia)\n  L_g h[br1] = w1*2/(2*accmax)*(w1/inertia)\n  L_g h[br2] = 0\n  L_g h[br3] = 0\n  dh/dbh1 = 0\n  dh/dbh2 = 0\n  dh/dbh3 = 0\n  L_f h + alpha(h) = -(sign(w1)*w1) - 2*w1/(2*accmax)*((taue - k*(phi1 - phie) - w1*bh1)/inertia) + gamma*(phimax - sign(w1)*phi1 - w1^2/(2*accmax))\nbarrier joint2:\n  h = phimax - sign(w2)*phi2 - w2^2/(2*accmax)\n  alpha(h) = gamma*(phimax - sign(w2)*phi2 - w2^2/(2*accmax))\n  L_f h = -(sign(w2)*w2) - 2*w2/(2*accmax)*((taue - k*(phi2 - phie) - w2*bh2)/inertia)\n  L_g h[br1] = 0\n  L_g h[br2] = w2*2/(2*accmax)*(w2/inertia)\n  L_g h[br3] = 0\n  dh/dbh1 = 0\n  dh/dbh2 = 0\n  dh/dbh3 = 0\n  L_f h + alpha(h) = -(sign(w2)*w2) - 2*w2/(2*accmax)*((taue - k*(phi2 - phie) - w2*bh2)/inertia) + gamma*(phimax - sign(w2)*phi2 - w2^2/(2*accmax))\nbarrier joint3:\n  h = phimax - sign(w3)*phi3 - w3^2/(2*accmax)\n  alpha(h) = gamma*(phimax - sign(w3)*phi3 - w3^2/(2*accmax))\n  L_f h = -(sign(w3)*w3) - 2*w3/(2*accmax)*((taue - k*(phi3 - phie) - w3*bh3)/inertia)\n  L_g h[br1] = 0\n  L_g h[br2] = 0\n  L_g h[br3] = w3*2/(2*accmax)*(w3/inertia)\n  dh/dbh1 = 0\n  dh/dbh2 = 0\n  dh/dbh3 = 0\n  L_f h + alpha(h) = -(sign(w3)*w3) - 2*w3/(2*accmax)*((taue - k*(phi3 - phie) - w3*bh3)/inertia) + gamma*(phimax - sign(w3)*phi3 - w3^2/(2*accmax))\nlyapunov tracking:\n  V = (phi1 - phie)^2 + (phi2 - phie)^2 + (phi3 - phie)^2 + w1^2 + w2^2 + w3^2\n  alpha(V) = cv*((phi1 - phie)^2 + (phi2 - phie)^2 + (phi3 - phie)^2 + w1^2 + w2^2 + w3^2)\n  L_f V = 2*(phi1 - phie)*w1 + 2*(phi2 - phie)*w2 + 2*(phi3 - phie)*w3 + 2*w1*((taue - k*(phi1 - phie) - w1*bh1)/inertia) + 2*w2*((taue - k*(phi2 - phie) - w2*bh2)/inertia) + 2*w3*((taue - k*(phi3 - phie) - w3*bh3)/inertia)\n  L_g V[br1] = 2*w1*(-w1/inertia)\n  L_g V[br2] = 2*w2*(-w2/inertia)\n  L_g V[br3] = 2*w3*(-w3/inertia)\n";
+    pub const DERIVATION: &'static str = r"model ShoulderAffine
+f[phi1] = w1
+f[phi2] = w2
+f[phi3] = w3
+f[w1] = (taue - k*(phi1 - phie) - w1*bh1)/inertia
+f[w2] = (taue - k*(phi2 - phie) - w2*bh2)/inertia
+f[w3] = (taue - k*(phi3 - phie) - w3*bh3)/inertia
+g[phi1, br1] = 0
+g[phi1, br2] = 0
+g[phi1, br3] = 0
+g[phi2, br1] = 0
+g[phi2, br2] = 0
+g[phi2, br3] = 0
+g[phi3, br1] = 0
+g[phi3, br2] = 0
+g[phi3, br3] = 0
+g[w1, br1] = -w1/inertia
+g[w1, br2] = 0
+g[w1, br3] = 0
+g[w2, br1] = 0
+g[w2, br2] = -w2/inertia
+g[w2, br3] = 0
+g[w3, br1] = 0
+g[w3, br2] = 0
+g[w3, br3] = -w3/inertia
+barrier joint1:
+  h = phimax - sign(w1)*phi1 - w1^2/(2*accmax)
+  alpha(h) = gamma*(phimax - sign(w1)*phi1 - w1^2/(2*accmax))
+  L_f h = -(sign(w1)*w1) - 2*w1/(2*accmax)*((taue - k*(phi1 - phie) - w1*bh1)/inertia)
+  L_g h[br1] = w1*2/(2*accmax)*(w1/inertia)
+  L_g h[br2] = 0
+  L_g h[br3] = 0
+  dh/dbh1 = 0
+  dh/dbh2 = 0
+  dh/dbh3 = 0
+  L_f h + alpha(h) = -(sign(w1)*w1) - 2*w1/(2*accmax)*((taue - k*(phi1 - phie) - w1*bh1)/inertia) + gamma*(phimax - sign(w1)*phi1 - w1^2/(2*accmax))
+barrier joint2:
+  h = phimax - sign(w2)*phi2 - w2^2/(2*accmax)
+  alpha(h) = gamma*(phimax - sign(w2)*phi2 - w2^2/(2*accmax))
+  L_f h = -(sign(w2)*w2) - 2*w2/(2*accmax)*((taue - k*(phi2 - phie) - w2*bh2)/inertia)
+  L_g h[br1] = 0
+  L_g h[br2] = w2*2/(2*accmax)*(w2/inertia)
+  L_g h[br3] = 0
+  dh/dbh1 = 0
+  dh/dbh2 = 0
+  dh/dbh3 = 0
+  L_f h + alpha(h) = -(sign(w2)*w2) - 2*w2/(2*accmax)*((taue - k*(phi2 - phie) - w2*bh2)/inertia) + gamma*(phimax - sign(w2)*phi2 - w2^2/(2*accmax))
+barrier joint3:
+  h = phimax - sign(w3)*phi3 - w3^2/(2*accmax)
+  alpha(h) = gamma*(phimax - sign(w3)*phi3 - w3^2/(2*accmax))
+  L_f h = -(sign(w3)*w3) - 2*w3/(2*accmax)*((taue - k*(phi3 - phie) - w3*bh3)/inertia)
+  L_g h[br1] = 0
+  L_g h[br2] = 0
+  L_g h[br3] = w3*2/(2*accmax)*(w3/inertia)
+  dh/dbh1 = 0
+  dh/dbh2 = 0
+  dh/dbh3 = 0
+  L_f h + alpha(h) = -(sign(w3)*w3) - 2*w3/(2*accmax)*((taue - k*(phi3 - phie) - w3*bh3)/inertia) + gamma*(phimax - sign(w3)*phi3 - w3^2/(2*accmax))
+lyapunov tracking:
+  V = (phi1 - phie)^2 + (phi2 - phie)^2 + (phi3 - phie)^2 + w1^2 + w2^2 + w3^2
+  alpha(V) = cv*((phi1 - phie)^2 + (phi2 - phie)^2 + (phi3 - phie)^2 + w1^2 + w2^2 + w3^2)
+  L_f V = 2*(phi1 - phie)*w1 + 2*(phi2 - phie)*w2 + 2*(phi3 - phie)*w3 + 2*w1*((taue - k*(phi1 - phie) - w1*bh1)/inertia) + 2*w2*((taue - k*(phi2 - phie) - w2*bh2)/inertia) + 2*w3*((taue - k*(phi3 - phie) - w3*bh3)/inertia)
+  L_g V[br1] = 2*w1*(-w1/inertia)
+  L_g V[br2] = 2*w2*(-w2/inertia)
+  L_g V[br3] = 2*w3*(-w3/inertia)
+";
 }
 #[automatically_derived]
 #[allow(

@@ -506,6 +506,49 @@ fn derivation_text(l: &Lowered, d: &Derived) -> String {
     s
 }
 
+/// `s` as a raw string literal (`r"..."`, `r#"..."#`, ... with enough `#` that no `"` of `s` closes it), so that
+/// the pretty-printed expansion shows a multi-line text such as `DERIVATION` on its own lines instead of one
+/// escaped line. The literal's value is `s`, byte for byte. A text with a carriage return, which a raw string
+/// cannot hold verbatim, is emitted as an ordinary escaped literal.
+fn multiline_str_lit(s: &str) -> Literal {
+    if s.contains('\r') {
+        return Literal::string(s);
+    }
+    let mut hashes = String::new();
+    while s.contains(&format!("\"{hashes}")) {
+        hashes.push('#');
+    }
+    format!("r{hashes}\"{s}\"{hashes}")
+        .parse()
+        .expect("a raw string literal without a carriage return always lexes")
+}
+
+/// The literal's value is the text, and it is raw (multi-line when printed) unless the text has a `\r`.
+#[cfg(test)]
+#[test]
+fn multiline_str_lit_keeps_the_value_and_picks_enough_hashes() {
+    use quote::ToTokens;
+    let value = |lit: Literal| {
+        syn::parse2::<syn::LitStr>(lit.into_token_stream())
+            .unwrap()
+            .value()
+    };
+    for s in [
+        "",
+        "a\nb\n",
+        "say \"hi\"\n",
+        "\"#\n\"##",
+        "tab\tand \\ back\\slash\n",
+        "cr\r\n",
+    ] {
+        let lit = multiline_str_lit(s);
+        assert_eq!(value(lit.clone()), s, "{lit}");
+        assert_eq!(lit.to_string().starts_with('r'), !s.contains('\r'), "{lit}");
+    }
+    assert_eq!(multiline_str_lit("\"#x").to_string(), "r##\"\"#x\"##");
+    assert_eq!(multiline_str_lit("a\nb").to_string(), "r\"a\nb\"");
+}
+
 /// Does the AST mention a name?
 fn mentions(e: &crate::ast::Expr, name: &str) -> bool {
     use crate::ast::ExprKind::*;
@@ -1128,7 +1171,7 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
     };
 
     let name_str = name.to_string();
-    let derivation = derivation_text(&l, &d);
+    let derivation = multiline_str_lit(&derivation_text(&l, &d));
     let deriv_doc = "What `rcbf_model!` derived for this model, in readable form.".to_string();
 
     Ok(quote! {
