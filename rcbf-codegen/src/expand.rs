@@ -330,8 +330,9 @@ impl Emitter<'_> {
         }
     }
 
-    /// Boolean expressions (over the natural pass's temporaries), one per quantity: does a kink of the quantity
-    /// lie inside the box?
+    /// Boolean expressions (over the natural pass's temporaries), one per quantity: may a singular place of the
+    /// quantity (a jump, pole, kink or domain edge, [`rcbf_symbolic::Kink`]) lie in the box? Every test is
+    /// written so that a NaN enclosure counts as "yes".
     fn kink_flags(&self, fs: &FormSet) -> Vec<TokenStream> {
         fs.kinks
             .iter()
@@ -349,6 +350,14 @@ impl Emitter<'_> {
                                 self.operand(b, Mode::Interval),
                             );
                             quote!(!(#a.lo > #b.hi || #b.lo > #a.hi))
+                        }
+                        rcbf_symbolic::Kink::Positive(a) => {
+                            let a = self.operand(a, Mode::Interval);
+                            quote!(!(#a.lo > 0.0))
+                        }
+                        rcbf_symbolic::Kink::Bounded(t) => {
+                            let t = self.operand(t, Mode::Interval);
+                            quote!(!(#t.lo > f64::NEG_INFINITY && #t.hi < f64::INFINITY))
                         }
                     })
                     .collect();
@@ -401,7 +410,9 @@ impl Emitter<'_> {
                 let (mut __rcbf_s1, mut __rcbf_s2) = ([#iv::ZERO; #dl], [#iv::ZERO; #dl]);
                 let (mut __rcbf_s3, mut __rcbf_s4, mut __rcbf_s5, mut __rcbf_s6, mut __rcbf_s7) =
                     ([#iv::ZERO; #kl], [#iv::ZERO; #kl], [#iv::ZERO; #kl], [#iv::ZERO; #kl], [#iv::ZERO; #kl]);
-                ::rcbf::__private::bounds::enclose(
+                // `false` (forms that disagree, a bug) leaves the quantities concerned undefined (NaN), which
+                // every caller reports as an error.
+                let _ = ::rcbf::__private::bounds::enclose(
                     __rcbf_form,
                     &__rcbf_zb,
                     &__rcbf_nat,
@@ -449,6 +460,24 @@ fn box_array(bounds: impl Iterator<Item = (f64, f64)>) -> TokenStream {
     quote!([#(#items),*])
 }
 
+/// The largest expression tree (in nodes, a shared subexpression counted per use) that the derivation texts
+/// print. A DAG's tree can be quadratically or exponentially larger than the DAG (the derivative of a product of
+/// n factors prints in O(n²)); larger expressions are summarised by their size.
+pub const MAX_PRINTED_TREE: u64 = 20_000;
+
+/// `print(id)`, or a one-line summary when the expression's tree exceeds [`MAX_PRINTED_TREE`] nodes.
+fn printable(g: &Graph, id: Id, print: impl FnOnce(Id) -> String) -> String {
+    let size = g.tree_size(id);
+    if size > MAX_PRINTED_TREE {
+        format!(
+            "(not printed: an expression tree of {size} nodes, {} distinct)",
+            g.dag_size(id)
+        )
+    } else {
+        print(id)
+    }
+}
+
 /// A human-readable account of what was derived, kept on the generated type as `DERIVATION`.
 fn derivation_text(l: &Lowered, d: &Derived) -> String {
     let decl = &l.decl;
@@ -463,7 +492,7 @@ fn derivation_text(l: &Lowered, d: &Derived) -> String {
             VarKind::Const => decl.consts[i].name.to_string(),
         }
     };
-    let show = |id: Id| g.display(id, &names).to_string();
+    let show = |id: Id| printable(g, id, |id| g.display(id, &names).to_string());
     let mut s = String::new();
     use std::fmt::Write;
     let _ = writeln!(s, "model {}", decl.name);
@@ -549,19 +578,20 @@ fn multiline_str_lit_keeps_the_value_and_picks_enough_hashes() {
     assert_eq!(multiline_str_lit("a\nb").to_string(), "r\"a\nb\"");
 }
 
-/// Does the AST mention a name?
+/// Does the AST mention a name? Iterative.
 fn mentions(e: &crate::ast::Expr, name: &str) -> bool {
-    use crate::ast::ExprKind::*;
-    match &e.kind {
-        Num(_) => false,
-        Name(n) => *n == name,
-        Neg(a) => mentions(a, name),
-        Bin(_, a, b) => mentions(a, name) || mentions(b, name),
-        Call(_, args) => args.iter().any(|a| mentions(a, name)),
+    let mut stack = vec![e];
+    while let Some(e) = stack.pop() {
+        match &e.kind {
+            crate::ast::ExprKind::Name(n) if *n == name => return true,
+            _ => stack.extend(e.children()),
+        }
     }
+    false
 }
 
-/// The first sub-expression (outermost first) that breaks affinity in the way `reason` says.
+/// The first sub-expression (outermost first, then left to right) that breaks affinity in the way `reason`
+/// says. Iterative (a pre-order walk with an explicit stack).
 fn find_culprit(
     e: &crate::ast::Expr,
     reason: &rcbf_symbolic::NotAffineReason,
@@ -569,32 +599,31 @@ fn find_culprit(
 ) -> Option<crate::ast::SpanRange> {
     use crate::ast::{BinOp, ExprKind::*};
     use rcbf_symbolic::NotAffineReason as R;
-    let hit = match (reason, &e.kind) {
-        (R::Nonlinear { var, func }, Call(f, args)) => {
-            (*f == func.as_str() || func.starts_with(&f.to_string()))
-                && args.iter().any(|a| mentions(a, &name(*var)))
+    let mut stack = vec![e];
+    while let Some(e) = stack.pop() {
+        let hit = match (reason, &e.kind) {
+            (R::Nonlinear { var, func }, Call(f, args)) => {
+                (*f == func.as_str() || func.starts_with(&f.to_string()))
+                    && args.iter().any(|a| mentions(a, &name(*var)))
+            }
+            (R::Nonlinear { var, func }, Bin(BinOp::Div, _, b)) => {
+                func == "/" && mentions(b, &name(*var))
+            }
+            (R::Nonlinear { var, func }, Bin(BinOp::Pow, a, _)) => {
+                (func.starts_with("powi") || func == "pow") && mentions(a, &name(*var))
+            }
+            (R::Product { a, b }, Bin(BinOp::Mul | BinOp::Pow, x, y)) => {
+                let (na, nb) = (name(*a), name(*b));
+                (mentions(x, &na) && mentions(y, &nb)) || (mentions(x, &nb) && mentions(y, &na))
+            }
+            _ => false,
+        };
+        if hit {
+            return Some(e.span);
         }
-        (R::Nonlinear { var, func }, Bin(BinOp::Div, _, b)) => {
-            func == "/" && mentions(b, &name(*var))
-        }
-        (R::Nonlinear { var, func }, Bin(BinOp::Pow, a, _)) => {
-            (func.starts_with("powi") || func == "pow") && mentions(a, &name(*var))
-        }
-        (R::Product { a, b }, Bin(BinOp::Mul | BinOp::Pow, x, y)) => {
-            let (na, nb) = (name(*a), name(*b));
-            (mentions(x, &na) && mentions(y, &nb)) || (mentions(x, &nb) && mentions(y, &na))
-        }
-        _ => false,
-    };
-    if hit {
-        return Some(e.span);
+        stack.extend(e.children().into_iter().rev());
     }
-    match &e.kind {
-        Num(_) | Name(_) => None,
-        Neg(a) => find_culprit(a, reason, name),
-        Bin(_, a, b) => find_culprit(a, reason, name).or_else(|| find_culprit(b, reason, name)),
-        Call(_, args) => args.iter().find_map(|a| find_culprit(a, reason, name)),
-    }
+    None
 }
 
 /// The affine split (7) of ḣ + α(h) (barrier) or (15) of V̇ + α_V(V) (Lyapunov), or a spanned error that names
@@ -1108,6 +1137,8 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
         let v = &outs[0];
         let (st_i, outs_i) = em.block(&[q], Mode::Interval);
         let nat = vec![outs_i[0].clone()];
+        let nat0 = outs_i[0].clone();
+        let name_str = name.to_string();
         let only = em.kink_flags(fs);
         let prefix = format!("__rcbf_q{bi}");
         helpers.push(em.form_helpers(&prefix, fs));
@@ -1119,7 +1150,7 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
         let call = em.enclose_call(&prefix, fs, z, quote!(__rcbf_form), only, nat);
         let doc1 = format!("The declared quantity `{name}` at (x, θ).");
         let doc2 = format!(
-            "An enclosure of `{name}` over the parameter box `theta` at the state `x`, by the given form (declared default: `{}`; see [`Self::{}_FORM`]).",
+            "An enclosure of `{name}` over the parameter box `theta` at the state `x`, by the given form (declared default: `{}`; see [`Self::{}_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.",
             l.bounds[bi].1.form, name
         );
         let form_const = format_ident!("{}_FORM", name.to_string().to_uppercase());
@@ -1135,11 +1166,11 @@ pub fn generate(mut l: Lowered) -> Result<TokenStream, syn::Error> {
                 #st #v
             }
             #[doc = #doc2]
-            pub fn #enc(&self, __rcbf_x: &[f64], __rcbf_theta: &[::rcbf::__private::Interval], __rcbf_form: ::rcbf::__private::BoundForm) -> ::rcbf::__private::Interval {
+            pub fn #enc(&self, __rcbf_x: &[f64], __rcbf_theta: &[::rcbf::__private::Interval], __rcbf_form: ::rcbf::__private::BoundForm) -> ::core::result::Result<::rcbf::__private::Interval, ::rcbf::__private::EnclosureError> {
                 let __rcbf_theta_dot: &[::rcbf::__private::Interval] = &[];
                 #st_i
                 #call
-                __rcbf_tight[0]
+                ::rcbf::__private::bounds::checked(#name_str, #nat0, __rcbf_tight[0])
             }
         });
     }
@@ -1393,11 +1424,13 @@ impl ReportStyle<'_> {
 
     fn expr(&self, id: Id) -> String {
         let names = |v: Var| self.var(v);
-        if self.latex {
-            self.g.latex(id, &names).to_string()
-        } else {
-            self.g.display(id, &names).to_string()
-        }
+        printable(self.g, id, |id| {
+            if self.latex {
+                self.g.latex(id, &names).to_string()
+            } else {
+                self.g.display(id, &names).to_string()
+            }
+        })
     }
 
     /// `label = expr` (text, indented) or `label &= expr \\` (a line of an `align*`).

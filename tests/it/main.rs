@@ -14,5 +14,8 @@ mod derivatives;
 mod differential;
 mod errors;
 mod forms;
+mod many_barriers;
+mod poles;
+mod singular;
 mod soundness;
 mod synthetic;
