@@ -37,7 +37,7 @@
 
 use std::fmt;
 
-use crate::filter::{check_box, AffineRow, FilterError, RobustRow};
+use crate::error::{check_box, FilterError};
 use crate::model::{BarrierMethod, Bounding, Model};
 use crate::polytope::Polytope;
 use crate::qp::MmRow;
@@ -45,6 +45,7 @@ use crate::qp_robust::{
     l_margin, InputSet, LClfData, LRowData, QpSolver, RobustQp, RobustQpError, RobustQpLayout,
     RowKind, RowRef,
 };
+use crate::rows::{AffineRow, RobustRow};
 use rcbf_interval::Interval;
 
 /// Number of barrier rows whose views are built on the stack (more barriers allocate one vector per step).

@@ -93,16 +93,19 @@
 pub mod bounds;
 pub mod controller;
 pub mod dense;
+mod error;
 pub mod filter;
 pub mod model;
 pub mod polytope;
 pub mod qp;
 pub mod qp_robust;
+mod rows;
 pub mod sim;
 pub use bounds::{BoundForm, EnclosureError};
 pub use controller::{ControlStatus, Cost, Fallback, RobustController};
 pub use dense::{DenseError, DenseQp, DenseStatus};
-pub use filter::{AffineRow, FilterError, RobustRow, SafetyFilter};
+pub use error::FilterError;
+pub use filter::SafetyFilter;
 pub use model::*;
 pub use polytope::{Polytope, PolytopeError};
 pub use qp::{FilterQp, MmRow, QpError};
@@ -112,4 +115,5 @@ pub use qp_robust::{
     DENSE_MAX_VARS, DENSE_MAX_WIDE_ROWS,
 };
 pub use rcbf_interval::{scalar, Interval, IntervalError};
+pub use rows::{AffineRow, RobustRow};
 pub use sim::{simulate, Record, SimConfig, SimError, StepStatus, Trajectory};

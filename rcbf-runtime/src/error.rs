@@ -1,0 +1,180 @@
+//! [`FilterError`], the error of the controller and of the safety filter, and the validation of boxes that
+//! both use. Its own module so that the controller (which produces it) and the filter (which forwards it) do not
+//! import each other.
+
+use crate::polytope::PolytopeError;
+use crate::qp_robust::RobustQpError;
+use rcbf_interval::Interval;
+use std::fmt;
+
+/// Why the filter returned no input.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FilterError {
+    /// A slice had the wrong length.
+    Dimension {
+        /// Which argument.
+        what: &'static str,
+        /// The length the model needs.
+        expected: usize,
+        /// The length given.
+        found: usize,
+    },
+    /// A state, a nominal input or a box bound was NaN or infinite.
+    NonFinite {
+        /// What it was.
+        what: String,
+    },
+    /// A box was inverted, NaN, or (for the input) unbounded.
+    InvalidBox {
+        /// Which box and entry.
+        what: String,
+    },
+    /// An enclosure was unbounded or undefined (NaN), e.g. a division by an interval containing zero. It is
+    /// never handed to a solver.
+    UnboundedEnclosure {
+        /// The barrier (`lyapunov` for the Lyapunov function).
+        barrier: &'static str,
+        /// The quantity (`L_g h[u]`, `L_f h + alpha(h) + dh/dtheta * rate`, `L_g V[u]`, `L_f V + alpha_V(V)`).
+        quantity: String,
+        /// The parameters (or rates) responsible: those whose interval, collapsed to a point (its midpoint, or
+        /// one of two points off the centre) with every other interval kept, makes the enclosure finite, each as ``"`m` in [-1, 1]"`` or
+        /// ``"the rate of `vl` in [-0.5, 0.5]"``. Empty when no single parameter is responsible; then
+        /// `at_midpoint_finite` says whether the enclosure is finite with every parameter at its midpoint.
+        responsible: Vec<String>,
+        /// Whether the quantity is finite at the midpoint of Θ × Θ_d (false: the state itself is outside the
+        /// quantity's domain, whatever the parameters).
+        at_midpoint_finite: bool,
+    },
+    /// The QP failed: the solver did not report an optimum, or its answer failed the check, or its data were
+    /// invalid (e.g. a cost matrix that is not positive definite). Infeasibility is [`FilterError::Infeasible`]
+    /// or a fallback.
+    RobustQp(RobustQpError),
+    /// A parameter set is not a valid polytope (empty, unbounded, wrong dimension, not finite).
+    Polytope(PolytopeError),
+    /// The affine split of a barrier declared with `method = affine` has a non-finite entry at this state.
+    NonFiniteSplit {
+        /// The barrier (`lyapunov` for the split of the Lyapunov function).
+        barrier: &'static str,
+    },
+    /// No input satisfies every robust barrier row (with
+    /// [`Fallback::Fail`](crate::controller::Fallback::Fail)); the conflicting rows, named.
+    Infeasible {
+        /// An infeasible subset of the rows, e.g. ``["barrier `ttc` (rCBF-MM)", "lower bound of input `u`"]``.
+        conflict: Vec<String>,
+    },
+    /// [`Fallback::MaxMargin`](crate::controller::Fallback::MaxMargin) was chosen (it is the default) for a
+    /// layout on which it can never run
+    /// ([`crate::qp_robust::RobustQp::fallback_unavailable`]): reported when the controller is built or its sets
+    /// change, not at the first infeasible step. Build it with `with_fallback(model, Fallback::Fail)` instead;
+    /// an infeasible step then names its conflicting rows.
+    FallbackUnavailable {
+        /// Why.
+        reason: &'static str,
+    },
+    /// A CLF setting was given for a model without a Lyapunov function.
+    NoLyapunov,
+    /// [`crate::controller::Cost::Declared`] was chosen for a model that declares no `cost`.
+    NoCost,
+}
+
+impl fmt::Display for FilterError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            FilterError::Dimension {
+                what,
+                expected,
+                found,
+            } => write!(f, "`{what}` has length {found}, expected {expected}"),
+            FilterError::NonFinite { what } => write!(f, "{what} is not finite"),
+            FilterError::InvalidBox { what } => write!(f, "invalid box: {what}"),
+            FilterError::UnboundedEnclosure {
+                barrier,
+                quantity,
+                responsible,
+                at_midpoint_finite,
+            } => {
+                write!(
+                    f,
+                    "the enclosure of {quantity} for `{barrier}` over the parameter box is unbounded or undefined"
+                )?;
+                if !responsible.is_empty() {
+                    write!(
+                        f,
+                        ": it is finite when the interval of {} is collapsed to a point (for example, a \
+                         division by an interval that contains 0, or a pole of tan inside the box)",
+                        responsible.join(", or of ")
+                    )
+                } else if *at_midpoint_finite {
+                    write!(
+                        f,
+                        ": no single parameter is responsible (it is finite with every parameter at its \
+                         midpoint); shrink the box"
+                    )
+                } else {
+                    write!(
+                        f,
+                        ": it is undefined at this state even at the midpoint of the parameter box"
+                    )
+                }
+            }
+            FilterError::RobustQp(e) => write!(f, "robust QP failed: {e}"),
+            FilterError::Polytope(e) => write!(f, "invalid parameter set: {e}"),
+            FilterError::NonFiniteSplit { barrier } => write!(
+                f,
+                "the affine split of barrier `{barrier}` is not finite at this state"
+            ),
+            FilterError::Infeasible { conflict } => write!(
+                f,
+                "no input satisfies the robust rows; an infeasible subset: {}",
+                conflict.join(", ")
+            ),
+            FilterError::FallbackUnavailable { reason } => write!(
+                f,
+                "the max-margin fallback cannot run on this layout: {reason}; build the filter with \
+                 `with_fallback(model, Fallback::Fail)`, which reports the conflicting rows instead"
+            ),
+            FilterError::NoLyapunov => write!(f, "the model declares no Lyapunov function"),
+            FilterError::NoCost => write!(f, "the model declares no `cost`"),
+        }
+    }
+}
+
+impl std::error::Error for FilterError {}
+
+impl From<RobustQpError> for FilterError {
+    fn from(e: RobustQpError) -> Self {
+        FilterError::RobustQp(e)
+    }
+}
+
+impl From<PolytopeError> for FilterError {
+    fn from(e: PolytopeError) -> Self {
+        FilterError::Polytope(e)
+    }
+}
+
+pub(crate) fn check_box(
+    b: &[Interval],
+    what: &str,
+    n: usize,
+    need_finite: bool,
+) -> Result<(), FilterError> {
+    if b.len() != n {
+        return Err(FilterError::InvalidBox {
+            what: format!("{what} has {} entries, expected {n}", b.len()),
+        });
+    }
+    for (i, iv) in b.iter().enumerate() {
+        if iv.lo.is_nan() || iv.hi.is_nan() || iv.lo > iv.hi {
+            return Err(FilterError::InvalidBox {
+                what: format!("{what}[{i}] = [{}, {}]", iv.lo, iv.hi),
+            });
+        }
+        if need_finite && !(iv.lo.is_finite() && iv.hi.is_finite()) {
+            return Err(FilterError::InvalidBox {
+                what: format!("{what}[{i}] = [{}, {}] must be finite", iv.lo, iv.hi),
+            });
+        }
+    }
+    Ok(())
+}
