@@ -44,7 +44,8 @@ pub use rcbf_runtime::{bounds, scalar};
 pub mod solver {
     pub use rcbf_runtime::controller::VIEW_CAPACITY;
     pub use rcbf_runtime::dense::{DenseError, DenseQp, DenseStatus};
-    pub use rcbf_runtime::qp::{FilterQp, MmRow, QpError};
+    pub use rcbf_runtime::qp::{FilterQp, QpError};
+    pub use rcbf_runtime::qp_robust::MmRow;
     pub use rcbf_runtime::qp_robust::{
         l_clf_max, l_margin, robust_l_value, LClfData, LRowData, MaxMarginSolution, RobustQp,
         RobustQpLayout, RobustSolution, DENSE_MAX_ROWS, DENSE_MAX_VARS, DENSE_MAX_WIDE_ROWS,

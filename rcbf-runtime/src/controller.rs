@@ -40,10 +40,9 @@ use std::fmt;
 use crate::error::{check_box, FilterError};
 use crate::model::{BarrierMethod, Bounding, Model};
 use crate::polytope::Polytope;
-use crate::qp::MmRow;
 use crate::qp_robust::{
-    l_margin, InputSet, LClfData, LRowData, QpSolver, RobustQp, RobustQpError, RobustQpLayout,
-    RowKind, RowRef,
+    l_margin, InputSet, LClfData, LRowData, MmRow, QpSolver, RobustQp, RobustQpError,
+    RobustQpLayout, RowKind, RowRef,
 };
 use crate::rows::{AffineRow, RobustRow};
 use rcbf_interval::Interval;

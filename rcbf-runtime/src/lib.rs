@@ -108,11 +108,11 @@ pub use error::FilterError;
 pub use filter::SafetyFilter;
 pub use model::*;
 pub use polytope::{Polytope, PolytopeError};
-pub use qp::{FilterQp, MmRow, QpError};
+pub use qp::{FilterQp, QpError};
 pub use qp_robust::{
-    l_clf_max, l_margin, robust_l_value, InputSet, LClfData, LRowData, MaxMarginSolution, QpSolver,
-    RobustQp, RobustQpError, RobustQpLayout, RobustSolution, RowKind, RowRef, DENSE_MAX_ROWS,
-    DENSE_MAX_VARS, DENSE_MAX_WIDE_ROWS,
+    l_clf_max, l_margin, robust_l_value, InputSet, LClfData, LRowData, MaxMarginSolution, MmRow,
+    QpSolver, RobustQp, RobustQpError, RobustQpLayout, RobustSolution, RowKind, RowRef,
+    DENSE_MAX_ROWS, DENSE_MAX_VARS, DENSE_MAX_WIDE_ROWS,
 };
 pub use rcbf_interval::{scalar, Interval, IntervalError};
 pub use rows::{AffineRow, RobustRow};

@@ -38,6 +38,7 @@
 //! $\sum_j \min(g_{lo,j} u_j, g_{hi,j} u_j) \ge \mathrm{rhs} - \mathrm{tol}$ with
 //! $\mathrm{tol} = 10^{-9} \max(1, |\mathrm{rhs}|, \sum_j \max(|g_{lo,j}|, |g_{hi,j}|)\,|u_j|)$.
 
+pub use crate::qp_robust::MmRow;
 use std::fmt;
 
 use clarabel::algebra::CscMatrix;
@@ -86,17 +87,6 @@ pub const TOL_GAP_RETRY: f64 = 1e-8;
 
 /// Relative tolerance of the final `f64` check of every robust row (see the module documentation).
 pub const VERIFY_TOL: f64 = 1e-9;
-
-/// One robust row: $\min_{G \in [g_{lo}, g_{hi}]} G u \ge \mathrm{rhs}$ (the box is componentwise).
-#[derive(Clone, Copy, Debug)]
-pub struct MmRow<'a> {
-    /// Lower corner of the box of row vectors $G$ (length $m$).
-    pub g_lo: &'a [f64],
-    /// Upper corner of the box of row vectors $G$ (length $m$, `g_lo[j] <= g_hi[j]`).
-    pub g_hi: &'a [f64],
-    /// Right-hand side.
-    pub rhs: f64,
-}
 
 /// Errors of [`FilterQp`].
 #[derive(Debug, Clone, PartialEq)]

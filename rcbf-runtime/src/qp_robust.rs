@@ -113,13 +113,24 @@ use rcbf_interval::Interval;
 
 use crate::dense::{DenseError, DenseStatus};
 use crate::polytope::Polytope;
-use crate::qp::MmRow;
 
 mod vertex;
 use vertex::{DensePath, MARGIN_REF_CLAMP, MARGIN_REG};
 pub use vertex::{
     MAX_ROWS as DENSE_MAX_ROWS, MAX_VARS as DENSE_MAX_VARS, MAX_WIDE_ROWS as DENSE_MAX_WIDE_ROWS,
 };
+
+/// One rCBF-MM (or rCLF-MM) row: $\min_{G \in [g_{lo}, g_{hi}]} G u \ge \mathrm{rhs}$ (the box is
+/// componentwise), as a view of the controller's buffers.
+#[derive(Clone, Copy, Debug)]
+pub struct MmRow<'a> {
+    /// Lower corner of the box of row vectors $G$ (length $m$).
+    pub g_lo: &'a [f64],
+    /// Upper corner of the box of row vectors $G$ (length $m$, `g_lo[j] <= g_hi[j]`).
+    pub g_hi: &'a [f64],
+    /// Right-hand side.
+    pub rhs: f64,
+}
 
 /// Which solver a [`RobustQp`] uses.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]

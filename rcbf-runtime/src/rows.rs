@@ -1,8 +1,7 @@
 //! The robust rows as the controller assembles them at a state, kept for inspection and handed to the QP as
 //! borrowed views.
 
-use crate::qp::MmRow;
-use crate::qp_robust::LRowData;
+use crate::qp_robust::{LRowData, MmRow};
 
 /// One robust row as assembled at the last call, for inspection.
 #[derive(Clone, Debug, Default, PartialEq)]
