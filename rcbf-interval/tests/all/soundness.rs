@@ -1,7 +1,7 @@
 //! Property tests: for every operation, many random boxes and points, the point value (plain `f64` operation
 //! or `scalar` function) lies inside the interval result, exactly.
 
-mod common;
+use crate::common;
 
 use common::{accepts, gen_box, points, Rng};
 use rcbf_interval::{scalar, Interval};

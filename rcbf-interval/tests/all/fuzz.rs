@@ -17,7 +17,7 @@
 //! profile). Long run:
 //!
 //! ```sh
-//! PROPTEST_CASES=1000000 cargo test --release -p rcbf-interval --test fuzz
+//! PROPTEST_CASES=1000000 cargo test --release -p rcbf-interval --test all fuzz::
 //! ```
 //!
 //! Failures are not persisted (`failure_persistence: None`); a failing case found by a long run is minimised by

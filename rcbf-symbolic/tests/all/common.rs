@@ -1,8 +1,7 @@
 //! Shared helpers of the rcbf-symbolic integration tests: a SplitMix64 generator and a random expression
 //! generator over three variables (two states and one parameter) that uses every node kind.
 //!
-//! Cargo also builds this file as a (test-less) target of its own; the other test files include it with
-//! `mod common;`.
+//! A module of the `all` test binary; the other modules use it with `use crate::common;`.
 #![allow(dead_code)]
 
 use rcbf_symbolic::{Env, Func, Graph, Id, Node, Var, VarKind};

@@ -23,7 +23,7 @@
 //!
 //! The test asserts that fewer than 20 % of the (point, variable) pairs are skipped.
 
-mod common;
+use crate::common;
 
 use common::*;
 use rcbf_symbolic::{Differentiator, Func, Graph, Id, Node, Var};

@@ -15,9 +15,9 @@ fn occurrence_cost_never_beats_smallest_term_on_the_models() {
     let mut compared = 0;
     let mut better = Vec::new();
     for src in [
-        include_str!("../../models/src/acc.rs"),
-        include_str!("../../models/src/zoo.rs"),
-        include_str!("../../tests/it/zoo_model.rs"),
+        include_str!("../../../models/src/acc.rs"),
+        include_str!("../../../models/src/zoo.rs"),
+        include_str!("../../../tests/it/zoo_model.rs"),
     ] {
         for body in rcbf_codegen::find_invocations(src).expect("parse") {
             for (mut l, d) in rcbf_codegen::analyse(body).expect("analyse") {

@@ -2,7 +2,7 @@
 //! their derivatives, which is what generated code bounds) over random boxes, every finite `f64` value at a
 //! point of the box lies in the interval value of the box.
 
-mod common;
+use crate::common;
 
 use common::*;
 use rcbf_interval::Interval;

@@ -8,7 +8,7 @@
 //!   L_f h = tc (f0 + f1 v + f2 v²)/m + vl − v,  L_g h = −tc/m,  ∂h/∂θ = [0, 0, 0, tc],  rate term = tc·vl_dot;
 //!   L_f V = −2 (v − 24)(f0 + f1 v + f2 v²)/m,  L_g V = 2 (v − 24)/m.
 
-mod common;
+use crate::common;
 
 use common::Rng;
 use rcbf_symbolic::{

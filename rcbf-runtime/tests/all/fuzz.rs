@@ -24,14 +24,14 @@
 //!
 //! Where the library is known to break a property, the property skips exactly that case with a
 //! `KNOWN FAILURE` comment naming a `known_bug_*` test at the end of this file (ignored while the bug is
-//! open, and failing; run the open ones with `cargo test -p rcbf-runtime --test fuzz -- --ignored`). None is
+//! open, and failing; run the open ones with `cargo test -p rcbf-runtime --test all fuzz:: -- --ignored`). None is
 //! open: every bug the targets found is fixed and pinned by a `regression_*` test.
 //!
 //! Number of cases per property: `PROPTEST_CASES` (defaults in the code, a few seconds in all in the dev
 //! profile). Long run:
 //!
 //! ```sh
-//! PROPTEST_CASES=1000000 cargo test --release -p rcbf-runtime --test fuzz
+//! PROPTEST_CASES=1000000 cargo test --release -p rcbf-runtime --test all fuzz::
 //! ```
 //!
 //! Failures are not persisted (`failure_persistence: None`); a failing case found by a long run is minimised by
@@ -1052,7 +1052,7 @@ fn mm_eval(r: &MmSpec, u: &[f64]) -> (f64, f64, f64) {
 }
 
 /// The scale of the robust margin of an L row at `u`: the sum of the absolute values of its terms at the
-/// worst corner of the bounding boxes (as in tests/qp_robust.rs).
+/// worst corner of the bounding boxes (as in tests/all/qp_robust.rs).
 fn l_scale(theta: &Polytope, theta_d: Option<&Polytope>, r: &LSpec, u: &[f64]) -> f64 {
     let m = u.len();
     let mut s = r.sigma.abs();

@@ -8,7 +8,7 @@
 //! sign, a dropped term) changes the value by O(1) relative to the terms involved. Non-finite values on
 //! either side are skipped (the rules hold "where both sides are defined") and counted.
 
-mod common;
+use crate::common;
 
 use common::*;
 use rcbf_symbolic::{eval_f64, simplify, Env, Func, Graph, Id, Limits, Node, Var};

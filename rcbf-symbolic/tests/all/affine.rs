@@ -1,6 +1,6 @@
 //! Tests of the affine split of ḣ + α(h) (paper, Definition 6, (7)).
 
-mod common;
+use crate::common;
 
 use common::Rng;
 use rcbf_symbolic::{

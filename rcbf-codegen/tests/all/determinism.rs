@@ -141,7 +141,7 @@ fn the_tests_declaration_is_the_model_in_models() {
     // The codegen tests vary `acc_decl.in`; it must stay the model that `models/src/acc.rs` declares (the
     // issue's declaration), so compare what the macro derives from both.
     let bodies =
-        rcbf_codegen::find_invocations(include_str!("../../models/src/acc.rs")).expect("parse");
+        rcbf_codegen::find_invocations(include_str!("../../../models/src/acc.rs")).expect("parse");
     let from_models = rcbf_codegen::derivations(&bodies[0].to_string()).expect("derive");
     let from_tests = rcbf_codegen::derivations(ACC).expect("derive");
     assert_eq!(from_models, from_tests);
