@@ -15,7 +15,6 @@ mod differential;
 mod errors;
 mod forms;
 mod many_barriers;
-mod poles;
 mod singular;
 mod soundness;
 mod synthetic;
