@@ -22,7 +22,7 @@ pub use rcbf_runtime::{
 // The filter and the controller, their settings, and the types their methods and errors expose (rows from
 // `mm_row`/`affine_row`, `conflict()`'s `RowRef`, `input_set()`'s `InputSet`, `FilterError::RobustQp`).
 pub use rcbf_runtime::{
-    AffineRow, ControlStatus, Cost, Fallback, FilterError, InputSet, QpSolver, RobustController,
+    AffineRow, ControlStatus, Cost, DimensionError, Fallback, FilterError, InputSet, QpSolver, RobustController,
     RobustQpError, RobustRow, RowKind, RowRef, SafetyFilter,
 };
 

@@ -7,6 +7,35 @@ use crate::qp_robust::RobustQpError;
 use rcbf_interval::Interval;
 use std::fmt;
 
+/// A slice, a count or a set of the wrong length or dimension: the one dimension error of the runtime. Every
+/// error enum of the crate that can report a length has a `Dimension(DimensionError)` variant, so that the
+/// message reads the same wherever it comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("`{what}` has length {found}, expected {expected}")]
+pub struct DimensionError {
+    /// Which argument (or which part of it).
+    pub what: &'static str,
+    /// The length (or dimension, or capacity) required.
+    pub expected: usize,
+    /// The length given.
+    pub found: usize,
+}
+
+impl DimensionError {
+    /// `Ok(())` when `found == expected`, else the error for `what`.
+    pub fn check(what: &'static str, expected: usize, found: usize) -> Result<(), DimensionError> {
+        if found == expected {
+            Ok(())
+        } else {
+            Err(DimensionError {
+                what,
+                expected,
+                found,
+            })
+        }
+    }
+}
+
 /// Why the filter returned no input.
 #[derive(Clone, Debug, PartialEq)]
 pub enum FilterError {

@@ -104,7 +104,7 @@ pub mod sim;
 pub use bounds::{BoundForm, EnclosureError};
 pub use controller::{ControlStatus, Cost, Fallback, RobustController};
 pub use dense::{DenseError, DenseQp, DenseStatus};
-pub use error::FilterError;
+pub use error::{DimensionError, FilterError};
 pub use filter::SafetyFilter;
 pub use model::*;
 pub use polytope::{Polytope, PolytopeError};
