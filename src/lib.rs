@@ -22,8 +22,8 @@ pub use rcbf_runtime::{
 // The filter and the controller, their settings, and the types their methods and errors expose (rows from
 // `mm_row`/`affine_row`, `conflict()`'s `RowRef`, `input_set()`'s `InputSet`, `FilterError::RobustQp`).
 pub use rcbf_runtime::{
-    AffineRow, ControlStatus, Cost, DimensionError, Fallback, FilterError, InputSet, QpSolver, RobustController,
-    RobustQpError, RobustRow, RowKind, RowRef, SafetyFilter,
+    AffineRow, ControlStatus, Cost, DimensionError, Fallback, FilterError, InputSet, QpSolver,
+    RobustController, RobustQpError, RobustRow, RowKind, RowRef, SafetyFilter,
 };
 
 pub use rcbf_runtime::controller::CostFn;
@@ -38,18 +38,16 @@ pub use rcbf_runtime::{bounds, scalar};
 
 /// The QP layer under [`SafetyFilter`] and [`RobustController`]: the robust QP in $(u, \delta)$
 /// ([`RobustQp`](solver::RobustQp)), the dense Goldfarb–Idnani solver ([`DenseQp`](solver::DenseQp)), the
-/// paper's shared-split Clarabel QP ([`FilterQp`](solver::FilterQp)), the row data they take, the worst-case
-/// values of rCBF-L/rCLF-L rows, and their size limits and tolerances. A controller chooses and checks all of
+/// paper's shared-split Clarabel QP ([`FilterQp`](solver::FilterQp)), the rows they take ([`Rows`](solver::Rows)
+/// of [`RobustRow`], [`AffineRow`] and [`AffineClfRow`](solver::AffineClfRow)), the worst-case values of
+/// rCBF-L/rCLF-L rows, and their size limits and tolerances. A controller chooses and checks all of
 /// this itself; use it to build or test QPs directly.
 pub mod solver {
-    pub use rcbf_runtime::controller::VIEW_CAPACITY;
     pub use rcbf_runtime::dense::{DenseError, DenseQp, DenseStatus};
-    pub use rcbf_runtime::qp::{FilterQp, QpError};
-    pub use rcbf_runtime::qp_robust::MmRow;
-    pub use rcbf_runtime::qp_robust::{
-        l_clf_max, l_margin, robust_l_value, LClfData, LRowData, MaxMarginSolution, RobustQp,
-        RobustQpLayout, RobustSolution, DENSE_MAX_ROWS, DENSE_MAX_VARS, DENSE_MAX_WIDE_ROWS,
-        MAX_VERTEX_COST, MAX_VERTEX_DIM, ROW_MARGIN, VERIFY_TOL,
+    pub use rcbf_runtime::qp::{
+        l_clf_max, l_margin, robust_l_value, AffineClfRow, FilterQp, MaxMarginSolution, QpError,
+        RobustQp, RobustQpLayout, RobustSolution, Rows, DENSE_MAX_ROWS, DENSE_MAX_VARS,
+        DENSE_MAX_WIDE_ROWS, MAX_VERTEX_COST, MAX_VERTEX_DIM, ROW_MARGIN, VERIFY_TOL,
     };
 }
 

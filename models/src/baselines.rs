@@ -86,8 +86,8 @@
 
 use std::fmt;
 
-use rcbf::solver::{MmRow, RobustQp, RobustQpLayout};
-use rcbf::{InputSet, Interval, Model, RobustQpError};
+use rcbf::solver::{RobustQp, RobustQpLayout, Rows};
+use rcbf::{InputSet, Interval, Model, RobustQpError, RobustRow};
 
 use crate::acc::AccKnownMass;
 use crate::scenario::{Profile, Scenario};
@@ -274,6 +274,9 @@ pub struct QpAnswer {
 #[derive(Debug, Default)]
 struct AccQp {
     built: Option<(RobustQp, f64, Interval)>,
+    /// The CBF row and the CLF row of the last call, rewritten in place (no allocation after the first call).
+    cbf: [RobustRow; 1],
+    clf: [RobustRow; 1],
 }
 
 /// A CLF row L_gV u ≤ rhs + δ or a CBF row L_gh u ≥ rhs.
@@ -281,6 +284,17 @@ struct AccQp {
 struct Row {
     g: f64,
     rhs: f64,
+}
+
+impl Row {
+    /// Writes the row into `out` as an MM row with g_lo = g_hi = g.
+    fn write(self, out: &mut RobustRow) {
+        for v in [&mut out.g_lo, &mut out.g_hi] {
+            v.clear();
+            v.push(self.g);
+        }
+        out.rhs = self.rhs;
+    }
 }
 
 impl AccQp {
@@ -308,22 +322,12 @@ impl AccQp {
             self.built = Some((qp, weights.slack, input_box));
         }
         let (qp, _, _) = self.built.as_mut().expect("built above");
-        let (cg, bg) = ([clf.g], [cbf.g]);
+        cbf.write(&mut self.cbf[0]);
+        clf.write(&mut self.clf[0]);
         let sol = qp.solve(
             &[weights.input],
             &[0.0],
-            &[MmRow {
-                g_lo: &bg,
-                g_hi: &bg,
-                rhs: cbf.rhs,
-            }],
-            &[MmRow {
-                g_lo: &cg,
-                g_hi: &cg,
-                rhs: clf.rhs,
-            }],
-            &[],
-            &[],
+            Rows::new(&self.cbf, &self.clf, &[], &[]),
         )?;
         Ok(QpAnswer {
             u: sol.u[0],

@@ -85,10 +85,10 @@
 use std::fmt;
 use std::time::Instant;
 
-use rcbf::solver::{MmRow, RobustQp, RobustQpLayout};
+use rcbf::solver::{RobustQp, RobustQpLayout, Rows};
 use rcbf::{
     simulate, ControlStatus, Cost, FilterError, InputSet, Interval, Model, RobustController,
-    RobustQpError, SimConfig, SimError, StepStatus, Trajectory,
+    RobustQpError, RobustRow, SimConfig, SimError, StepStatus, Trajectory,
 };
 
 use crate::baselines::{
@@ -544,8 +544,8 @@ pub struct ClfOnly<M: Model> {
     h: Vec<f64>,
     qp: RobustQp,
     lg: Vec<Interval>,
-    g_lo: Vec<f64>,
-    g_hi: Vec<f64>,
+    /// The rCLF-MM row, rewritten in place at every step.
+    clf: [RobustRow; 1],
 }
 
 impl<M: Model> ClfOnly<M> {
@@ -567,8 +567,11 @@ impl<M: Model> ClfOnly<M> {
             h,
             qp,
             lg: vec![Interval::ZERO; m],
-            g_lo: vec![0.0; m],
-            g_hi: vec![0.0; m],
+            clf: [RobustRow {
+                g_lo: vec![0.0; m],
+                g_hi: vec![0.0; m],
+                rhs: 0.0,
+            }],
             model,
         })
     }
@@ -586,17 +589,16 @@ impl<M: Model> ClfOnly<M> {
             .ok_or(RobustQpError::NonFinite {
                 what: "the model declares no Lyapunov function".into(),
             })?;
+        let row = &mut self.clf[0];
         for (k, g) in self.lg.iter().enumerate() {
-            self.g_lo[k] = g.lo;
-            self.g_hi[k] = g.hi;
+            row.g_lo[k] = g.lo;
+            row.g_hi[k] = g.hi;
         }
         let upper = e.lf_v_alpha.hi.min((e.lf_v + e.alpha_v).hi);
-        let row = [MmRow {
-            g_lo: &self.g_lo,
-            g_hi: &self.g_hi,
-            rhs: -upper,
-        }];
-        let sol = self.qp.solve(&self.h, r, &[], &row, &[], &[])?;
+        row.rhs = -upper;
+        let sol = self
+            .qp
+            .solve(&self.h, r, Rows::new(&[], &self.clf, &[], &[]))?;
         u.copy_from_slice(sol.u);
         Ok(ControlStatus::Solved)
     }

@@ -4,7 +4,7 @@
 //! declared with `method = ...` — and, when the model declares a Lyapunov function, one robust CLF row —
 //! rCLF-MM (14) or rCLF-L (16) — relaxed by $\delta$, and solves
 //! $$(u, \delta) = \arg\min_{u \in \mathcal U,\ \delta} \tfrac12 (u - r)^\top H(x) (u - r) + p\,\delta^2$$
-//! with [`crate::qp_robust::RobustQp`] (dense active-set solver by default, Clarabel selectable:
+//! with [`crate::qp::RobustQp`] (dense active-set solver by default, Clarabel selectable:
 //! [`RobustController::set_solver`]). $r$ is the reference passed to [`RobustController::control`] (zero for the
 //! paper's (17a); the nominal input $k(x)$ for the safety filter), $H$ a [`Cost`], $p$ the CLF weight.
 //!
@@ -31,24 +31,20 @@
 //! Either way the answer is never an unchecked solution: a solved step is verified row by row
 //! ([`RobustQp::solve`]), a fallback step's margins are recomputed in `f64`.
 //!
-//! **No allocation per step** with the dense solver: the rows are assembled into buffers allocated at
-//! construction, and the row views handed to the QP live on the stack (up to [`VIEW_CAPACITY`] barriers; more
-//! barriers use a vector per step).
+//! **No allocation per step** with the dense solver: the rows are assembled in place into rows allocated at
+//! construction, stored contiguously per kind in the QP's order, and the QP reads them where they are
+//! ([`crate::qp::Rows`]).
 
 use std::fmt;
 
 use crate::error::{check_box, FilterError};
 use crate::model::{BarrierMethod, Bounding, Model};
 use crate::polytope::Polytope;
-use crate::qp_robust::{
-    l_margin, InputSet, LClfData, LRowData, MmRow, QpSolver, RobustQp, RobustQpError,
-    RobustQpLayout, RowKind, RowRef,
+use crate::qp::{
+    l_margin, zero_affine_clf_row, zero_affine_row, zero_mm_row, AffineRow, InputSet, QpSolver,
+    RobustQp, RobustQpError, RobustQpLayout, RobustRow, RowKind, RowRef, RowStore,
 };
-use crate::rows::{AffineRow, RobustRow};
 use rcbf_interval::Interval;
-
-/// Number of barrier rows whose views are built on the stack (more barriers allocate one vector per step).
-pub const VIEW_CAPACITY: usize = 16;
 
 /// A state-dependent cost matrix: writes $H(x)$ ($m \times m$, row-major) for the state.
 pub type CostFn = Box<dyn FnMut(&[f64], &mut [f64]) + Send>;
@@ -130,10 +126,15 @@ pub struct RobustController<M: Model> {
     solver: QpSolver,
     qp: RobustQp,
     lg: Vec<Interval>,
-    rows: Vec<RobustRow>,
-    lrows: Vec<AffineRow>,
-    clf_row: RobustRow,
-    clf_lrow: AffineRow,
+    /// The rows at the last assembled state, contiguous per kind in the QP's order (MM barriers in the order of
+    /// `mm_index`, L barriers in that of `l_index`, the CLF row in `mm_clfs` or `l_clfs`).
+    rows: RowStore,
+    /// The index of barrier `i` among the rows of its kind.
+    slot: Vec<usize>,
+    /// What [`RobustController::mm_row`] and [`RobustController::affine_row`] return for a barrier of the
+    /// other kind: zero rows.
+    zero_mm: RobustRow,
+    zero_affine: AffineRow,
     delta: f64,
     status: Option<ControlStatus>,
 }
@@ -216,23 +217,30 @@ impl<M: Model> RobustController<M> {
             h[j * m + j] = 1.0;
         }
         let declared = model.cost(&vec![0.0; n], &mut vec![0.0; m * m]);
-        let mm_index = (0..nb)
+        let mm_index: Vec<usize> = (0..nb)
             .filter(|&i| methods[i] == BarrierMethod::MixedMonotone)
             .collect();
-        let l_index = (0..nb)
+        let l_index: Vec<usize> = (0..nb)
             .filter(|&i| methods[i] == BarrierMethod::Affine)
             .collect();
-        let empty_row = RobustRow {
-            g_lo: vec![0.0; m],
-            g_hi: vec![0.0; m],
-            rhs: 0.0,
-        };
-        let empty_split = AffineRow {
-            phi: vec![0.0; p],
-            rho: vec![0.0; p * m],
-            psi: vec![0.0; p],
-            sigma: 0.0,
-            tau: vec![0.0; m],
+        let mut slot = vec![0; nb];
+        for index in [&mm_index, &l_index] {
+            for (k, &i) in index.iter().enumerate() {
+                slot[i] = k;
+            }
+        }
+        let clf_method = clf.map(|c| c.method);
+        let rows = RowStore {
+            mm_barriers: vec![zero_mm_row(m); mm_index.len()],
+            mm_clfs: match clf_method {
+                Some(BarrierMethod::MixedMonotone) => vec![zero_mm_row(m)],
+                _ => vec![],
+            },
+            l_barriers: vec![zero_affine_row(p, m); l_index.len()],
+            l_clfs: match clf_method {
+                Some(BarrierMethod::Affine) => vec![zero_affine_clf_row(p, m)],
+                _ => vec![],
+            },
         };
         let input = InputSet::Box(input_box.clone());
         let qp = Self::make_qp(
@@ -246,10 +254,10 @@ impl<M: Model> RobustController<M> {
         )?;
         Ok(RobustController {
             lg: vec![Interval::ZERO; m],
-            rows: vec![empty_row.clone(); nb],
-            lrows: vec![empty_split.clone(); nb],
-            clf_row: empty_row,
-            clf_lrow: empty_split,
+            rows,
+            slot,
+            zero_mm: zero_mm_row(m),
+            zero_affine: zero_affine_row(p, m),
             model,
             theta_box,
             rate_box,
@@ -538,12 +546,18 @@ impl<M: Model> RobustController<M> {
 
     /// The affine split of barrier `i` at the last assembled state (meaningful for affine barriers).
     pub fn affine_row(&self, i: usize) -> &AffineRow {
-        &self.lrows[i]
+        match self.methods[i] {
+            BarrierMethod::Affine => &self.rows.l_barriers[self.slot[i]],
+            BarrierMethod::MixedMonotone => &self.zero_affine,
+        }
     }
 
     /// The MM row of barrier `i` at the last assembled state (meaningful for MM barriers).
     pub fn mm_row(&self, i: usize) -> &RobustRow {
-        &self.rows[i]
+        match self.methods[i] {
+            BarrierMethod::MixedMonotone => &self.rows.mm_barriers[self.slot[i]],
+            BarrierMethod::Affine => &self.zero_mm,
+        }
     }
 
     /// The relaxation $\delta$ of the last solved step (0 without a CLF).
@@ -628,7 +642,7 @@ impl<M: Model> RobustController<M> {
         for i in 0..self.methods.len() {
             let name = self.model.barrier_names()[i];
             if self.methods[i] == BarrierMethod::Affine {
-                let lr = &mut self.lrows[i];
+                let lr = &mut self.rows.l_barriers[self.slot[i]];
                 let sigma = self
                     .model
                     .barrier_affine(i, x, &mut lr.phi, &mut lr.rho, &mut lr.psi, &mut lr.tau)
@@ -671,7 +685,7 @@ impl<M: Model> RobustController<M> {
                     |m, t, r, lg| m.barrier_row(i, x, t, r, b, lg).lo.is_finite(),
                 ));
             }
-            let row = &mut self.rows[i];
+            let row = &mut self.rows.mm_barriers[self.slot[i]];
             for (k, g) in self.lg.iter().enumerate() {
                 row.g_lo[k] = g.lo;
                 row.g_hi[k] = g.hi;
@@ -702,9 +716,10 @@ impl<M: Model> RobustController<M> {
                         },
                     ));
                 }
+                let row = &mut self.rows.mm_clfs[0];
                 for (k, g) in self.lg.iter().enumerate() {
-                    self.clf_row.g_lo[k] = g.lo;
-                    self.clf_row.g_hi[k] = g.hi;
+                    row.g_lo[k] = g.lo;
+                    row.g_hi[k] = g.hi;
                 }
                 let upper = e.lf_v_alpha.hi.min((e.lf_v + e.alpha_v).hi);
                 if !upper.is_finite() {
@@ -719,10 +734,10 @@ impl<M: Model> RobustController<M> {
                     ));
                 }
                 // max_G G u <= -upper + delta.
-                self.clf_row.rhs = -upper;
+                self.rows.mm_clfs[0].rhs = -upper;
             }
             Some(BarrierMethod::Affine) => {
-                let lr = &mut self.clf_lrow;
+                let lr = &mut self.rows.l_clfs[0];
                 let sigma = self
                     .model
                     .lyapunov_affine(x, &mut lr.phi, &mut lr.rho, &mut lr.tau)
@@ -846,54 +861,7 @@ impl<M: Model> RobustController<M> {
                 });
             }
         }
-        // Row views on the stack (see VIEW_CAPACITY).
-        let dummy_mm = MmRow {
-            g_lo: &[],
-            g_hi: &[],
-            rhs: 0.0,
-        };
-        let dummy_l = LRowData {
-            phi: &[],
-            rho: &[],
-            psi: &[],
-            sigma: 0.0,
-            tau: &[],
-        };
-        let mut mm_arr = [dummy_mm; VIEW_CAPACITY];
-        let mut l_arr = [dummy_l; VIEW_CAPACITY];
-        let (mut mm_vec, mut l_vec) = (Vec::new(), Vec::new());
-        let mm: &[MmRow<'_>] = if self.mm_index.len() <= VIEW_CAPACITY {
-            for (slot, &i) in mm_arr.iter_mut().zip(&self.mm_index) {
-                *slot = self.rows[i].view();
-            }
-            &mm_arr[..self.mm_index.len()]
-        } else {
-            mm_vec.extend(self.mm_index.iter().map(|&i| self.rows[i].view()));
-            &mm_vec
-        };
-        let l: &[LRowData<'_>] = if self.l_index.len() <= VIEW_CAPACITY {
-            for (slot, &i) in l_arr.iter_mut().zip(&self.l_index) {
-                *slot = self.lrows[i].data();
-            }
-            &l_arr[..self.l_index.len()]
-        } else {
-            l_vec.extend(self.l_index.iter().map(|&i| self.lrows[i].data()));
-            &l_vec
-        };
-        let clf_mm = [self.clf_row.view()];
-        let clf_l = [LClfData {
-            phi: &self.clf_lrow.phi,
-            rho: &self.clf_lrow.rho,
-            sigma: self.clf_lrow.sigma,
-            tau: &self.clf_lrow.tau,
-            rhs: 0.0,
-        }];
-        let (mm_c, l_c): (&[MmRow<'_>], &[LClfData<'_>]) = match self.clf.map(|c| c.method) {
-            None => (&[], &[]),
-            Some(BarrierMethod::MixedMonotone) => (&clf_mm, &[]),
-            Some(BarrierMethod::Affine) => (&[], &clf_l),
-        };
-        match self.qp.solve(&self.h, reference, mm, mm_c, l, l_c) {
+        match self.qp.solve(&self.h, reference, self.rows.rows()) {
             Ok(sol) => {
                 u_out.copy_from_slice(sol.u);
                 self.delta = sol.delta;
@@ -905,7 +873,7 @@ impl<M: Model> RobustController<M> {
                     conflict: self.conflict_or_everything(),
                 }),
                 Fallback::MaxMargin => {
-                    let sol = self.qp.solve_max_margin(reference, mm, mm_c, l, l_c)?;
+                    let sol = self.qp.solve_max_margin(reference, self.rows.rows())?;
                     u_out.copy_from_slice(sol.u);
                     self.delta = 0.0;
                     let st = ControlStatus::Fallback {
@@ -942,11 +910,11 @@ impl<M: Model> RobustController<M> {
             return Ok(l_margin(
                 &self.theta_set,
                 &self.rate_set,
-                &self.lrows[barrier].data(),
+                self.affine_row(barrier),
                 u,
             ));
         }
-        let r = &self.rows[barrier];
+        let r = self.mm_row(barrier);
         let mut s = 0.0;
         for (k, &uk) in u.iter().enumerate() {
             s += (r.g_lo[k] * uk).min(r.g_hi[k] * uk);

@@ -36,7 +36,7 @@
 //! run through values far larger than the answer, and their rounding stays in every later iterate); a
 //! direction counts as zero when $\|J_2^\top a\|^2 \le$ [`DEP_TOL`]$^2 \|J^\top a\|^2$ (the new normal is,
 //! to rounding, in the span of the active normals). Callers that need a row to hold exactly tighten it
-//! beforehand (the robust QP tightens every row by [`crate::qp_robust::ROW_MARGIN`] and re-checks the
+//! beforehand (the robust QP tightens every row by [`crate::qp::ROW_MARGIN`] and re-checks the
 //! answer). A step length that overflows is [`DenseError::NonFinite`].
 //!
 //! **Infeasibility claims.** A dependent violated row $a_p = N r$, $r \le 0$, is reported infeasible only when

@@ -3,7 +3,7 @@
 //! import each other.
 
 use crate::polytope::PolytopeError;
-use crate::qp_robust::RobustQpError;
+use crate::qp::RobustQpError;
 use rcbf_interval::Interval;
 use std::fmt;
 
@@ -93,7 +93,7 @@ pub enum FilterError {
     },
     /// [`Fallback::MaxMargin`](crate::controller::Fallback::MaxMargin) was chosen (it is the default) for a
     /// layout on which it can never run
-    /// ([`crate::qp_robust::RobustQp::fallback_unavailable`]): reported when the controller is built or its sets
+    /// ([`crate::qp::RobustQp::fallback_unavailable`]): reported when the controller is built or its sets
     /// change, not at the first infeasible step. Build it with `with_fallback(model, Fallback::Fail)` instead;
     /// an infeasible step then names its conflicting rows.
     FallbackUnavailable {

@@ -17,15 +17,15 @@
 //! use the bounding box of the polytopes (Assumption 1).
 //!
 //! The filter is the [`RobustController`] without a CLF row (module [`crate::controller`]): the QP is solved
-//! by [`crate::qp_robust::RobustQp`], with the dense active-set solver of [`crate::dense`] by default and
+//! by [`crate::qp::RobustQp`], with the dense active-set solver of [`crate::dense`] by default and
 //! Clarabel selectable, and an infeasible step gets the controller's [`Fallback`].
 
 use crate::controller::{ControlStatus, Fallback, RobustController};
 pub use crate::error::FilterError;
 use crate::model::{BarrierMethod, Bounding, Model};
 use crate::polytope::Polytope;
-use crate::qp_robust::QpSolver;
-pub use crate::rows::{AffineRow, RobustRow};
+use crate::qp::QpSolver;
+pub use crate::qp::{AffineRow, RobustRow};
 use rcbf_interval::Interval;
 
 /// A robust safety filter for a model: (10) with rCBF-MM and rCBF-L rows, the input closest to a nominal input

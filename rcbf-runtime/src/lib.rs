@@ -7,7 +7,7 @@
 //! # The robust conditions, as the runtime forms them
 //!
 //! The model is the control-affine system (1) of the paper, $\dot x = f(x, \theta) + g(x, \theta)\,u$, with
-//! $u \in \mathcal U$ (a finite box, or a polytope in [`qp_robust`]), the unknown parameter
+//! $u \in \mathcal U$ (a finite box, or a polytope in [`qp`]), the unknown parameter
 //! $\theta^*(t) \in \Theta$ and its rate $\dot\theta^*(t) \in \Theta_d$. For a barrier $h(x, \theta)$ with
 //! extended class-$\mathcal K$ function $\alpha$,
 //! $$\dot h + \alpha(h) = L_f h + L_g h\,u + \tfrac{\partial h}{\partial\theta}\dot\theta + \alpha(h),
@@ -19,8 +19,8 @@
 //! generated code ([`Model::barrier_row`], [`Model::barrier_enclosure`]) and tightened by the forms of
 //! [`bounds`] (natural ∩ remainder ∩ centered ∩ mixed, [`BoundForm`]).
 //!
-//! **rCBF-MM (5)**, implemented by [`controller`] (rows) and [`qp_robust`] (solvers; [`qp`] keeps the shared-split
-//! form of the paper as a standalone Clarabel QP). With the split
+//! **rCBF-MM (5)**, implemented by [`controller`] (rows) and [`qp`] (solvers; [`qp::FilterQp`] keeps the
+//! shared-split form of the paper as a standalone Clarabel QP). With the split
 //! $u = u^+ - u^-$, $u^\pm \ge 0$, $u^+ - u^- \in \mathcal U$,
 //! $$\underline{L_g h}\,u^+ - \overline{L_g h}\,u^- \;\ge\; -\underline{q}, \qquad
 //! q = L_f h + \alpha(h) + \tfrac{\partial h}{\partial\theta}\dot\theta,$$
@@ -45,7 +45,7 @@
 //! condition is, by LP duality (exact),
 //! $$\exists\, \mu_1, \mu_2 \ge 0:\quad P_\theta^\top\mu_1 = -(\phi + \rho u),\quad
 //! P_{\theta_d}^\top\mu_2 = -\psi,\quad -q_\theta^\top\mu_1 - q_{\theta_d}^\top\mu_2 + \sigma + \tau u \ge 0 .$$
-//! In [`qp_robust`] every L row has a dual block $\mu$ of its own; the $\mu_2$ block does not involve $u$ and is
+//! In [`qp`] every L row has a dual block $\mu$ of its own; the $\mu_2$ block does not involve $u$ and is
 //! replaced by $\Psi_{\min} = \min_{\dot\theta \in \Theta_d}\psi^\top\dot\theta$, and a box $\Theta$ uses the
 //! reduction $t_i \le \underline\theta_i c_i$, $t_i \le \overline\theta_i c_i$, $\sum_i t_i + \sigma +
 //! \Psi_{\min} + \tau u \ge 0$ with $c = \phi + \rho u$ instead of $\mu$.
@@ -77,7 +77,7 @@
 //! paper's (17a)); $\delta$ relaxes the CLF row only, never a barrier row. The safety filter is this controller
 //! without the CLF row, with $H = I$ and $r = k(x)$.
 //!
-//! **Solvers** ([`qp_robust::RobustQp`]). Every robust row is the minimum of finitely many linear functions of
+//! **Solvers** ([`qp::RobustQp`]). Every robust row is the minimum of finitely many linear functions of
 //! $u$ (over the vertices of the box $[L_g h]$, or of $\Theta$ for the parameters that multiply $u$), so the QP is
 //! written exactly as a small dense QP in $(u, \delta)$ and solved by the Goldfarb–Idnani dual active-set method
 //! of [`dense`] (no allocation, warm-started); Clarabel, with auxiliary variables per row and dual blocks
@@ -98,8 +98,6 @@ pub mod filter;
 pub mod model;
 pub mod polytope;
 pub mod qp;
-pub mod qp_robust;
-mod rows;
 pub mod sim;
 pub use bounds::{BoundForm, EnclosureError};
 pub use controller::{ControlStatus, Cost, Fallback, RobustController};
@@ -108,12 +106,10 @@ pub use error::{DimensionError, FilterError};
 pub use filter::SafetyFilter;
 pub use model::*;
 pub use polytope::{Polytope, PolytopeError};
-pub use qp::{FilterQp, QpError};
-pub use qp_robust::{
-    l_clf_max, l_margin, robust_l_value, InputSet, LClfData, LRowData, MaxMarginSolution, MmRow,
-    QpSolver, RobustQp, RobustQpError, RobustQpLayout, RobustSolution, RowKind, RowRef,
-    DENSE_MAX_ROWS, DENSE_MAX_VARS, DENSE_MAX_WIDE_ROWS,
+pub use qp::{
+    l_clf_max, l_margin, robust_l_value, AffineClfRow, AffineRow, FilterQp, InputSet,
+    MaxMarginSolution, QpError, QpSolver, RobustQp, RobustQpError, RobustQpLayout, RobustRow,
+    RobustSolution, RowKind, RowRef, Rows, DENSE_MAX_ROWS, DENSE_MAX_VARS, DENSE_MAX_WIDE_ROWS,
 };
 pub use rcbf_interval::{scalar, Interval, IntervalError};
-pub use rows::{AffineRow, RobustRow};
 pub use sim::{simulate, Record, SimConfig, SimError, StepStatus, Trajectory};

@@ -2,8 +2,8 @@
 //! point functions, the dual formulation against vertex enumeration (box and non-box Θ), MM ⊆ L, and the
 //! closed loop.
 
-use rcbf::solver::{robust_l_value, LRowData};
-use rcbf::{ControlStatus, Model, Polytope, SafetyFilter};
+use rcbf::solver::robust_l_value;
+use rcbf::{AffineRow, ControlStatus, Model, Polytope, SafetyFilter};
 use rcbf_models::rng::Rng;
 use rcbf_models::{AccKnownMass, AccKnownMassAffine};
 
@@ -30,13 +30,13 @@ fn split(model: &AccKnownMassAffine, x: &[f64]) -> Split {
 }
 
 impl Split {
-    fn row(&self) -> LRowData<'_> {
-        LRowData {
-            phi: &self.phi,
-            rho: &self.rho,
-            psi: &self.psi,
+    fn row(&self) -> AffineRow {
+        AffineRow {
+            phi: self.phi.to_vec(),
+            rho: self.rho.to_vec(),
+            psi: self.psi.to_vec(),
             sigma: self.sigma,
-            tau: &self.tau,
+            tau: self.tau.to_vec(),
         }
     }
 }

@@ -17,8 +17,8 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 use rcbf_runtime::{
-    DenseQp, DenseStatus, InputSet, Interval, LClfData, LRowData, MmRow, Polytope, QpSolver,
-    RobustQp, RobustQpError, RobustQpLayout,
+    AffineClfRow, AffineRow, DenseQp, DenseStatus, InputSet, Interval, Polytope, QpSolver,
+    RobustQp, RobustQpError, RobustQpLayout, RobustRow, Rows,
 };
 
 /// SplitMix64.
@@ -349,33 +349,33 @@ fn robust_qp_dense_matches_clarabel() {
                 (lo, hi, rng.range(-2.0, 1.0))
             })
             .collect();
-        let rows: Vec<MmRow<'_>> = mm
+        let rows: Vec<RobustRow> = mm
             .iter()
-            .map(|(lo, hi, rhs)| MmRow {
-                g_lo: lo,
-                g_hi: hi,
+            .map(|(lo, hi, rhs)| RobustRow {
+                g_lo: lo.clone(),
+                g_hi: hi.clone(),
                 rhs: *rhs,
             })
             .collect();
         let lb: Vec<LData> = (0..n_lb).map(|_| random_l(&mut rng, p, m)).collect();
         let lc: Vec<LData> = (0..n_lc).map(|_| random_l(&mut rng, p, m)).collect();
-        let lbr: Vec<LRowData<'_>> = lb
+        let lbr: Vec<AffineRow> = lb
             .iter()
-            .map(|d| LRowData {
-                phi: &d.phi,
-                rho: &d.rho,
-                psi: &d.psi,
+            .map(|d| AffineRow {
+                phi: d.phi.clone(),
+                rho: d.rho.clone(),
+                psi: d.psi.clone(),
                 sigma: d.sigma,
-                tau: &d.tau,
+                tau: d.tau.clone(),
             })
             .collect();
-        let lcr: Vec<LClfData<'_>> = lc
+        let lcr: Vec<AffineClfRow> = lc
             .iter()
-            .map(|d| LClfData {
-                phi: &d.phi,
-                rho: &d.rho,
+            .map(|d| AffineClfRow {
+                phi: d.phi.clone(),
+                rho: d.rho.clone(),
                 sigma: d.sigma,
-                tau: &d.tau,
+                tau: d.tau.clone(),
                 rhs: d.rhs,
             })
             .collect();
@@ -390,8 +390,9 @@ fn robust_qp_dense_matches_clarabel() {
         }
         let k: Vec<f64> = (0..m).map(|_| rng.range(-3.0, 3.0)).collect();
         let (b_rows, c_rows) = rows.split_at(n_mm_b);
-        let rd = dense.solve(&h, &k, b_rows, c_rows, &lbr, &lcr);
-        let rc = clar.solve(&h, &k, b_rows, c_rows, &lbr, &lcr);
+        let step = Rows::new(b_rows, c_rows, &lbr, &lcr);
+        let rd = dense.solve(&h, &k, step);
+        let rc = clar.solve(&h, &k, step);
         match (rd, rc) {
             (Ok(d), Ok(c)) => {
                 feasible += 1;

@@ -43,11 +43,11 @@
 
 use proptest::prelude::*;
 use proptest::test_runner::Config;
-use rcbf_runtime::qp_robust::VERIFY_TOL;
+use rcbf_runtime::qp::VERIFY_TOL;
 use rcbf_runtime::{
-    l_clf_max, l_margin, robust_l_value, DenseQp, DenseStatus, InputSet, Interval, LClfData,
-    LRowData, MmRow, Polytope, PolytopeError, QpSolver, RobustQp, RobustQpError, RobustQpLayout,
-    RowKind,
+    l_clf_max, l_margin, robust_l_value, AffineClfRow, AffineRow, DenseQp, DenseStatus, InputSet,
+    Interval, Polytope, PolytopeError, QpSolver, RobustQp, RobustQpError, RobustQpLayout,
+    RobustRow, RowKind, Rows,
 };
 
 fn config(default_cases: u32) -> Config {
@@ -1011,30 +1011,30 @@ fn qp_case() -> impl Strategy<Value = QpCase> {
     })
 }
 
-fn mm_view(r: &MmSpec) -> MmRow<'_> {
-    MmRow {
-        g_lo: &r.g_lo,
-        g_hi: &r.g_hi,
+fn mm_view(r: &MmSpec) -> RobustRow {
+    RobustRow {
+        g_lo: r.g_lo.clone(),
+        g_hi: r.g_hi.clone(),
         rhs: r.rhs,
     }
 }
 
-fn l_view(r: &LSpec) -> LRowData<'_> {
-    LRowData {
-        phi: &r.phi,
-        rho: &r.rho,
-        psi: &r.psi,
+fn l_view(r: &LSpec) -> AffineRow {
+    AffineRow {
+        phi: r.phi.clone(),
+        rho: r.rho.clone(),
+        psi: r.psi.clone(),
         sigma: r.sigma,
-        tau: &r.tau,
+        tau: r.tau.clone(),
     }
 }
 
-fn lc_view(r: &LSpec) -> LClfData<'_> {
-    LClfData {
-        phi: &r.phi,
-        rho: &r.rho,
+fn lc_view(r: &LSpec) -> AffineClfRow {
+    AffineClfRow {
+        phi: r.phi.clone(),
+        rho: r.rho.clone(),
         sigma: r.sigma,
-        tau: &r.tau,
+        tau: r.tau.clone(),
         rhs: r.rhs,
     }
 }
@@ -1286,12 +1286,12 @@ fn qp_target(case: &QpCase) -> Result<(), TestCaseError> {
     prop_assert_eq!(qp.n_input(), lay.m);
     let _ = (qp.size(), format!("{qp:?}"), qp.solver_choice());
     for st in &case.steps {
-        let mm_b: Vec<MmRow<'_>> = st.mm_b.iter().map(mm_view).collect();
-        let mm_c: Vec<MmRow<'_>> = st.mm_c.iter().map(mm_view).collect();
-        let l_b: Vec<LRowData<'_>> = st.l_b.iter().map(l_view).collect();
-        let l_c: Vec<LClfData<'_>> = st.l_c.iter().map(lc_view).collect();
+        let mm_b: Vec<RobustRow> = st.mm_b.iter().map(mm_view).collect();
+        let mm_c: Vec<RobustRow> = st.mm_c.iter().map(mm_view).collect();
+        let l_b: Vec<AffineRow> = st.l_b.iter().map(l_view).collect();
+        let l_c: Vec<AffineClfRow> = st.l_c.iter().map(lc_view).collect();
         let shape = step_shape_ok(lay, st) && st.k.len() == lay.m;
-        let res = qp.solve(&st.h, &st.k, &mm_b, &mm_c, &l_b, &l_c);
+        let res = qp.solve(&st.h, &st.k, Rows::new(&mm_b, &mm_c, &l_b, &l_c));
         let infeasible = matches!(res, Err(RobustQpError::Infeasible));
         match res {
             Ok(sol) => {
@@ -1305,7 +1305,7 @@ fn qp_target(case: &QpCase) -> Result<(), TestCaseError> {
                 check_conflict(&qp, lay)?;
             }
         }
-        match qp.solve_max_margin(&st.k, &mm_b, &mm_c, &l_b, &l_c) {
+        match qp.solve_max_margin(&st.k, Rows::new(&mm_b, &mm_c, &l_b, &l_c)) {
             Ok(sol) => {
                 prop_assert!(shape, "solve_max_margin accepted rows of the wrong shape");
                 let (u, t) = (sol.u.to_vec(), sol.t);
@@ -1506,7 +1506,7 @@ fn regression_fixed_input_spurious_infeasible() {
         };
         let mut qp = RobustQp::with_solver(layout, solver).unwrap();
         let r = qp
-            .solve(&h, &[1000.0, 0.0], &[], &[], &[], &[])
+            .solve(&h, &[1000.0, 0.0], Rows::new(&[], &[], &[], &[]))
             .map(|s| s.u.to_vec());
         assert_eq!(r, Ok(vec![0.0, 0.0]), "{solver:?}");
     }
@@ -1532,14 +1532,14 @@ fn regression_huge_reference() {
                     relax: None,
                 };
                 let mut qp = RobustQp::with_solver(layout, solver).unwrap();
-                let rows = [MmRow {
-                    g_lo: &[1.0],
-                    g_hi: &[1.0],
+                let rows = [RobustRow {
+                    g_lo: vec![1.0],
+                    g_hi: vec![1.0],
                     rhs: 0.5,
                 }];
                 let k = [sign * 10f64.powi(e)];
                 let u = qp
-                    .solve(&[1.0], &k, &rows, &[], &[], &[])
+                    .solve(&[1.0], &k, Rows::new(&rows, &[], &[], &[]))
                     .map(|s| s.u[0])
                     .unwrap_or_else(|err| panic!("{solver:?}, k = {:e}: {err}", k[0]));
                 // The answer is the projection of k onto [0.5, 1] (up to the row margin and Clarabel's
@@ -1551,7 +1551,9 @@ fn regression_huge_reference() {
                     k[0]
                 );
                 if solver == QpSolver::Auto {
-                    let mm = qp.solve_max_margin(&k, &rows, &[], &[], &[]).unwrap();
+                    let mm = qp
+                        .solve_max_margin(&k, Rows::new(&rows, &[], &[], &[]))
+                        .unwrap();
                     assert!(
                         mm.t > 0.49 && mm.u[0] > 0.99,
                         "k = {:e}: t = {}, u = {:?}",
@@ -1571,12 +1573,12 @@ fn regression_huge_reference() {
 #[test]
 fn regression_robust_l_value_clips_at_1e20() {
     let point = Polytope::from_box(&[Interval::ZERO]).unwrap();
-    let row = LRowData {
-        phi: &[0.0],
-        rho: &[0.0],
-        psi: &[0.0],
+    let row = AffineRow {
+        phi: vec![0.0],
+        rho: vec![0.0],
+        psi: vec![0.0],
         sigma: 1e21,
-        tau: &[0.0],
+        tau: vec![0.0],
     };
     assert_eq!(l_margin(&point, &point, &row, &[0.0]), 1e21);
     let v = robust_l_value(&point, &point, &row, &[0.0]).unwrap();
@@ -1630,32 +1632,32 @@ fn regression_relaxation_spurious_infeasible() {
         QpSolver::Clarabel,
     )
     .unwrap();
-    let rows = [LClfData {
-        phi: &[0.0],
-        rho: &[0.0, 0.0],
+    let rows = [AffineClfRow {
+        phi: vec![0.0],
+        rho: vec![0.0, 0.0],
         sigma: 0.0,
-        tau: &[0.0, 9.428277073215666],
+        tau: vec![0.0, 9.428277073215666],
         rhs: -364421.0662981148,
     }];
     let h = [0.8806402697964535, 0.0, 0.0, 0.8806402697964535];
     let r1 = qp
-        .solve(&h, &[0.0, 0.0], &[], &[], &[], &rows)
+        .solve(&h, &[0.0, 0.0], Rows::new(&[], &[], &[], &rows))
         .map(|s| s.delta);
     let mut qp =
         RobustQp::with_solver(layout(1, -1.0, 1.0, 1, vec![], 0.02), QpSolver::Clarabel).unwrap();
-    let rows = [MmRow {
-        g_lo: &[0.0],
-        g_hi: &[0.0],
+    let rows = [RobustRow {
+        g_lo: vec![0.0],
+        g_hi: vec![0.0],
         rhs: -6000.0,
     }];
     let r2 = qp
-        .solve(&[1e-11], &[0.0], &[], &rows, &[], &[])
+        .solve(&[1e-11], &[0.0], Rows::new(&[], &rows, &[], &[]))
         .map(|s| s.delta);
-    let rows = [LClfData {
-        phi: &[0.0],
-        rho: &[0.0],
+    let rows = [AffineClfRow {
+        phi: vec![0.0],
+        rho: vec![0.0],
         sigma: 0.0,
-        tau: &[1.2937032701953701],
+        tau: vec![1.2937032701953701],
         rhs: -4.006804616392845,
     }];
     let mut qp = RobustQp::with_solver(
@@ -1664,7 +1666,7 @@ fn regression_relaxation_spurious_infeasible() {
     )
     .unwrap();
     let r3d = qp
-        .solve(&[1e-12], &[0.0], &[], &[], &[], &rows)
+        .solve(&[1e-12], &[0.0], Rows::new(&[], &[], &[], &rows))
         .map(|s| s.delta);
     assert!(
         matches!(r3d, Ok(_) | Err(RobustQpError::DenseFailed { .. })),
@@ -1674,7 +1676,7 @@ fn regression_relaxation_spurious_infeasible() {
         RobustQp::with_solver(layout(1, 0.0, 1.0, 0, vec![point(1)], 1e20), QpSolver::Auto)
             .unwrap();
     let r3 = qp
-        .solve(&[1e-12], &[0.0], &[], &[], &[], &rows)
+        .solve(&[1e-12], &[0.0], Rows::new(&[], &[], &[], &rows))
         .map(|s| s.delta);
     assert!(
         r1.is_ok() && r2.is_ok() && r3.is_ok(),
@@ -1788,24 +1790,24 @@ fn regression_barrier_tolerance_includes_delta() {
     let mut qp = RobustQp::with_solver(layout, QpSolver::Clarabel).unwrap();
     let h = [0.027916957031723966, 0.0, 0.0, 0.027916957031723966];
     let z = [0.0, 0.0];
-    let b = [MmRow {
-        g_lo: &z,
-        g_hi: &[0.0, 9.311084995877733],
+    let b = [RobustRow {
+        g_lo: z.to_vec(),
+        g_hi: vec![0.0, 9.311084995877733],
         rhs: 5.738993936786984,
     }];
-    let c = [MmRow {
-        g_lo: &z,
-        g_hi: &[1e11, 0.0],
+    let c = [RobustRow {
+        g_lo: z.to_vec(),
+        g_hi: vec![1e11, 0.0],
         rhs: 0.0,
     }];
-    let l = [LRowData {
-        phi: &[-9.225339656075827],
-        rho: &z,
-        psi: &[0.0],
+    let l = [AffineRow {
+        phi: vec![-9.225339656075827],
+        rho: z.to_vec(),
+        psi: vec![0.0],
         sigma: 0.0,
-        tau: &[f64::MAX, 0.0],
+        tau: vec![f64::MAX, 0.0],
     }];
-    match qp.solve(&h, &z, &b, &c, &l, &[]) {
+    match qp.solve(&h, &z, Rows::new(&b, &c, &l, &[])) {
         Ok(sol) => panic!(
             "Ok with u = {:?}, delta = {:e}, barrier margins {:?}",
             sol.u, sol.delta, sol.mm_barrier_margins
@@ -1839,14 +1841,14 @@ fn regression_infinite_delta() {
         159947.78509187352,
         973301.89916579,
     ];
-    let l = [LClfData {
-        phi: &[0.0; 3],
-        rho: &[0.0; 6],
+    let l = [AffineClfRow {
+        phi: vec![0.0; 3],
+        rho: vec![0.0; 6],
         sigma: 0.0,
-        tau: &[0.0, 0.0],
+        tau: vec![0.0, 0.0],
         rhs: -f64::MAX,
     }];
-    if let Ok(sol) = qp.solve(&h, &[0.0, 0.0], &[], &[], &[], &l) {
+    if let Ok(sol) = qp.solve(&h, &[0.0, 0.0], Rows::new(&[], &[], &[], &l)) {
         assert!(sol.delta.is_finite(), "Ok with delta = {:e}", sol.delta);
     }
 }
@@ -1938,45 +1940,48 @@ fn regression_max_margin_warm_start() {
     };
     let mut qp = RobustQp::with_solver(layout, QpSolver::Dense).unwrap();
     let b1 = [
-        MmRow {
-            g_lo: &[0.0],
-            g_hi: &[4.583495423507581],
+        RobustRow {
+            g_lo: vec![0.0],
+            g_hi: vec![4.583495423507581],
             rhs: -1e-6,
         },
-        MmRow {
-            g_lo: &[0.0],
-            g_hi: &[4.727705153613079],
+        RobustRow {
+            g_lo: vec![0.0],
+            g_hi: vec![4.727705153613079],
             rhs: -1e-6,
         },
     ];
-    let l1 = [LRowData {
-        phi: &[0.0; 3],
-        rho: &[5.071013862032151, -7.462683332122672, 3.5594747839152694],
-        psi: &[0.0; 3],
+    let l1 = [AffineRow {
+        phi: vec![0.0; 3],
+        rho: vec![5.071013862032151, -7.462683332122672, 3.5594747839152694],
+        psi: vec![0.0; 3],
         sigma: -452.7709088680141,
-        tau: &[0.0],
+        tau: vec![0.0],
     }];
-    qp.solve_max_margin(&[0.0], &b1, &[], &l1, &[]).unwrap();
+    qp.solve_max_margin(&[0.0], Rows::new(&b1, &[], &l1, &[]))
+        .unwrap();
     let b2 = [
-        MmRow {
-            g_lo: &[0.0],
-            g_hi: &[3.530517433253304],
+        RobustRow {
+            g_lo: vec![0.0],
+            g_hi: vec![3.530517433253304],
             rhs: 0.0,
         },
-        MmRow {
-            g_lo: &[-6.040852775413508],
-            g_hi: &[0.0],
+        RobustRow {
+            g_lo: vec![-6.040852775413508],
+            g_hi: vec![0.0],
             rhs: -50.09437628078606,
         },
     ];
-    let l2 = [LRowData {
-        phi: &[0.0; 3],
-        rho: &[3.398174465140799, -6.834158154243777, 2.622048991944706],
-        psi: &[0.0; 3],
+    let l2 = [AffineRow {
+        phi: vec![0.0; 3],
+        rho: vec![3.398174465140799, -6.834158154243777, 2.622048991944706],
+        psi: vec![0.0; 3],
         sigma: -363.86005690124045,
-        tau: &[0.0],
+        tau: vec![0.0],
     }];
-    let sol = qp.solve_max_margin(&[0.0], &b2, &[], &l2, &[]).unwrap();
+    let sol = qp
+        .solve_max_margin(&[0.0], Rows::new(&b2, &[], &l2, &[]))
+        .unwrap();
     let worst = sol
         .mm_barrier_margins
         .iter()
@@ -2031,9 +2036,9 @@ fn regression_fixed_input_large_delta_spurious_infeasible() {
         -0.26453169158654355,
         1.1182813660668707,
     ];
-    let l = [LClfData {
-        phi: &[0.0, 87910.10613314035],
-        rho: &[
+    let l = [AffineClfRow {
+        phi: vec![0.0, 87910.10613314035],
+        rho: vec![
             -6.856978485809773,
             -9.041686439945641,
             0.7612147589096254,
@@ -2042,10 +2047,12 @@ fn regression_fixed_input_large_delta_spurious_infeasible() {
             -2.0692656666787994,
         ],
         sigma: 0.0,
-        tau: &[-9.908539055988483, 3.814240646533293, -1.457553930744545],
+        tau: vec![-9.908539055988483, 3.814240646533293, -1.457553930744545],
         rhs: 0.0,
     }];
-    let r = qp.solve(&h, &[0.0; 3], &[], &[], &[], &l).map(|s| s.delta);
+    let r = qp
+        .solve(&h, &[0.0; 3], Rows::new(&[], &[], &[], &l))
+        .map(|s| s.delta);
     assert!(r.is_ok(), "{r:?}");
 }
 
@@ -2066,7 +2073,11 @@ fn regression_narrow_input_not_positive_definite() {
     };
     let mut qp = RobustQp::with_solver(layout, QpSolver::Dense).unwrap();
     let r = qp
-        .solve(&[1.0, 0.0, 0.0, 1.0], &[0.0; 2], &[], &[], &[], &[])
+        .solve(
+            &[1.0, 0.0, 0.0, 1.0],
+            &[0.0; 2],
+            Rows::new(&[], &[], &[], &[]),
+        )
         .map(|s| s.u.to_vec());
     assert!(r.is_ok(), "{r:?}");
 }
@@ -2104,9 +2115,9 @@ fn regression_fixed_input_after_max_margin_warm_start() {
             relax: Some(0.06915306861434342),
         };
         let mut qp = RobustQp::with_solver(layout, solver).unwrap();
-        let rows1 = [LRowData {
-            phi: &[0.0, 0.0],
-            rho: &[
+        let rows1 = [AffineRow {
+            phi: vec![0.0, 0.0],
+            rho: vec![
                 0.0,
                 7.771304155107492,
                 0.0,
@@ -2114,17 +2125,18 @@ fn regression_fixed_input_after_max_margin_warm_start() {
                 0.0,
                 -2.06493739781666,
             ],
-            psi: &[0.0, 0.0],
+            psi: vec![0.0, 0.0],
             sigma: 0.0,
-            tau: &[0.0; 3],
+            tau: vec![0.0; 3],
         }];
         let h1 = [0.001, 0.0, 0.0, 0.0, 0.001, 0.0, 0.0, 0.0, 0.001];
-        qp.solve(&h1, &[0.0; 3], &[], &[], &rows1, &[]).unwrap();
-        qp.solve_max_margin(&[0.0; 3], &[], &[], &rows1, &[])
+        qp.solve(&h1, &[0.0; 3], Rows::new(&[], &[], &rows1, &[]))
             .unwrap();
-        let rows2 = [LRowData {
-            phi: &[0.0, 0.0],
-            rho: &[
+        qp.solve_max_margin(&[0.0; 3], Rows::new(&[], &[], &rows1, &[]))
+            .unwrap();
+        let rows2 = [AffineRow {
+            phi: vec![0.0, 0.0],
+            rho: vec![
                 0.0,
                 0.0,
                 3.32313591897695,
@@ -2132,9 +2144,9 @@ fn regression_fixed_input_after_max_margin_warm_start() {
                 -2.6752803119116275,
                 2.9623487423611223,
             ],
-            psi: &[0.0, 0.0],
+            psi: vec![0.0, 0.0],
             sigma: 0.0,
-            tau: &[0.0; 3],
+            tau: vec![0.0; 3],
         }];
         let h2 = [
             0.15339666238998287,
@@ -2149,7 +2161,7 @@ fn regression_fixed_input_after_max_margin_warm_start() {
         ];
         let k2 = [-0.27646353654386807, 0.0, -7.020821428470737];
         let r = qp
-            .solve(&h2, &k2, &[], &[], &rows2, &[])
+            .solve(&h2, &k2, Rows::new(&[], &[], &rows2, &[]))
             .map(|s| s.u.to_vec());
         let u = r.unwrap_or_else(|e| panic!("{solver:?}: {e}"));
         assert_eq!(u[0], 0.0, "{solver:?}");

@@ -1,6 +1,6 @@
 //! Tests of the safety-filter QP against closed forms, sampling and error cases.
 
-use rcbf_runtime::{FilterQp, Interval, MmRow, QpError};
+use rcbf_runtime::{DimensionError, FilterQp, Interval, QpError, RobustRow};
 
 /// SplitMix64: a small deterministic generator (no external dependency).
 struct Rng(u64);
@@ -170,11 +170,11 @@ fn no_active_rows_returns_clipped_nominal() {
                         (lo, hi, worst - 1.0)
                     })
                     .collect();
-                let rows: Vec<MmRow<'_>> = g
+                let rows: Vec<RobustRow> = g
                     .iter()
-                    .map(|(lo, hi, rhs)| MmRow {
-                        g_lo: lo,
-                        g_hi: hi,
+                    .map(|(lo, hi, rhs)| RobustRow {
+                        g_lo: lo.to_vec(),
+                        g_hi: hi.to_vec(),
                         rhs: *rhs,
                     })
                     .collect();
@@ -221,9 +221,9 @@ fn one_input_matches_closed_form() {
         let rhs = (gl * u_ref).min(gh * u_ref) + scale * rng.range(-0.5, 0.15);
         let k = rng.range(b.lo - 0.5 * size, b.hi + 0.5 * size);
         qp.set_input_box(&[b]).unwrap();
-        let row = MmRow {
-            g_lo: &[gl],
-            g_hi: &[gh],
+        let row = RobustRow {
+            g_lo: vec![gl],
+            g_hi: vec![gh],
             rhs,
         };
         let got = qp.solve(&[k], &[row]);
@@ -284,11 +284,11 @@ fn multi_input_is_feasible_and_optimal_against_samples() {
                     let rhs = row_lhs(&lo, &hi, &u_ref) - scale * rng.range(0.0, 0.3);
                     data.push((lo, hi, rhs));
                 }
-                let rows: Vec<MmRow<'_>> = data
+                let rows: Vec<RobustRow> = data
                     .iter()
-                    .map(|(lo, hi, rhs)| MmRow {
-                        g_lo: lo,
-                        g_hi: hi,
+                    .map(|(lo, hi, rhs)| RobustRow {
+                        g_lo: lo.to_vec(),
+                        g_hi: hi.to_vec(),
                         rhs: *rhs,
                     })
                     .collect();
@@ -359,44 +359,44 @@ fn infeasible_instances_are_errors() {
     let bx = [Interval::new(-1.0, 1.0)];
     // A single row that needs more than the box allows: detected before Clarabel.
     let mut qp = FilterQp::new(1, 1, &bx).unwrap();
-    let row = MmRow {
-        g_lo: &[1.0],
-        g_hi: &[1.0],
+    let row = RobustRow {
+        g_lo: vec![1.0],
+        g_hi: vec![1.0],
         rhs: 2.0,
     };
     assert_eq!(qp.solve(&[0.0], &[row]), Err(QpError::Infeasible));
     // A zero row with a positive right-hand side.
-    let row = MmRow {
-        g_lo: &[0.0],
-        g_hi: &[0.0],
+    let row = RobustRow {
+        g_lo: vec![0.0],
+        g_hi: vec![0.0],
         rhs: 1e-3,
     };
     assert_eq!(qp.solve(&[0.0], &[row]), Err(QpError::Infeasible));
     // Two rows, each feasible alone, jointly infeasible (u >= 0.6 and u <= 0.4): Clarabel's certificate.
     let mut qp = FilterQp::new(1, 2, &bx).unwrap();
     let rows = [
-        MmRow {
-            g_lo: &[1.0],
-            g_hi: &[1.0],
+        RobustRow {
+            g_lo: vec![1.0],
+            g_hi: vec![1.0],
             rhs: 0.6,
         },
-        MmRow {
-            g_lo: &[-1.0],
-            g_hi: &[-1.0],
+        RobustRow {
+            g_lo: vec![-1.0],
+            g_hi: vec![-1.0],
             rhs: -0.4,
         },
     ];
     assert_eq!(qp.solve(&[0.0], &rows), Err(QpError::Infeasible));
     // The same QP solves again afterwards.
     let rows = [
-        MmRow {
-            g_lo: &[1.0],
-            g_hi: &[1.0],
+        RobustRow {
+            g_lo: vec![1.0],
+            g_hi: vec![1.0],
             rhs: 0.3,
         },
-        MmRow {
-            g_lo: &[-1.0],
-            g_hi: &[-1.0],
+        RobustRow {
+            g_lo: vec![-1.0],
+            g_hi: vec![-1.0],
             rhs: -0.4,
         },
     ];
@@ -410,9 +410,9 @@ fn degenerate_rows() {
     let bx = [Interval::new(-2.0, 3.0), Interval::new(-1.0, 1.0)];
     let mut qp = FilterQp::new(2, 1, &bx).unwrap();
     // Zero row with rhs <= 0: no constraint.
-    let row = MmRow {
-        g_lo: &[0.0, 0.0],
-        g_hi: &[0.0, 0.0],
+    let row = RobustRow {
+        g_lo: vec![0.0, 0.0],
+        g_hi: vec![0.0, 0.0],
         rhs: 0.0,
     };
     let u = qp.solve(&[5.0, -0.5], &[row]).unwrap();
@@ -421,9 +421,9 @@ fn degenerate_rows() {
         "{u:?}"
     );
     // Sign-indefinite gain with rhs = 0: min(-u0, u0) >= 0 forces u0 = 0 (feasible only on the boundary).
-    let row = MmRow {
-        g_lo: &[-1.0, 0.0],
-        g_hi: &[1.0, 0.0],
+    let row = RobustRow {
+        g_lo: vec![-1.0, 0.0],
+        g_hi: vec![1.0, 0.0],
         rhs: 0.0,
     };
     let u = qp.solve(&[1.0, 0.25], &[row]).unwrap();
@@ -431,9 +431,9 @@ fn degenerate_rows() {
     // A point box.
     qp.set_input_box(&[Interval::point(1.5), Interval::new(-1.0, 1.0)])
         .unwrap();
-    let row = MmRow {
-        g_lo: &[1.0, 1.0],
-        g_hi: &[1.0, 1.0],
+    let row = RobustRow {
+        g_lo: vec![1.0, 1.0],
+        g_hi: vec![1.0, 1.0],
         rhs: 1.0,
     };
     let u = qp.solve(&[0.0, 0.0], &[row]).unwrap();
@@ -445,15 +445,15 @@ fn invalid_inputs_are_typed_errors() {
     let bx = [Interval::new(-1.0, 1.0), Interval::new(-2.0, 2.0)];
     assert!(matches!(
         FilterQp::new(2, 1, &bx[..1]),
-        Err(QpError::Dimension {
+        Err(QpError::Dimension(DimensionError {
             what: "input_box",
             expected: 2,
             found: 1
-        })
+        }))
     ));
     assert!(matches!(
         FilterQp::new(0, 1, &[]),
-        Err(QpError::Dimension { .. })
+        Err(QpError::Dimension(DimensionError { .. }))
     ));
     assert_eq!(
         FilterQp::new(1, 1, &[Interval::new(1.0, -1.0)]).err(),
@@ -474,14 +474,14 @@ fn invalid_inputs_are_typed_errors() {
         qp.set_input_box(&[Interval::new(0.0, 1.0), Interval::new(0.0, f64::NAN)]),
         Err(QpError::InvalidBox { input: 1, .. })
     ));
-    let ok = MmRow {
-        g_lo: &[1.0, 1.0],
-        g_hi: &[1.0, 2.0],
+    let ok = RobustRow {
+        g_lo: vec![1.0, 1.0],
+        g_hi: vec![1.0, 2.0],
         rhs: -10.0,
     };
-    let nan_rhs = MmRow {
+    let nan_rhs = RobustRow {
         rhs: f64::NAN,
-        ..ok
+        ..ok.clone()
     };
     assert_eq!(
         qp.solve(&[0.0, 0.0], &[nan_rhs]),
@@ -489,9 +489,9 @@ fn invalid_inputs_are_typed_errors() {
             what: "rows[0].rhs".to_string()
         })
     );
-    let bad_g = MmRow {
-        g_hi: &[1.0, f64::INFINITY],
-        ..ok
+    let bad_g = RobustRow {
+        g_hi: vec![1.0, f64::INFINITY],
+        ..ok.clone()
     };
     assert_eq!(
         qp.solve(&[0.0, 0.0], &[bad_g]),
@@ -500,14 +500,14 @@ fn invalid_inputs_are_typed_errors() {
         })
     );
     assert_eq!(
-        qp.solve(&[0.0, f64::NAN], &[ok]),
+        qp.solve(&[0.0, f64::NAN], std::slice::from_ref(&ok)),
         Err(QpError::NonFinite {
             what: "u_nominal[1]".to_string()
         })
     );
-    let swapped = MmRow {
-        g_lo: &[1.0, 3.0],
-        ..ok
+    let swapped = RobustRow {
+        g_lo: vec![1.0, 3.0],
+        ..ok.clone()
     };
     assert_eq!(
         qp.solve(&[0.0, 0.0], &[swapped]),
@@ -519,32 +519,35 @@ fn invalid_inputs_are_typed_errors() {
         })
     );
     assert_eq!(
-        qp.solve(&[0.0], &[ok]),
-        Err(QpError::Dimension {
+        qp.solve(&[0.0], std::slice::from_ref(&ok)),
+        Err(QpError::Dimension(DimensionError {
             what: "u_nominal",
             expected: 2,
             found: 1
-        })
+        }))
     );
     assert_eq!(
-        qp.solve(&[0.0, 0.0], &[ok, ok]),
-        Err(QpError::Dimension {
+        qp.solve(&[0.0, 0.0], &[ok.clone(), ok.clone()]),
+        Err(QpError::Dimension(DimensionError {
             what: "rows",
             expected: 1,
             found: 2
-        })
+        }))
     );
-    let short = MmRow { g_lo: &[1.0], ..ok };
+    let short = RobustRow {
+        g_lo: vec![1.0],
+        ..ok.clone()
+    };
     assert!(matches!(
         qp.solve(&[0.0, 0.0], &[short]),
-        Err(QpError::Dimension {
+        Err(QpError::Dimension(DimensionError {
             expected: 2,
             found: 1,
             ..
-        })
+        }))
     ));
     // Errors leave the QP usable.
-    let u = qp.solve(&[0.5, -3.0], &[ok]).unwrap();
+    let u = qp.solve(&[0.5, -3.0], std::slice::from_ref(&ok)).unwrap();
     assert!(
         (u[0] - 0.5).abs() < 1e-7 && (u[1] + 2.0).abs() < 1e-7,
         "{u:?}"

@@ -2,8 +2,8 @@
 //! sampling, the relaxation, and the error cases.
 
 use rcbf_runtime::{
-    l_clf_max, l_margin, robust_l_value, InputSet, Interval, LClfData, LRowData, MmRow, Polytope,
-    RobustQp, RobustQpError, RobustQpLayout, RowKind,
+    l_clf_max, l_margin, robust_l_value, AffineClfRow, AffineRow, DimensionError, InputSet,
+    Interval, Polytope, RobustQp, RobustQpError, RobustQpLayout, RobustRow, RowKind, Rows,
 };
 
 /// SplitMix64: a small deterministic generator (no external dependency).
@@ -57,13 +57,13 @@ struct Row {
 }
 
 impl Row {
-    fn data(&self) -> LRowData<'_> {
-        LRowData {
-            phi: &self.phi,
-            rho: &self.rho,
-            psi: &self.psi,
+    fn data(&self) -> AffineRow {
+        AffineRow {
+            phi: self.phi.clone(),
+            rho: self.rho.clone(),
+            psi: self.psi.clone(),
             sigma: self.sigma,
-            tau: &self.tau,
+            tau: self.tau.clone(),
         }
     }
 }
@@ -112,7 +112,7 @@ fn unknown_mass_row(v: f64, d: f64) -> Row {
 }
 
 /// Sum of the absolute values of the terms of (7) at the worst vertex: the scale of the relative tolerance.
-fn l_scale(theta: &Polytope, theta_d: &Polytope, row: &LRowData<'_>, u: &[f64]) -> f64 {
+fn l_scale(theta: &Polytope, theta_d: &Polytope, row: &AffineRow, u: &[f64]) -> f64 {
     let m = u.len();
     let mut s = row.sigma.abs();
     for (i, iv) in theta.bounding_box().iter().enumerate() {
@@ -131,7 +131,7 @@ fn l_scale(theta: &Polytope, theta_d: &Polytope, row: &LRowData<'_>, u: &[f64]) 
     s.max(1.0)
 }
 
-fn check_exact(theta: &Polytope, theta_d: &Polytope, row: &LRowData<'_>, u: &[f64], tol: f64) {
+fn check_exact(theta: &Polytope, theta_d: &Polytope, row: &AffineRow, u: &[f64], tol: f64) {
     let exact = l_margin(theta, theta_d, row, u);
     let qp = robust_l_value(theta, theta_d, row, u).unwrap();
     let scale = l_scale(theta, theta_d, row, u);
@@ -340,7 +340,10 @@ fn acc_single_l_row_matches_exact_projection() {
         let k = [rng.range(-0.2 * U_MAX, U_MAX)];
         let f = |u: f64| l_margin(&theta, &theta_d, &row.data(), &[u]);
         let exact = project_1d(f, -U_MAX, U_MAX, k[0]);
-        match (qp.solve(&[1.0], &k, &[], &[], &[row.data()], &[]), exact) {
+        match (
+            qp.solve(&[1.0], &k, Rows::new(&[], &[], &[row.data()], &[])),
+            exact,
+        ) {
             (Ok(sol), Some(x)) => {
                 solved += 1;
                 let u = sol.u[0];
@@ -441,18 +444,22 @@ fn l_rows_and_mixed_rows_are_optimal_against_sampling() {
             rb.rho[9] = TC * 1000.0 * rng.range(-1.0, 1.0);
             let g_lo = [rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)];
             let g_hi = [g_lo[0] + rng.range(0.0, 0.5), g_lo[1] + rng.range(0.0, 0.5)];
-            let mm = MmRow {
-                g_lo: &g_lo,
-                g_hi: &g_hi,
+            let mm = RobustRow {
+                g_lo: g_lo.to_vec(),
+                g_hi: g_hi.to_vec(),
                 rhs: rng.range(-1.0, 0.5),
             };
-            let mm_rows: Vec<MmRow<'_>> = if mixed { vec![mm] } else { vec![] };
+            let mm_rows: Vec<RobustRow> = if mixed { vec![mm.clone()] } else { vec![] };
             let feasible = |u: &[f64]| {
                 l_margin(&theta_a, &theta_d_a, &ra.data(), u) >= 0.0
                     && l_margin(&theta_b, &theta_d_b, &rb.data(), u) >= 0.0
                     && (!mixed || mm_min(&g_lo, &g_hi, u) >= mm.rhs)
             };
-            let res = qp.solve(&h, &k, &mm_rows, &[], &[ra.data(), rb.data()], &[]);
+            let res = qp.solve(
+                &h,
+                &k,
+                Rows::new(&mm_rows, &[], &[ra.data(), rb.data()], &[]),
+            );
             let (count, best) = best_sample(&mut rng, &bx, 400, feasible, |u| objective(&h, &k, u));
             match res {
                 Ok(sol) => {
@@ -509,36 +516,40 @@ fn clf_rows_with_relaxation() {
         relax: Some(10.0),
     })
     .unwrap();
-    let bar = LRowData {
-        phi: &[0.0],
-        rho: &[1.0],
-        psi: &[0.0],
+    let bar = [AffineRow {
+        phi: vec![0.0],
+        rho: vec![1.0],
+        psi: vec![0.0],
         sigma: -1.0,
-        tau: &[0.0],
-    };
-    let clf = |rhs: f64| LClfData {
-        phi: &[0.0],
-        rho: &[1.0],
+        tau: vec![0.0],
+    }];
+    let clf = |rhs: f64| AffineClfRow {
+        phi: vec![0.0],
+        rho: vec![1.0],
         sigma: 0.0,
-        tau: &[0.0],
+        tau: vec![0.0],
         rhs,
     };
-    let mm = |rhs: f64| MmRow {
-        g_lo: &[1.0],
-        g_hi: &[1.5],
+    let mm = |rhs: f64| RobustRow {
+        g_lo: vec![1.0],
+        g_hi: vec![1.5],
         rhs,
     };
     let p = 10.0;
     // Satisfiable: k = 1.2 meets the barrier (u >= 1), the MM CLF (1.5 u <= 2) and the L CLF (u <= 1.5).
     let sol = qp
-        .solve(&[1.0], &[1.2], &[], &[mm(2.0)], &[bar], &[clf(1.5)])
+        .solve(
+            &[1.0],
+            &[1.2],
+            Rows::new(&[], &[mm(2.0)], &bar, &[clf(1.5)]),
+        )
         .unwrap();
     assert!((sol.u[0] - 1.2).abs() < 1e-7, "{:?}", sol.u);
     assert!(sol.delta.abs() < 1e-8, "delta {}", sol.delta);
     // Not satisfiable together: the MM CLF needs 1.5 u <= 0.9 (u <= 0.6) but the barrier needs u >= 1.
     for k in [0.0, 1.0, 1.8] {
         let sol = qp
-            .solve(&[1.0], &[k], &[], &[mm(0.9)], &[bar], &[clf(5.0)])
+            .solve(&[1.0], &[k], Rows::new(&[], &[mm(0.9)], &bar, &[clf(5.0)]))
             .unwrap();
         let (u, delta) = (sol.u[0], sol.delta);
         assert!(u >= 1.0 - 1e-9 && delta > 0.5, "u {u} delta {delta}");
@@ -562,7 +573,11 @@ fn clf_rows_with_relaxation() {
     }
     // The L CLF binding: theta u <= 0.8 + delta with theta up to 1 -> delta >= 0.2 at u >= 1.
     let sol = qp
-        .solve(&[1.0], &[1.0], &[], &[mm(10.0)], &[bar], &[clf(0.8)])
+        .solve(
+            &[1.0],
+            &[1.0],
+            Rows::new(&[], &[mm(10.0)], &bar, &[clf(0.8)]),
+        )
         .unwrap();
     let lhs = l_clf_max(&theta_clf, &clf(0.8), sol.u);
     assert!(sol.delta > 0.1 && lhs <= 0.8 + sol.delta + 1e-9);
@@ -594,15 +609,19 @@ fn polytopic_input_set() {
     })
     .unwrap();
     // theta u0 + theta_dot - 0.5 >= 0 -> u0 >= 0.6 (worst theta = 1, theta_dot = -0.1).
-    let row = LRowData {
-        phi: &[0.0],
-        rho: &[1.0, 0.0],
-        psi: &[1.0],
+    let row = [AffineRow {
+        phi: vec![0.0],
+        rho: vec![1.0, 0.0],
+        psi: vec![1.0],
         sigma: -0.5,
-        tau: &[0.0, 0.0],
-    };
+        tau: vec![0.0, 0.0],
+    }];
     let sol = qp
-        .solve(&[1.0, 0.0, 0.0, 1.0], &[0.0, 1.0], &[], &[], &[row], &[])
+        .solve(
+            &[1.0, 0.0, 0.0, 1.0],
+            &[0.0, 1.0],
+            Rows::new(&[], &[], &row, &[]),
+        )
         .unwrap();
     // Projection of (0, 1) onto {u0 >= 0.6, u0 + u1 <= 1}: (0.6, 0.4).
     assert!(
@@ -612,10 +631,17 @@ fn polytopic_input_set() {
     );
     assert!(u_set.contains(sol.u, 1e-9));
     // u0 >= 2.5 is outside U.
-    let row = LRowData { sigma: -2.6, ..row };
+    let row = [AffineRow {
+        sigma: -2.6,
+        ..row[0].clone()
+    }];
     assert_eq!(
-        qp.solve(&[1.0, 0.0, 0.0, 1.0], &[0.0, 1.0], &[], &[], &[row], &[])
-            .unwrap_err(),
+        qp.solve(
+            &[1.0, 0.0, 0.0, 1.0],
+            &[0.0, 1.0],
+            Rows::new(&[], &[], &row, &[])
+        )
+        .unwrap_err(),
         RobustQpError::Infeasible
     );
 }
@@ -633,76 +659,84 @@ fn errors() {
         relax: None,
     };
     let mut qp = RobustQp::new(layout()).unwrap();
-    let mm = MmRow {
-        g_lo: &[1.0],
-        g_hi: &[2.0],
+    let mm = [RobustRow {
+        g_lo: vec![1.0],
+        g_hi: vec![2.0],
         rhs: -1e9,
-    };
+    }];
     // Infeasible L row: at v = 30, d = 0 no force in the box keeps the margin >= 0.
     let row = acc_row(30.0, 0.0);
     assert!(l_margin(&theta, &theta_d, &row.data(), &[-U_MAX]) < 0.0);
     assert_eq!(
-        qp.solve(&[1.0], &[0.0], &[mm], &[], &[row.data()], &[])
+        qp.solve(&[1.0], &[0.0], Rows::new(&mm, &[], &[row.data()], &[]))
             .unwrap_err(),
         RobustQpError::Infeasible
     );
     // A feasible one still works afterwards.
     let ok = acc_row(10.0, 80.0);
     assert!(qp
-        .solve(&[1.0], &[0.0], &[mm], &[], &[ok.data()], &[])
+        .solve(&[1.0], &[0.0], Rows::new(&mm, &[], &[ok.data()], &[]))
         .is_ok());
     // NaN data.
     let mut bad = acc_row(10.0, 80.0);
     bad.phi[2] = f64::NAN;
     assert!(matches!(
-        qp.solve(&[1.0], &[0.0], &[mm], &[], &[bad.data()], &[]),
+        qp.solve(&[1.0], &[0.0], Rows::new(&mm, &[], &[bad.data()], &[])),
         Err(RobustQpError::NonFinite { what }) if what == "l_barriers[0].phi[2]"
     ));
     assert!(matches!(
-        qp.solve(&[1.0], &[f64::NAN], &[mm], &[], &[ok.data()], &[]),
+        qp.solve(&[1.0], &[f64::NAN], Rows::new(&mm, &[], &[ok.data()], &[])),
         Err(RobustQpError::NonFinite { .. })
     ));
     assert!(matches!(
-        qp.solve(&[f64::INFINITY], &[0.0], &[mm], &[], &[ok.data()], &[]),
+        qp.solve(
+            &[f64::INFINITY],
+            &[0.0],
+            Rows::new(&mm, &[], &[ok.data()], &[])
+        ),
         Err(RobustQpError::NonFinite { .. })
     ));
     // Wrong lengths.
     let mut short = acc_row(10.0, 80.0);
     short.psi.pop();
     assert!(matches!(
-        qp.solve(&[1.0], &[0.0], &[mm], &[], &[short.data()], &[]),
-        Err(RobustQpError::Dimension { .. })
+        qp.solve(&[1.0], &[0.0], Rows::new(&mm, &[], &[short.data()], &[])),
+        Err(RobustQpError::Dimension(DimensionError { .. }))
     ));
     assert!(matches!(
-        qp.solve(&[1.0], &[0.0, 0.0], &[mm], &[], &[ok.data()], &[]),
-        Err(RobustQpError::Dimension { what: "k", .. })
+        qp.solve(&[1.0], &[0.0, 0.0], Rows::new(&mm, &[], &[ok.data()], &[])),
+        Err(RobustQpError::Dimension(DimensionError { what: "k", .. }))
     ));
     assert!(matches!(
-        qp.solve(&[1.0], &[0.0], &[], &[], &[ok.data()], &[]),
-        Err(RobustQpError::Dimension {
+        qp.solve(&[1.0], &[0.0], Rows::new(&[], &[], &[ok.data()], &[])),
+        Err(RobustQpError::Dimension(DimensionError {
             what: "mm_barriers",
             ..
-        })
+        }))
     ));
     assert!(matches!(
-        qp.solve(&[1.0, 0.0], &[0.0], &[mm], &[], &[ok.data()], &[]),
-        Err(RobustQpError::Dimension { .. })
+        qp.solve(&[1.0, 0.0], &[0.0], Rows::new(&mm, &[], &[ok.data()], &[])),
+        Err(RobustQpError::Dimension(DimensionError { .. }))
     ));
     // Invalid MM row and H.
-    let inverted = MmRow {
-        g_lo: &[2.0],
-        g_hi: &[1.0],
+    let inverted = RobustRow {
+        g_lo: vec![2.0],
+        g_hi: vec![1.0],
         rhs: 0.0,
     };
     assert!(matches!(
-        qp.solve(&[1.0], &[0.0], &[inverted], &[], &[ok.data()], &[]),
+        qp.solve(
+            &[1.0],
+            &[0.0],
+            Rows::new(&[inverted], &[], &[ok.data()], &[])
+        ),
         Err(RobustQpError::InvalidMmRow {
             kind: RowKind::MmBarrier,
             ..
         })
     ));
     assert_eq!(
-        qp.solve(&[-1.0], &[0.0], &[mm], &[], &[ok.data()], &[])
+        qp.solve(&[-1.0], &[0.0], Rows::new(&mm, &[], &[ok.data()], &[]))
             .unwrap_err(),
         RobustQpError::NotPositiveDefinite
     );
@@ -717,17 +751,29 @@ fn errors() {
     })
     .unwrap();
     assert_eq!(
-        qp2.solve(&[1.0, 2.0, 2.0, 1.0], &[0.0, 0.0], &[], &[], &[], &[])
-            .unwrap_err(),
+        qp2.solve(
+            &[1.0, 2.0, 2.0, 1.0],
+            &[0.0, 0.0],
+            Rows::new(&[], &[], &[], &[])
+        )
+        .unwrap_err(),
         RobustQpError::NotPositiveDefinite
     );
     assert_eq!(
-        qp2.solve(&[1.0, 0.5, 0.0, 1.0], &[0.0, 0.0], &[], &[], &[], &[])
-            .unwrap_err(),
+        qp2.solve(
+            &[1.0, 0.5, 0.0, 1.0],
+            &[0.0, 0.0],
+            Rows::new(&[], &[], &[], &[])
+        )
+        .unwrap_err(),
         RobustQpError::NotSymmetric { row: 1, col: 0 }
     );
     let sol = qp2
-        .solve(&[2.0, 0.5, 0.5, 1.0], &[3.0, 0.2], &[], &[], &[], &[])
+        .solve(
+            &[2.0, 0.5, 0.5, 1.0],
+            &[3.0, 0.2],
+            Rows::new(&[], &[], &[], &[]),
+        )
         .unwrap();
     assert!((sol.u[0] - 1.0).abs() < 1e-7);
     // Layout errors.
@@ -741,7 +787,7 @@ fn errors() {
     l.l_barriers = vec![(theta.clone(), acc_theta_d(3))];
     assert!(matches!(
         RobustQp::new(l),
-        Err(RobustQpError::Dimension { .. })
+        Err(RobustQpError::Dimension(DimensionError { .. }))
     ));
     let mut l = layout();
     l.relax = Some(0.0);
@@ -753,7 +799,7 @@ fn errors() {
     l.n_input = 0;
     assert!(matches!(
         RobustQp::new(l),
-        Err(RobustQpError::Dimension { .. })
+        Err(RobustQpError::Dimension(DimensionError { .. }))
     ));
     assert_eq!(
         RobustQpError::Infeasible.to_string(),
@@ -799,16 +845,18 @@ fn max_margin_decoupled_barriers_are_each_at_their_best() {
             g_hi[i][i] = a + w;
             rhs[i] = rng.range(-30.0, 60.0);
         }
-        let rows: Vec<MmRow<'_>> = (0..m)
-            .map(|i| MmRow {
-                g_lo: &g_lo[i],
-                g_hi: &g_hi[i],
+        let rows: Vec<RobustRow> = (0..m)
+            .map(|i| RobustRow {
+                g_lo: g_lo[i].clone(),
+                g_hi: g_hi[i].clone(),
                 rhs: rhs[i],
             })
             .collect();
         let margin = |i: usize, u: f64| (g_lo[i][i] * u).min(g_hi[i][i] * u) - rhs[i];
         let k: Vec<f64> = (0..m).map(|_| rng.range(-60.0, 60.0)).collect();
-        let sol = qp.solve_max_margin(&k, &rows, &[], &[], &[]).unwrap();
+        let sol = qp
+            .solve_max_margin(&k, Rows::new(&rows, &[], &[], &[]))
+            .unwrap();
         for i in 0..m {
             // The margin is concave and piecewise linear in u_i: its maximum is at an end or at 0.
             let best = [lo[i], hi[i], 0.0f64.clamp(lo[i], hi[i])]
@@ -920,21 +968,21 @@ impl Ring {
         RobustQp::with_solver(layout, solver).unwrap()
     }
 
-    fn mm(&self, which: &[usize]) -> Vec<MmRow<'_>> {
+    fn mm(&self, which: &[usize]) -> Vec<RobustRow> {
         if self.affine {
             return vec![];
         }
         which
             .iter()
-            .map(|&i| MmRow {
-                g_lo: &self.g_lo[i],
-                g_hi: &self.g_hi[i],
+            .map(|&i| RobustRow {
+                g_lo: self.g_lo[i].clone(),
+                g_hi: self.g_hi[i].clone(),
                 rhs: 0.1,
             })
             .collect()
     }
 
-    fn l(&self, which: &[usize]) -> Vec<LRowData<'_>> {
+    fn l(&self, which: &[usize]) -> Vec<AffineRow> {
         if !self.affine {
             return vec![];
         }
@@ -958,7 +1006,9 @@ fn many_barriers_fallback_and_conflict_at_every_size() {
             for solver in [QpSolver::Auto, QpSolver::Clarabel] {
                 let mut qp = ring.qp(&all, solver);
                 let t0 = std::time::Instant::now();
-                let r = qp.solve(&h, &k, &mm, &[], &l, &[]).map(|s| s.u.to_vec());
+                let r = qp
+                    .solve(&h, &k, Rows::new(&mm, &[], &l, &[]))
+                    .map(|s| s.u.to_vec());
                 let t_solve = t0.elapsed();
                 assert!(
                     matches!(r, Err(RobustQpError::Infeasible)),
@@ -990,7 +1040,11 @@ fn many_barriers_fallback_and_conflict_at_every_size() {
                 for sub in [QpSolver::Clarabel, QpSolver::Dense] {
                     let mut q2 = ring.qp(&named, sub);
                     let r2 = q2
-                        .solve(&h, &k, &ring.mm(&named), &[], &ring.l(&named), &[])
+                        .solve(
+                            &h,
+                            &k,
+                            Rows::new(&ring.mm(&named), &[], &ring.l(&named), &[]),
+                        )
                         .map(|s| s.u.to_vec());
                     assert!(
                         matches!(r2, Err(RobustQpError::Infeasible)),
@@ -999,7 +1053,7 @@ fn many_barriers_fallback_and_conflict_at_every_size() {
                 }
                 let t0 = std::time::Instant::now();
                 let sol = qp
-                    .solve_max_margin(&k, &mm, &[], &l, &[])
+                    .solve_max_margin(&k, Rows::new(&mm, &[], &l, &[]))
                     .unwrap_or_else(|e| panic!("{n} barriers (affine {affine}, {solver:?}): {e}"));
                 let t_mm = t0.elapsed();
                 let (u, t) = (sol.u.to_vec(), sol.t);

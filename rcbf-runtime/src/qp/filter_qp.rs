@@ -38,7 +38,6 @@
 //! $\sum_j \min(g_{lo,j} u_j, g_{hi,j} u_j) \ge \mathrm{rhs} - \mathrm{tol}$ with
 //! $\mathrm{tol} = 10^{-9} \max(1, |\mathrm{rhs}|, \sum_j \max(|g_{lo,j}|, |g_{hi,j}|)\,|u_j|)$.
 
-pub use crate::qp_robust::MmRow;
 use std::fmt;
 
 use clarabel::algebra::CscMatrix;
@@ -47,22 +46,16 @@ use clarabel::solver::{
 };
 use rcbf_interval::Interval;
 
+use super::rows::RobustRow;
+use super::{ROW_MARGIN, TOL, TOL_RETRY, VERIFY_TOL};
+use crate::error::DimensionError;
+
 /// Relative regularisation $\varepsilon_P$: $\varepsilon_P w_j$ is added to the diagonal entries of $P$ for
 /// $\tilde u^+_j$ and $\tilde u^-_j$. It makes $P$ positive definite (the split alone leaves $P$ singular along
 /// $u^+ = u^-$ shifts), selects the minimal split, and shrinks $u$ towards 0 by a relative $10^{-9}$ at most.
 /// It is proportional to $w_j$ rather than a constant $\varepsilon_P I$: with input scales $10^{4.5}$ apart,
 /// $w_j \approx 10^{-9}$ and a constant $10^{-9}$ moved $u_j$ by 40 % of its box (measured).
 pub const EPS_P: f64 = 1e-9;
-
-/// Margin, in normalised units (the row divided by its largest absolute coefficient in scaled units), by which
-/// every robust row is tightened before it is handed to Clarabel, so that a solution within Clarabel's
-/// feasibility tolerance still satisfies the untightened row.
-///
-/// The margin used for row $i$ is $\min(\text{ROW\_MARGIN}, \tfrac12 \mathrm{slack}_i)$ where $\mathrm{slack}_i$
-/// is how much the row alone could be over-satisfied inside the box (normalised); a row that is feasible in the
-/// box on its own therefore never becomes infeasible because of the margin. In input units the margin moves the
-/// answer by at most about $10^{-9}$ of the box size.
-pub const ROW_MARGIN: f64 = 1e-9;
 
 /// Padding (scaled units) of the bounds $\tilde u^+ \le \max(\overline u, 0)/s$, $\tilde u^- \le
 /// \max(-\underline u, 0)/s$. Without it a box on one side of 0 pins $\tilde u^+$ or $\tilde u^-$ to 0 by two
@@ -71,41 +64,20 @@ pub const ROW_MARGIN: f64 = 1e-9;
 /// do not change the set of $u$; the regularisation $\varepsilon_P$ selects the minimal split.
 pub const SPLIT_BOUND_PAD: f64 = 1.0;
 
-/// Clarabel's duality-gap tolerance (absolute and relative) for the first attempt of every solve.
-///
-/// Clarabel's default (`1e-8`) is too loose for the answer $u$: the optimal value contains the constant
-/// $-\tfrac12 \sum_j w_j \tilde k_j^2$ and the objective is flat (quadratic) around an interior optimum, so a
-/// gap of $10^{-8}$ leaves $u$ off by up to about $\sqrt{10^{-8}}$ of the scale. Measured on the random 1-input
-/// tests: errors up to $3.6\cdot10^{-6} s$ with `1e-8`, below $2\cdot10^{-7} s$ with `1e-10`. When the tight
-/// tolerance cannot be reached (Clarabel ends with `AlmostSolved`, `InsufficientProgress`, ... — observed in
-/// about 1 of 2000 random instances) the solve is repeated once with Clarabel's default `1e-8`; the answer is
-/// checked against the rows either way.
-pub const TOL_GAP: f64 = 1e-10;
-
-/// Clarabel's default duality-gap tolerance, used for the retry described at [`TOL_GAP`].
-pub const TOL_GAP_RETRY: f64 = 1e-8;
-
-/// Relative tolerance of the final `f64` check of every robust row (see the module documentation).
-pub const VERIFY_TOL: f64 = 1e-9;
-
 /// Errors of [`FilterQp`].
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum QpError {
     /// A slice or count has the wrong length.
-    Dimension {
-        /// Which argument.
-        what: &'static str,
-        /// The required length.
-        expected: usize,
-        /// The length given.
-        found: usize,
-    },
+    #[error(transparent)]
+    Dimension(#[from] DimensionError),
     /// An input value is NaN or infinite.
+    #[error("non-finite value in {what}")]
     NonFinite {
         /// Which value, e.g. `rows[2].g_lo[0]`.
         what: String,
     },
     /// An input interval is not finite or has `lo > hi`.
+    #[error("invalid box for input {input}: [{lo}, {hi}] (must be finite with lo <= hi)")]
     InvalidBox {
         /// Index of the input.
         input: usize,
@@ -115,6 +87,7 @@ pub enum QpError {
         hi: f64,
     },
     /// A robust row has `g_lo[input] > g_hi[input]`.
+    #[error("invalid robust row {row}: g_lo[{input}] = {g_lo} > g_hi[{input}] = {g_hi}")]
     InvalidRow {
         /// Index of the row.
         row: usize,
@@ -127,14 +100,17 @@ pub enum QpError {
     },
     /// The rows and the box have no common point (Clarabel reported `PrimalInfeasible` or
     /// `AlmostPrimalInfeasible`, or a single row cannot be met anywhere in the box).
+    #[error("safety-filter qp is infeasible")]
     Infeasible,
     /// Clarabel ended with a status other than `Solved` (and not an infeasibility certificate), or refused the
     /// data; `status` is the status's `Debug` name or the setup/update error.
+    #[error("safety-filter qp solver failed: {status}")]
     SolverFailed {
         /// Clarabel's status (or error) name.
         status: String,
     },
     /// Clarabel reported `Solved` but the answer violates robust row `row` by more than the tolerance.
+    #[error("safety-filter qp answer violates robust row {row} by {violation:e}")]
     Inaccurate {
         /// Index of the violated row.
         row: usize,
@@ -142,45 +118,6 @@ pub enum QpError {
         violation: f64,
     },
 }
-
-impl fmt::Display for QpError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            QpError::Dimension {
-                what,
-                expected,
-                found,
-            } => write!(
-                f,
-                "wrong length of {what}: expected {expected}, found {found}"
-            ),
-            QpError::NonFinite { what } => write!(f, "non-finite value in {what}"),
-            QpError::InvalidBox { input, lo, hi } => write!(
-                f,
-                "invalid box for input {input}: [{lo}, {hi}] (must be finite with lo <= hi)"
-            ),
-            QpError::InvalidRow {
-                row,
-                input,
-                g_lo,
-                g_hi,
-            } => write!(
-                f,
-                "invalid robust row {row}: g_lo[{input}] = {g_lo} > g_hi[{input}] = {g_hi}"
-            ),
-            QpError::Infeasible => write!(f, "safety-filter qp is infeasible"),
-            QpError::SolverFailed { status } => {
-                write!(f, "safety-filter qp solver failed: {status}")
-            }
-            QpError::Inaccurate { row, violation } => write!(
-                f,
-                "safety-filter qp answer violates robust row {row} by {violation:e}"
-            ),
-        }
-    }
-}
-
-impl std::error::Error for QpError {}
 
 /// The safety-filter QP with a fixed number of inputs and robust rows, reused from step to step.
 pub struct FilterQp {
@@ -218,11 +155,12 @@ impl fmt::Debug for FilterQp {
 
 fn check_box(input_box: &[Interval], m: usize) -> Result<(), QpError> {
     if input_box.len() != m {
-        return Err(QpError::Dimension {
+        return Err(DimensionError {
             what: "input_box",
             expected: m,
             found: input_box.len(),
-        });
+        }
+        .into());
     }
     for (j, iv) in input_box.iter().enumerate() {
         if !(iv.lo.is_finite() && iv.hi.is_finite() && iv.lo <= iv.hi) {
@@ -247,11 +185,12 @@ impl FilterQp {
     /// interval finite with `lo <= hi`). `n_input` must be at least 1.
     pub fn new(n_input: usize, n_rows: usize, input_box: &[Interval]) -> Result<FilterQp, QpError> {
         if n_input == 0 {
-            return Err(QpError::Dimension {
+            return Err(DimensionError {
                 what: "n_input (at least 1)",
                 expected: 1,
                 found: 0,
-            });
+            }
+            .into());
         }
         check_box(input_box, n_input)?;
         let (m, r) = (n_input, n_rows);
@@ -320,7 +259,7 @@ impl FilterQp {
         let p = CscMatrix::new(n, n, p_colptr, p_rowval, qp.p_nz.clone());
         let a = CscMatrix::new(n_con, n, a_colptr, a_rowval, qp.a_nz.clone());
         let cones = [SupportedConeT::NonnegativeConeT(n_con)];
-        let solver = DefaultSolver::new(&p, &qp.q, &a, &qp.b, &cones, Self::settings(TOL_GAP))
+        let solver = DefaultSolver::new(&p, &qp.q, &a, &qp.b, &cones, Self::settings(TOL))
             .map_err(setup_error)?;
         if !solver.is_data_update_allowed() {
             return Err(QpError::SolverFailed {
@@ -403,26 +342,28 @@ impl FilterQp {
     }
 
     /// Clarabel's iteration count of the last solve (0 if the last call did not reach Clarabel; the sum of both
-    /// attempts when the solve was retried, see [`TOL_GAP`]).
+    /// attempts when the solve was retried, see [`TOL`]).
     pub fn iterations(&self) -> u32 {
         self.iterations
     }
 
-    fn validate(&self, u_nominal: &[f64], rows: &[MmRow<'_>]) -> Result<(), QpError> {
+    fn validate(&self, u_nominal: &[f64], rows: &[RobustRow]) -> Result<(), QpError> {
         let m = self.m;
         if u_nominal.len() != m {
-            return Err(QpError::Dimension {
+            return Err(DimensionError {
                 what: "u_nominal",
                 expected: m,
                 found: u_nominal.len(),
-            });
+            }
+            .into());
         }
         if rows.len() != self.r {
-            return Err(QpError::Dimension {
+            return Err(DimensionError {
                 what: "rows",
                 expected: self.r,
                 found: rows.len(),
-            });
+            }
+            .into());
         }
         if let Some(j) = u_nominal.iter().position(|v| !v.is_finite()) {
             return Err(QpError::NonFinite {
@@ -431,18 +372,20 @@ impl FilterQp {
         }
         for (i, row) in rows.iter().enumerate() {
             if row.g_lo.len() != m {
-                return Err(QpError::Dimension {
+                return Err(DimensionError {
                     what: "g_lo of a robust row",
                     expected: m,
                     found: row.g_lo.len(),
-                });
+                }
+                .into());
             }
             if row.g_hi.len() != m {
-                return Err(QpError::Dimension {
+                return Err(DimensionError {
                     what: "g_hi of a robust row",
                     expected: m,
                     found: row.g_hi.len(),
-                });
+                }
+                .into());
             }
             if !row.rhs.is_finite() {
                 return Err(QpError::NonFinite {
@@ -480,9 +423,7 @@ impl FilterQp {
     /// Errors: [`QpError::Dimension`], [`QpError::NonFinite`], [`QpError::InvalidRow`] for bad inputs;
     /// [`QpError::Infeasible`] when no input in the box meets the rows; [`QpError::SolverFailed`] for any
     /// other Clarabel status than `Solved`; [`QpError::Inaccurate`] when the answer fails the `f64` row check.
-    // Index loops over several parallel slices (g_lo, g_hi, s, lo, hi) read more clearly than zips here.
-    #[allow(clippy::needless_range_loop)]
-    pub fn solve(&mut self, u_nominal: &[f64], rows: &[MmRow<'_>]) -> Result<&[f64], QpError> {
+    pub fn solve(&mut self, u_nominal: &[f64], rows: &[RobustRow]) -> Result<&[f64], QpError> {
         self.iterations = 0;
         self.validate(u_nominal, rows)?;
         let (m, r) = (self.m, self.r);
@@ -552,14 +493,14 @@ impl FilterQp {
                 | SolverStatus::PrimalInfeasible
                 | SolverStatus::AlmostPrimalInfeasible
         ) {
-            // Retry once at Clarabel's default tolerance (see TOL_GAP); the data is still loaded.
+            // Retry once at Clarabel's default tolerance (see TOL); the data is still loaded.
             solver
-                .update_settings(Self::settings(TOL_GAP_RETRY))
+                .update_settings(Self::settings(TOL_RETRY))
                 .map_err(setup_error)?;
             solver.solve();
             self.iterations += solver.solution.iterations;
             solver
-                .update_settings(Self::settings(TOL_GAP))
+                .update_settings(Self::settings(TOL))
                 .map_err(setup_error)?;
         }
         let sol = &solver.solution;
