@@ -13,7 +13,7 @@
 //! * L CLF rows: $(\phi_V + \rho_V u)^\top \theta + \sigma_V + \tau_V u \le \mathrm{rhs} + \delta$ for all
 //!   $\theta \in \Theta$ (paper (15), (16));
 //!
-//! where $\mathcal U$ is a finite box or a bounded [`Polytope`](crate::polytope::Polytope), $H$ is symmetric positive definite and $\delta$
+//! where $\mathcal U$ is a finite box or a bounded [`Polytope`], $H$ is symmetric positive definite and $\delta$
 //! (weight $p > 0$, [`RobustQpLayout::relax`]) enters only the CLF rows. Without `relax` there is no $\delta$
 //! and the CLF rows are hard constraints.
 //!
@@ -40,12 +40,12 @@
 //! For a general polytope $\Theta = \{P_\theta \theta \le q_\theta\}$ LP duality (8): a dual block
 //! $\mu \ge 0$ of its own for every row (rows never share $\mu$, docs/method.md, "Corrections to the paper", item 10),
 //! $P_\theta^\top \mu = -(\phi + \rho u)$ (`ZeroConeT` rows), $-q_\theta^\top \mu + \sigma + \Psi_{min} + \tau u
-//! \ge 0$; strong duality makes it exact because $\Theta$ is nonempty and bounded ([`Polytope::new`](crate::polytope::Polytope::new) proves
+//! \ge 0$; strong duality makes it exact because $\Theta$ is nonempty and bounded ([`Polytope::new`] proves
 //! both). The $\dot\theta$ part does not involve $u$ and is reduced exactly before the solve:
 //! $\Psi_{min} = \min_{\dot\theta \in \Theta_d} \psi^\top \dot\theta$ — the closed form with outward rounding
-//! for a box ([`Polytope::min_linear`](crate::polytope::Polytope::min_linear)), the minimum over the vertices of $\Theta_d$ (enumerated once at
+//! for a box ([`Polytope::min_linear`]), the minimum over the vertices of $\Theta_d$ (enumerated once at
 //! construction) for a polytope with at most [`MAX_VERTEX_DIM`] dimensions and [`MAX_VERTEX_COST`] row subsets,
-//! and otherwise a small Clarabel LP per solve ([`Polytope::min_linear`](crate::polytope::Polytope::min_linear); accurate to about `1e-10` relative,
+//! and otherwise a small Clarabel LP per solve ([`Polytope::min_linear`]; accurate to about `1e-10` relative,
 //! not rigorous). Rows of $P_\theta$ are normalised to largest entry 1; $\mu$ is scaled by the size of $c$.
 //!
 //! **Scaling** (as in [`FilterQp`]): $u = s \circ \tilde u$ with $s_j = \max(|\underline u_j|,
@@ -65,19 +65,19 @@
 //! # Solvers
 //! [`QpSolver::Auto`] (the default) solves with the dense active-set solver of [`crate::dense`] whenever it
 //! applies, and with Clarabel (the formulation above) otherwise; [`QpSolver::Dense`] and [`QpSolver::Clarabel`]
-//! force one. The dense path (`vertex.rs`, `dense_path.rs`) writes each robust row as the linear rows of its vertices — an MM
-//! row with $k$ uncertain entries of $L_g h$ as $2^k$ rows, an L row over a box as $2^{|K|}$ rows for the
-//! parameters $K$ whose $\rho$ row is non-zero (the others are reduced in closed form), an L row over a polytope
-//! as one row per vertex — exact, like the auxiliary-variable form, in only $m$ (+1 for $\delta$) variables. It
-//! applies with at most [`DENSE_MAX_VARS`] variables, enumerated vertices for every polytopic $\Theta$ and at most
-//! [`DENSE_MAX_ROWS`] rows in a step. Its rows are scaled and tightened like Clarabel's, its answer goes through
-//! the same check, and a solve allocates nothing. An infeasible step leaves the conflicting rows in
-//! [`RobustQp::conflict`] (the dense solver's Farkas certificate, also computed after a Clarabel solve), and
-//! [`RobustQp::solve_max_margin`] gives the input that maximises the smallest normalised barrier margin (the
-//! controllers' fallback). These two run only on infeasible steps and take up to [`DENSE_MAX_WIDE_ROWS`] rows
-//! (the capacity is allocated at construction, as large as the layout can need): many more barriers than the
-//! QP path itself, which hands steps beyond [`DENSE_MAX_ROWS`] rows to Clarabel. They need the dense path
-//! to apply to the layout ([`DENSE_MAX_VARS`] variables, vertices for every polytopic $\Theta$).
+//! force one. The dense path (`vertex.rs`, `dense_path.rs`) writes each robust row as the linear rows of its
+//! vertices — an MM row with $k$ uncertain entries of $L_g h$ as $2^k$ rows, an L row over a box as $2^{|K|}$ rows
+//! for the parameters $K$ whose $\rho$ row is non-zero (the others are reduced in closed form), an L row over a
+//! polytope as one row per vertex — exact, like the auxiliary-variable form, in only $m$ (+1 for $\delta$)
+//! variables. It applies with at most [`DENSE_MAX_VARS`] variables, enumerated vertices for every polytopic
+//! $\Theta$ and at most [`DENSE_MAX_ROWS`] rows in a step. Its rows are scaled and tightened like Clarabel's, its
+//! answer goes through the same check, and a solve allocates nothing. An infeasible step leaves the conflicting
+//! rows in [`RobustQp::conflict`] (the dense solver's Farkas certificate, also computed after a Clarabel solve),
+//! and [`RobustQp::solve_max_margin`] gives the input that maximises the smallest normalised barrier margin (the
+//! controllers' fallback). These two run only on infeasible steps and take up to [`DENSE_MAX_WIDE_ROWS`] rows (the
+//! capacity is allocated at construction, as large as the layout can need): many more barriers than the QP path
+//! itself, which hands steps beyond [`DENSE_MAX_ROWS`] rows to Clarabel. They need the dense path to apply to the
+//! layout ([`DENSE_MAX_VARS`] variables, vertices for every polytopic $\Theta$).
 //!
 //! # Guarantees
 //! Every Clarabel status other than `Solved` is an error (after one retry at Clarabel's default tolerances, as
@@ -113,6 +113,10 @@
 //!   auxiliary-variable form over Clarabel and [`robust_l_value`]; `verify.rs`: the check of an answer,
 //!   [`l_margin`] and [`l_clf_max`]; `max_margin.rs`: the fallback [`RobustQp::solve_max_margin`];
 //!   `error.rs`: [`RobustQpError`], [`RowKind`], [`RowRef`]; `filter_qp.rs`: [`FilterQp`].
+//!
+//! [`Polytope`]: crate::polytope::Polytope
+//! [`Polytope::new`]: crate::polytope::Polytope::new
+//! [`Polytope::min_linear`]: crate::polytope::Polytope::min_linear
 
 // The assembly, scaling and verification loops index several parallel slices (data, scales, rows) by the same
 // input or parameter index; index loops read more clearly than zips there.

@@ -12,12 +12,13 @@
 //!   depend on $\theta$, as for the ACC with known mass).
 //! * L rows over a polytope $\Theta$ with enumerated vertices: one row per vertex (one row when $\rho = 0$).
 //!
-//! This is exact, like the auxiliary-variable forms of the Clarabel path, and keeps the QP in $m + 1$
-//! variables. It applies when there are at most [`MAX_VARS`] variables, every polytopic $\Theta$ has
-//! enumerated vertices, and the rows of a solve fit in [`MAX_ROWS`]; otherwise the Clarabel path is used
-//! (with [`QpSolver::Auto`](super::QpSolver::Auto)) or the solve is refused ([`QpSolver::Dense`](super::QpSolver::Dense)).
-//! Each vertex row is divided by its largest coefficient and tightened by the margin, as on the Clarabel path.
-//! The solve itself is in `dense_path.rs`, the max-margin rows in `max_margin.rs`.
+//! This is exact, like the auxiliary-variable forms of the Clarabel path, and keeps the QP in $m + 1$ variables. It
+//! applies when there are at most [`MAX_VARS`] variables, every polytopic $\Theta$ has enumerated vertices, and the
+//! rows of a solve fit in [`MAX_ROWS`]; otherwise the Clarabel path is used (with
+//! [`QpSolver::Auto`](super::QpSolver::Auto)) or the solve is refused
+//! ([`QpSolver::Dense`](super::QpSolver::Dense)). Each vertex row is divided by its largest coefficient and
+//! tightened by the margin, as on the Clarabel path. The solve itself is in `dense_path.rs`, the max-margin rows in
+//! `max_margin.rs`.
 
 use super::error::{RowKind, RowRef};
 use super::layout::{InputSet, LForm, LSet, SetForm, Structure};
