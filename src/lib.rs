@@ -2,9 +2,9 @@
 //! # Crate layout
 //!
 //! The crate root holds what a user of a model needs: the [`rcbf_model!`] macro, the [`Model`] trait and the
-//! values it returns, the [`SafetyFilter`] and [`RobustController`] with their settings, errors and the row
-//! and conflict types they report, [`Polytope`], [`Interval`], and the closed-loop [`simulate`]. Each item has
-//! exactly one path. The QP layer underneath ([`solver::RobustQp`], the dense active-set solver
+//! values it returns, the [`SafetyFilter`] and [`RobustController`] with the [`ControlCore`] they share (their
+//! common settings and accessors), errors and the row and conflict types they report, [`Polytope`],
+//! [`Interval`], and the closed-loop [`simulate`]. Each item has exactly one path. The QP layer underneath ([`solver::RobustQp`], the dense active-set solver
 //! [`solver::DenseQp`], the standalone Clarabel QP [`solver::FilterQp`], their limits and tolerances) is in
 //! [`solver`], for code that builds robust QPs without a model. [`bounds`] (the enclosure forms behind
 //! [`BoundForm`]) and [`scalar`] (the `f64` point functions whose values the intervals enclose) are there for
@@ -19,14 +19,13 @@ pub use rcbf_runtime::{
     LyapunovEnclosure, LyapunovPoint, Model,
 };
 
-// The filter and the controller, their settings, and the types their methods and errors expose (rows from
-// `mm_row`/`affine_row`, `conflict()`'s `RowRef`, `input_set()`'s `InputSet`, `FilterError::RobustQp`).
+// The filter and the controller, the core both dereference to (their shared settings and accessors), their
+// settings, and the types their methods and errors expose (rows from `mm_row`/`affine_row`, `conflict()`'s
+// `RowRef`, `input_set()`'s `InputSet`, `FilterError::RobustQp`).
 pub use rcbf_runtime::{
-    AffineRow, ControlStatus, Cost, DimensionError, Fallback, FilterError, InputSet, QpSolver,
-    RobustController, RobustQpError, RobustRow, RowKind, RowRef, SafetyFilter,
+    AffineRow, ControlCore, ControlStatus, Cost, CostFn, DimensionError, Fallback, FilterError,
+    InputSet, QpSolver, RobustController, RobustQpError, RobustRow, RowKind, RowRef, SafetyFilter,
 };
-
-pub use rcbf_runtime::controller::CostFn;
 
 // Sets and intervals.
 pub use rcbf_runtime::{Interval, IntervalError, Polytope, PolytopeError};

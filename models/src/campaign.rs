@@ -341,8 +341,8 @@ impl ThetaPath {
 }
 
 /// Whether every robust barrier row of `filter`'s model is met at state `x` by the input `u`: the rows are
-/// assembled at `x` and each margin ([`SafetyFilter::margin`]: min over Θ × Θ_d of ḣ_i + α(h_i) at u, a
-/// rigorous lower bound for MM rows, exact for L rows) must be ≥ 0.
+/// assembled at `x` and each margin ([`margin`](rcbf::ControlCore::margin): min over Θ × Θ_d of ḣ_i + α(h_i)
+/// at u, a rigorous lower bound for MM rows, exact for L rows) must be ≥ 0.
 pub fn rows_met<M: Model>(filter: &mut SafetyFilter<M>, x: &[f64], u: &[f64]) -> bool {
     if filter.assemble(x).is_err() {
         return false;

@@ -86,12 +86,12 @@ pub enum FilterError {
         barrier: &'static str,
     },
     /// No input satisfies every robust barrier row (with
-    /// [`Fallback::Fail`](crate::controller::Fallback::Fail)); the conflicting rows, named.
+    /// [`Fallback::Fail`](crate::control::Fallback::Fail)); the conflicting rows, named.
     Infeasible {
         /// An infeasible subset of the rows, e.g. ``["barrier `ttc` (rCBF-MM)", "lower bound of input `u`"]``.
         conflict: Vec<String>,
     },
-    /// [`Fallback::MaxMargin`](crate::controller::Fallback::MaxMargin) was chosen (it is the default) for a
+    /// [`Fallback::MaxMargin`](crate::control::Fallback::MaxMargin) was chosen (it is the default) for a
     /// layout on which it can never run
     /// ([`crate::qp::RobustQp::fallback_unavailable`]): reported when the controller is built or its sets
     /// change, not at the first infeasible step. Build it with `with_fallback(model, Fallback::Fail)` instead;
@@ -102,7 +102,7 @@ pub enum FilterError {
     },
     /// A CLF setting was given for a model without a Lyapunov function.
     NoLyapunov,
-    /// [`crate::controller::Cost::Declared`] was chosen for a model that declares no `cost`.
+    /// [`crate::control::Cost::Declared`] was chosen for a model that declares no `cost`.
     NoCost,
 }
 

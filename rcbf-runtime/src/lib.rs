@@ -19,7 +19,7 @@
 //! generated code ([`Model::barrier_row`], [`Model::barrier_enclosure`]) and tightened by the forms of
 //! [`bounds`] (natural ∩ remainder ∩ centered ∩ mixed, [`BoundForm`]).
 //!
-//! **rCBF-MM (5)**, implemented by [`controller`] (rows) and [`qp`] (solvers; [`qp::FilterQp`] keeps the
+//! **rCBF-MM (5)**, implemented by [`control`] (rows, built in its `assemble.rs`) and [`qp`] (solvers; [`qp::FilterQp`] keeps the
 //! shared-split form of the paper as a standalone Clarabel QP). With the split
 //! $u = u^+ - u^-$, $u^\pm \ge 0$, $u^+ - u^- \in \mathcal U$,
 //! $$\underline{L_g h}\,u^+ - \overline{L_g h}\,u^- \;\ge\; -\underline{q}, \qquad
@@ -36,7 +36,7 @@
 //! left-hand side is $\min_{G \in [L_g h]} G u$ (docs/method.md, "rCBF-MM"), so the row holds iff
 //! $$\min_{G \in [\underline{L_g h}, \overline{L_g h}]} G\,u \;\ge\; -\underline q \quad\Longrightarrow\quad
 //! \dot h + \alpha(h) \ge 0 \ \ \forall \theta \in \Theta,\ \dot\theta \in \Theta_d .$$
-//! [`SafetyFilter::margin`] returns $\min_G G u + \underline q$ for a given $u$.
+//! [`ControlCore::margin`] (on the filter and the controller) returns $\min_G G u + \underline q$ for a given $u$.
 //!
 //! **rCBF-L (8)**, for barriers declared with `method = affine`: the macro derives the split (7),
 //! $\dot h + \alpha(h) = (\phi + \rho u)^\top\theta + \psi^\top\dot\theta + \sigma + \tau u$
@@ -63,13 +63,13 @@
 //! (the opposite signs of (8): a maximum over $\Theta$ instead of a minimum), with $\mu_V$ distinct from every
 //! barrier's $\mu$.
 //!
-//! **The safety filter (10)**, [`SafetyFilter`] (module [`filter`]), for a nominal input $k(x)$ and one row per
+//! **The safety filter (10)**, [`SafetyFilter`] (module [`control`]), for a nominal input $k(x)$ and one row per
 //! barrier:
 //! $$u(x) = \arg\min_{u \in \mathcal U} \tfrac12\|u - k(x)\|^2 \quad\text{s.t. an rCBF-MM (5) or rCBF-L (8) row
 //! per barrier}$$
 //! (the squared norm: the paper's (10a) has none, same section, item 7).
 //!
-//! **The CLF-CBF QP (17)**, [`RobustController`] (module [`controller`]): the rows of every barrier and, when
+//! **The CLF-CBF QP (17)**, [`RobustController`] (module [`control`]): the rows of every barrier and, when
 //! the model declares a Lyapunov function, its rCLF-MM (14) or rCLF-L (16) row relaxed by $\delta$:
 //! $$(u, \delta) = \arg\min_{u \in \mathcal U,\ \delta \in \mathbb R} \tfrac12 (u - r)^\top H(x) (u - r) + p\,\delta^2
 //! \quad\text{s.t. (14) or (16) relaxed by } \delta, \text{ and (5) or (8) for every barrier,}$$
@@ -91,19 +91,20 @@
 #![warn(missing_docs)]
 
 pub mod bounds;
-pub mod controller;
+pub mod control;
 pub mod dense;
 mod error;
-pub mod filter;
 pub mod model;
 pub mod polytope;
 pub mod qp;
+mod sets;
 pub mod sim;
 pub use bounds::{BoundForm, EnclosureError};
-pub use controller::{ControlStatus, Cost, Fallback, RobustController};
+pub use control::{
+    ControlCore, ControlStatus, Cost, CostFn, Fallback, RobustController, SafetyFilter,
+};
 pub use dense::{DenseError, DenseQp, DenseStatus};
 pub use error::{DimensionError, FilterError};
-pub use filter::SafetyFilter;
 pub use model::*;
 pub use polytope::{Polytope, PolytopeError};
 pub use qp::{

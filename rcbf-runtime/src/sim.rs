@@ -31,7 +31,7 @@ pub enum StepStatus {
     /// The controller returned an input.
     Ok,
     /// The controller found no input satisfying its robust rows and applied its own fallback input
-    /// ([`crate::controller::ControlStatus::Fallback`]); the smallest normalised barrier margin it achieved.
+    /// ([`crate::control::ControlStatus::Fallback`]); the smallest normalised barrier margin it achieved.
     Fallback(f64),
     /// The controller failed (message of its error); the simulator's fallback input was applied.
     Failed(String),
@@ -43,11 +43,11 @@ impl From<()> for StepStatus {
     }
 }
 
-impl From<crate::controller::ControlStatus> for StepStatus {
-    fn from(s: crate::controller::ControlStatus) -> Self {
+impl From<crate::control::ControlStatus> for StepStatus {
+    fn from(s: crate::control::ControlStatus) -> Self {
         match s {
-            crate::controller::ControlStatus::Solved => StepStatus::Ok,
-            crate::controller::ControlStatus::Fallback { worst_margin } => {
+            crate::control::ControlStatus::Solved => StepStatus::Ok,
+            crate::control::ControlStatus::Fallback { worst_margin } => {
                 StepStatus::Fallback(worst_margin)
             }
         }
@@ -275,7 +275,7 @@ impl Work {
 /// * `theta_star(t, theta)` writes the true parameter at time `t` (length `n_param`);
 /// * `controller(t, x, u)` writes the input at the control instant `t` for the state `x` (length `n_input`;
 ///   `u` is pre-filled with `fallback`) and returns `Ok(status)` with `()` or a
-///   [`crate::controller::ControlStatus`] (recorded as [`StepStatus::Ok`] or [`StepStatus::Fallback`]). On
+///   [`crate::control::ControlStatus`] (recorded as [`StepStatus::Ok`] or [`StepStatus::Fallback`]). On
 ///   `Err(e)`, or if it writes a non-finite input, the step's status is [`StepStatus::Failed`] with the message
 ///   and `fallback` is applied;
 /// * `fallback` is the input applied when the controller fails (length `n_input`, finite).

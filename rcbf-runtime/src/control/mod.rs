@@ -1,11 +1,11 @@
-//! The robust CLF-CBF controller, the QP (17) of the paper, and the core that the safety filter (10) shares.
+//! The robust CLF-CBF controller, the QP (17) of the paper, and the safety filter (10) that shares its core.
 //!
 //! At a measured state $x$ the controller forms one robust row per barrier — rCBF-MM (5) or rCBF-L (8), as
 //! declared with `method = ...` — and, when the model declares a Lyapunov function, one robust CLF row —
 //! rCLF-MM (14) or rCLF-L (16) — relaxed by $\delta$, and solves
 //! $$(u, \delta) = \arg\min_{u \in \mathcal U,\ \delta} \tfrac12 (u - r)^\top H(x) (u - r) + p\,\delta^2$$
 //! with [`crate::qp::RobustQp`] (dense active-set solver by default, Clarabel selectable:
-//! [`RobustController::set_solver`]). $r$ is the reference passed to [`RobustController::control`] (zero for the
+//! [`ControlCore::set_solver`]). $r$ is the reference passed to [`RobustController::control`] (zero for the
 //! paper's (17a); the nominal input $k(x)$ for the safety filter), $H$ a [`Cost`], $p$ the CLF weight.
 //!
 //! **The CLF row.** $\alpha_V$ is the declared `alpha(V) = ...`, a function of $V$ (the paper's
@@ -19,8 +19,8 @@
 //! $V$ must not depend on $\theta$ (the macro rejects such a declaration): then $\dot V$ has no rate term.
 //!
 //! **Infeasibility.** $\delta$ relaxes only the CLF row. When no input in $\mathcal U$ satisfies every barrier
-//! row, the QP is infeasible; the controller records the conflicting rows ([`RobustController::conflict`],
-//! named by [`RobustController::describe_conflict`]: an infeasible subset from the dense solver's Farkas
+//! row, the QP is infeasible; the controller records the conflicting rows ([`ControlCore::conflict`],
+//! named by [`ControlCore::describe_conflict`]: an infeasible subset from the dense solver's Farkas
 //! certificate) and applies its [`Fallback`]:
 //! * [`Fallback::MaxMargin`] (the default, the safest): the input of $\mathcal U$ that maximises the smallest
 //!   normalised worst-case barrier margin, then the next smallest, lexicographically
@@ -34,16 +34,42 @@
 //! **No allocation per step** with the dense solver: the rows are assembled in place into rows allocated at
 //! construction, stored contiguously per kind in the QP's order, and the QP reads them where they are
 //! ([`crate::qp::Rows`]).
+//!
+//! # The three types
+//! [`ControlCore`] is everything the controller and the filter share: the model, its barrier rows, the sets
+//! $\Theta$, $\Theta_d$, $\mathcal U$ (held once each, in the crate's `sets.rs`), the QP with its solver and fallback, and what the last
+//! step left to inspect (its rows, status, conflict, margins). [`RobustController`] and [`SafetyFilter`] both
+//! dereference to it, so its settings and accessors are called on either directly
+//! (`filter.set_param_box(..)`, `controller.conflict()`). What only the controller may change is on
+//! [`RobustController`] itself: the cost $H$ ([`RobustController::set_cost`]) and the CLF weight
+//! ([`RobustController::set_clf_weight`]); the filter has no CLF row and keeps $H = I$.
+//!
+//! # Where things are
+//! * `mod.rs` (here): [`Cost`], [`Fallback`], [`ControlStatus`], [`ControlCore`] (construction, settings,
+//!   accessors, the control step and its fallback, the margins) and [`RobustController`].
+//! * `assemble.rs`: a state $x$ to the robust rows — where every row is built, with the finiteness checks that
+//!   name the barrier, the quantity and the parameters responsible for an unbounded enclosure.
+//! * `filter.rs`: [`SafetyFilter`].
+//!
+//! The rows are solved in [`crate::qp`] ([`RobustQp::solve`]) and checked in its `verify.rs`; the sets live in the
+//! crate's `sets.rs`; the error, [`FilterError`], is in the crate's `error.rs`.
+
+mod assemble;
+mod filter;
+
+pub use filter::SafetyFilter;
 
 use std::fmt;
+use std::ops::{Deref, DerefMut};
 
-use crate::error::{check_box, FilterError};
+use crate::error::FilterError;
 use crate::model::{BarrierMethod, Bounding, Model};
 use crate::polytope::Polytope;
 use crate::qp::{
     l_margin, zero_affine_clf_row, zero_affine_row, zero_mm_row, AffineRow, InputSet, QpSolver,
     RobustQp, RobustQpError, RobustQpLayout, RobustRow, RowKind, RowRef, RowStore,
 };
+use crate::sets::Sets;
 use rcbf_interval::Interval;
 
 /// A state-dependent cost matrix: writes $H(x)$ ($m \times m$, row-major) for the state.
@@ -103,46 +129,59 @@ struct Clf {
     weight: f64,
 }
 
-/// The robust controller: the QP (17) with every barrier of the model and, if declared, its Lyapunov function
-/// (see the module documentation). The safety filter [`crate::SafetyFilter`] is this controller without the
-/// CLF row and with $H = I$.
-pub struct RobustController<M: Model> {
+/// The error for an argument of the wrong length.
+fn dimension(what: &'static str, expected: usize, found: usize) -> FilterError {
+    FilterError::Dimension {
+        what,
+        expected,
+        found,
+    }
+}
+
+/// What [`RobustController`] and [`SafetyFilter`] share (both dereference to it): the model, the rows of its
+/// barriers (and of its Lyapunov function, for a controller that has one), the sets $\Theta$, $\Theta_d$,
+/// $\mathcal U$, the QP with its solver and fallback, and the results of the last step. Not built on its own:
+/// it is the part of a controller or a filter that both may read and change.
+pub struct ControlCore<M: Model> {
     model: M,
-    theta_box: Vec<Interval>,
-    rate_box: Vec<Interval>,
-    theta_set: Polytope,
-    rate_set: Polytope,
-    input: InputSet,
-    input_box: Vec<Interval>,
+    sets: Sets,
     methods: Vec<BarrierMethod>,
     /// Barrier indices of the MM rows and of the L rows, in QP order.
     mm_index: Vec<usize>,
     l_index: Vec<usize>,
     bounding: Vec<Bounding>,
     clf: Option<Clf>,
+    /// The cost; only [`RobustController::set_cost`] changes it, so a filter keeps $H = I$.
     cost: Cost,
     h: Vec<f64>,
     fallback: Fallback,
     solver: QpSolver,
     qp: RobustQp,
+    /// Work space of the MM rows: $[L_g h]$ (or $[L_g V]$) at the current state.
     lg: Vec<Interval>,
     /// The rows at the last assembled state, contiguous per kind in the QP's order (MM barriers in the order of
     /// `mm_index`, L barriers in that of `l_index`, the CLF row in `mm_clfs` or `l_clfs`).
     rows: RowStore,
     /// The index of barrier `i` among the rows of its kind.
     slot: Vec<usize>,
-    /// What [`RobustController::mm_row`] and [`RobustController::affine_row`] return for a barrier of the
-    /// other kind: zero rows.
+    /// What [`ControlCore::mm_row`] and [`ControlCore::affine_row`] return for a barrier of the other kind:
+    /// zero rows.
     zero_mm: RobustRow,
     zero_affine: AffineRow,
     delta: f64,
     status: Option<ControlStatus>,
 }
 
-impl<M: Model> fmt::Debug for RobustController<M> {
+impl<M: Model> fmt::Debug for ControlCore<M> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("RobustController")
-            .field("model", &self.model.name())
+        self.debug_fields(&mut f.debug_struct("ControlCore"))
+    }
+}
+
+impl<M: Model> ControlCore<M> {
+    /// The fields that `Debug` shows, under the name of the type that prints them.
+    fn debug_fields(&self, d: &mut fmt::DebugStruct<'_, '_>) -> fmt::Result {
+        d.field("model", &self.model.name())
             .field("methods", &self.methods)
             .field("clf", &self.clf)
             .field("cost", &self.cost)
@@ -150,36 +189,9 @@ impl<M: Model> fmt::Debug for RobustController<M> {
             .field("solver", &self.solver)
             .finish_non_exhaustive()
     }
-}
 
-impl<M: Model> RobustController<M> {
-    /// The controller (17) for `model` with its declared boxes, its barriers and, if declared, its Lyapunov
-    /// function (CLF weight $p = 1$), the declared cost ([`Cost::Declared`]) or else $H = I$,
-    /// [`Fallback::MaxMargin`] and [`QpSolver::Auto`]. The input box must be finite.
-    ///
-    /// Errors: [`FilterError::FallbackUnavailable`] for a layout on which the max-margin fallback can never run
-    /// (use [`RobustController::with_fallback`] with [`Fallback::Fail`]), and bad declared boxes.
-    pub fn new(model: M) -> Result<Self, FilterError> {
-        let with_clf = model.has_lyapunov();
-        Self::build(model, with_clf, Fallback::default())
-    }
-
-    /// As [`RobustController::new`], with the given fallback for infeasible steps.
-    pub fn with_fallback(model: M, fallback: Fallback) -> Result<Self, FilterError> {
-        let with_clf = model.has_lyapunov();
-        Self::build(model, with_clf, fallback)
-    }
-
-    /// The controller without the CLF row: the safety filter (10) when the reference is the nominal input.
-    pub fn without_clf(model: M) -> Result<Self, FilterError> {
-        Self::build(model, false, Fallback::default())
-    }
-
-    /// The controller without the CLF row, with the given fallback.
-    pub fn without_clf_with_fallback(model: M, fallback: Fallback) -> Result<Self, FilterError> {
-        Self::build(model, false, fallback)
-    }
-
+    /// The core for `model` with its declared boxes, with or without the CLF row: the declared cost for a
+    /// controller with a CLF row and a model that declares one, else $H = I$; [`QpSolver::Auto`].
     fn build(model: M, with_clf: bool, fallback: Fallback) -> Result<Self, FilterError> {
         let (n, m, p, nb) = (
             model.n_state(),
@@ -187,14 +199,7 @@ impl<M: Model> RobustController<M> {
             model.n_param(),
             model.n_barrier(),
         );
-        let input_box = model.default_input_box().to_vec();
-        check_box(&input_box, "input box", m, true)?;
-        let theta_box = model.default_param_box().to_vec();
-        let rate_box = model.default_rate_box().to_vec();
-        check_box(&theta_box, "parameter box", p, true)?;
-        check_box(&rate_box, "rate box", p, true)?;
-        let theta_set = Polytope::from_box(&theta_box)?;
-        let rate_set = Polytope::from_box(&rate_box)?;
+        let sets = Sets::declared(&model)?;
         let bounding = (0..nb).map(|i| model.barrier_bounding(i)).collect();
         let methods: Vec<BarrierMethod> = (0..nb).map(|i| model.barrier_method(i)).collect();
         let clf = with_clf.then(|| {
@@ -242,29 +247,15 @@ impl<M: Model> RobustController<M> {
                 _ => vec![],
             },
         };
-        let input = InputSet::Box(input_box.clone());
-        let qp = Self::make_qp(
-            &methods,
-            clf,
-            m,
-            &input,
-            &theta_set,
-            &rate_set,
-            QpSolver::Auto,
-        )?;
-        Ok(RobustController {
+        let qp = Self::make_qp(&methods, clf, m, &sets, QpSolver::Auto)?;
+        let core = ControlCore {
             lg: vec![Interval::ZERO; m],
             rows,
             slot,
             zero_mm: zero_mm_row(m),
             zero_affine: zero_affine_row(p, m),
             model,
-            theta_box,
-            rate_box,
-            theta_set,
-            rate_set,
-            input,
-            input_box,
+            sets,
             methods,
             mm_index,
             l_index,
@@ -281,11 +272,12 @@ impl<M: Model> RobustController<M> {
             qp,
             delta: 0.0,
             status: None,
-        })
-        .and_then(|c: Self| c.check_fallback().map(|()| c))
+        };
+        core.check_fallback()?;
+        Ok(core)
     }
 
-    /// The premise of the chosen fallback, checked whenever the controller is built or its layout changes:
+    /// The premise of the chosen fallback, checked whenever the core is built or its layout changes:
     /// [`Fallback::MaxMargin`] needs a layout the dense solver handles.
     fn check_fallback(&self) -> Result<(), FilterError> {
         match (self.fallback, self.qp.fallback_unavailable()) {
@@ -298,18 +290,17 @@ impl<M: Model> RobustController<M> {
         methods: &[BarrierMethod],
         clf: Option<Clf>,
         m: usize,
-        input: &InputSet,
-        theta: &Polytope,
-        rate: &Polytope,
+        sets: &Sets,
         solver: QpSolver,
     ) -> Result<RobustQp, FilterError> {
+        let (theta, rate) = (sets.param_set(), sets.rate_set());
         let n_l = methods
             .iter()
             .filter(|&&k| k == BarrierMethod::Affine)
             .count();
         let layout = RobustQpLayout {
             n_input: m,
-            input_set: input.clone(),
+            input_set: sets.input_set().clone(),
             mm_barriers: methods.len() - n_l,
             mm_clfs: usize::from(
                 matches!(clf, Some(c) if c.method == BarrierMethod::MixedMonotone),
@@ -324,14 +315,13 @@ impl<M: Model> RobustController<M> {
         Ok(RobustQp::with_solver(layout, solver)?)
     }
 
+    /// The QP rebuilt for the current sets, CLF weight and solver (after any of them changed).
     fn rebuild(&mut self) -> Result<(), FilterError> {
         self.qp = Self::make_qp(
             &self.methods,
             self.clf,
             self.model.n_input(),
-            &self.input,
-            &self.theta_set,
-            &self.rate_set,
+            &self.sets,
             self.solver,
         )?;
         self.check_fallback()
@@ -339,68 +329,38 @@ impl<M: Model> RobustController<M> {
 
     /// Replace the parameter box $\Theta$.
     pub fn set_param_box(&mut self, b: &[Interval]) -> Result<(), FilterError> {
-        check_box(b, "parameter box", self.model.n_param(), true)?;
-        self.theta_set = Polytope::from_box(b)?;
-        self.theta_box.copy_from_slice(b);
+        self.sets.set_param_box(b)?;
         self.rebuild()
     }
 
     /// Replace the rate box $\Theta_d$.
     pub fn set_rate_box(&mut self, b: &[Interval]) -> Result<(), FilterError> {
-        check_box(b, "rate box", self.model.n_param(), true)?;
-        self.rate_set = Polytope::from_box(b)?;
-        self.rate_box.copy_from_slice(b);
+        self.sets.set_rate_box(b)?;
         self.rebuild()
     }
 
     /// Replace $\Theta$ by a polytope $\{P_\theta \theta \le q_\theta\}$. Affine rows use it exactly; MM rows use
     /// its bounding box (Assumption 1 of the paper).
     pub fn set_param_polytope(&mut self, set: Polytope) -> Result<(), FilterError> {
-        if set.dim() != self.model.n_param() {
-            return Err(FilterError::Dimension {
-                what: "parameter polytope",
-                expected: self.model.n_param(),
-                found: set.dim(),
-            });
-        }
-        self.theta_box.copy_from_slice(set.bounding_box());
-        self.theta_set = set;
+        self.sets.set_param_polytope(set)?;
         self.rebuild()
     }
 
     /// Replace $\Theta_d$ by a polytope; MM rows use its bounding box.
     pub fn set_rate_polytope(&mut self, set: Polytope) -> Result<(), FilterError> {
-        if set.dim() != self.model.n_param() {
-            return Err(FilterError::Dimension {
-                what: "rate polytope",
-                expected: self.model.n_param(),
-                found: set.dim(),
-            });
-        }
-        self.rate_box.copy_from_slice(set.bounding_box());
-        self.rate_set = set;
+        self.sets.set_rate_polytope(set)?;
         self.rebuild()
     }
 
     /// Replace the input set by a finite box.
     pub fn set_input_box(&mut self, b: &[Interval]) -> Result<(), FilterError> {
-        check_box(b, "input box", self.model.n_input(), true)?;
-        self.input_box.copy_from_slice(b);
-        self.input = InputSet::Box(b.to_vec());
+        self.sets.set_input_box(b)?;
         self.rebuild()
     }
 
     /// Replace the input set by a bounded polytope $\{A_U u \le b_U\}$ of dimension `n_input`.
     pub fn set_input_polytope(&mut self, set: Polytope) -> Result<(), FilterError> {
-        if set.dim() != self.model.n_input() {
-            return Err(FilterError::Dimension {
-                what: "input polytope",
-                expected: self.model.n_input(),
-                found: set.dim(),
-            });
-        }
-        self.input_box.copy_from_slice(set.bounding_box());
-        self.input = InputSet::Polytope(set);
+        self.sets.set_input_polytope(set)?;
         self.rebuild()
     }
 
@@ -420,58 +380,9 @@ impl<M: Model> RobustController<M> {
         self.qp.last_solver()
     }
 
-    /// Set the cost matrix $H$. A constant matrix is checked here (length, finite; symmetry and definiteness
-    /// are checked by the QP at the next step).
-    pub fn set_cost(&mut self, cost: Cost) -> Result<(), FilterError> {
-        let m = self.model.n_input();
-        if let Cost::Constant(h) = &cost {
-            if h.len() != m * m {
-                return Err(FilterError::Dimension {
-                    what: "cost matrix (m * m)",
-                    expected: m * m,
-                    found: h.len(),
-                });
-            }
-            if let Some(i) = h.iter().position(|v| !v.is_finite()) {
-                return Err(FilterError::NonFinite {
-                    what: format!("cost matrix entry {i} = {}", h[i]),
-                });
-            }
-            self.h.copy_from_slice(h);
-        }
-        if let Cost::Declared = cost {
-            if !self
-                .model
-                .cost(&vec![0.0; self.model.n_state()], &mut self.h)
-            {
-                return Err(FilterError::NoCost);
-            }
-        }
-        if let Cost::Identity = cost {
-            self.h.iter_mut().for_each(|v| *v = 0.0);
-            for j in 0..m {
-                self.h[j * m + j] = 1.0;
-            }
-        }
-        self.cost = cost;
-        Ok(())
-    }
-
-    /// Set the weight $p > 0$ of $\delta^2$ (an error without a CLF row, or for a weight that is not finite and
-    /// positive).
-    pub fn set_clf_weight(&mut self, p: f64) -> Result<(), FilterError> {
-        let Some(clf) = self.clf.as_mut() else {
-            return Err(FilterError::NoLyapunov);
-        };
-        if !(p.is_finite() && p > 0.0) {
-            return Err(FilterError::RobustQp(RobustQpError::InvalidRelax { p }));
-        }
-        clf.weight = p;
-        self.rebuild()
-    }
-
-    /// Choose the fallback for infeasible steps. Errors: [`FilterError::FallbackUnavailable`] for
-    /// [`Fallback::MaxMargin`] on a layout where it can never run (the fallback is then left unchanged).
+    /// Choose the fallback for infeasible steps ([`Fallback::MaxMargin`] by default). Errors:
+    /// [`FilterError::FallbackUnavailable`] for [`Fallback::MaxMargin`] on a layout where it can never run (the
+    /// fallback is then left unchanged).
     pub fn set_fallback(&mut self, fallback: Fallback) -> Result<(), FilterError> {
         let old = std::mem::replace(&mut self.fallback, fallback);
         self.check_fallback().inspect_err(|_| self.fallback = old)
@@ -499,12 +410,12 @@ impl<M: Model> RobustController<M> {
         self.methods[i]
     }
 
-    /// The method of the CLF row, `None` without one.
+    /// The method of the CLF row, `None` without one (always `None` for a [`SafetyFilter`]).
     pub fn clf_method(&self) -> Option<BarrierMethod> {
         self.clf.map(|c| c.method)
     }
 
-    /// The model.
+    /// The model (its constants can be changed through [`ControlCore::model_mut`]).
     pub fn model(&self) -> &M {
         &self.model
     }
@@ -514,34 +425,34 @@ impl<M: Model> RobustController<M> {
         &mut self.model
     }
 
-    /// The parameter box in use (for MM rows).
+    /// The parameter box in use (for MM rows): $\Theta$ itself or its certified bounding box.
     pub fn param_box(&self) -> &[Interval] {
-        &self.theta_box
+        self.sets.param_box()
     }
 
-    /// The rate box in use (for MM rows).
+    /// The rate box in use (for MM rows): $\Theta_d$ itself or its certified bounding box.
     pub fn rate_box(&self) -> &[Interval] {
-        &self.rate_box
+        self.sets.rate_box()
     }
 
     /// The parameter polytope in use (for affine rows).
     pub fn param_set(&self) -> &Polytope {
-        &self.theta_set
+        self.sets.param_set()
     }
 
     /// The rate polytope in use (for affine rows).
     pub fn rate_set(&self) -> &Polytope {
-        &self.rate_set
+        self.sets.rate_set()
     }
 
     /// The bounding box of the input set.
     pub fn input_box(&self) -> &[Interval] {
-        &self.input_box
+        self.sets.input_box()
     }
 
     /// The input set.
     pub fn input_set(&self) -> &InputSet {
-        &self.input
+        self.sets.input_set()
     }
 
     /// The affine split of barrier `i` at the last assembled state (meaningful for affine barriers).
@@ -589,7 +500,7 @@ impl<M: Model> RobustController<M> {
                 }
                 RowKind::LBarrier => format!("barrier `{}` (rCBF-L)", names[self.l_index[r.index]]),
                 RowKind::MmClf | RowKind::LClf => "the CLF row".to_string(),
-                RowKind::InputSet => match self.input {
+                RowKind::InputSet => match self.sets.input_set() {
                     InputSet::Box(_) => format!(
                         "{} bound of input `{}`",
                         if r.index % 2 == 0 { "lower" } else { "upper" },
@@ -623,204 +534,9 @@ impl<M: Model> RobustController<M> {
         all
     }
 
-    /// Assemble the robust rows at state `x` (also done by [`RobustController::control`]): the MM rows
-    /// ([`RobustController::mm_row`]), the affine splits ([`RobustController::affine_row`]) and the CLF row.
-    pub fn assemble(&mut self, x: &[f64]) -> Result<(), FilterError> {
-        let n = self.model.n_state();
-        if x.len() != n {
-            return Err(FilterError::Dimension {
-                what: "x",
-                expected: n,
-                found: x.len(),
-            });
-        }
-        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
-            return Err(FilterError::NonFinite {
-                what: format!("state `{}` = {}", self.model.state_names()[i], x[i]),
-            });
-        }
-        for i in 0..self.methods.len() {
-            let name = self.model.barrier_names()[i];
-            if self.methods[i] == BarrierMethod::Affine {
-                let lr = &mut self.rows.l_barriers[self.slot[i]];
-                let sigma = self
-                    .model
-                    .barrier_affine(i, x, &mut lr.phi, &mut lr.rho, &mut lr.psi, &mut lr.tau)
-                    .ok_or(FilterError::NonFiniteSplit { barrier: name })?;
-                lr.sigma = sigma;
-                if !lr.is_finite() {
-                    return Err(FilterError::NonFiniteSplit { barrier: name });
-                }
-                continue;
-            }
-            let q = self.model.barrier_row(
-                i,
-                x,
-                &self.theta_box,
-                &self.rate_box,
-                self.bounding[i],
-                &mut self.lg,
-            );
-            // An undefined or unbounded bound must not reach the solver: check NaN and infinity explicitly.
-            if let Some(k) = self
-                .lg
-                .iter()
-                .position(|g| !(g.lo.is_finite() && g.hi.is_finite()))
-            {
-                let b = self.bounding[i];
-                return Err(self.unbounded(
-                    name,
-                    format!("L_g h[{}]", self.model.input_names()[k]),
-                    |m, t, r, lg| {
-                        m.barrier_row(i, x, t, r, b, lg);
-                        lg[k].lo.is_finite() && lg[k].hi.is_finite()
-                    },
-                ));
-            }
-            if !q.lo.is_finite() {
-                let b = self.bounding[i];
-                return Err(self.unbounded(
-                    name,
-                    "L_f h + alpha(h) + dh/dtheta * rate".into(),
-                    |m, t, r, lg| m.barrier_row(i, x, t, r, b, lg).lo.is_finite(),
-                ));
-            }
-            let row = &mut self.rows.mm_barriers[self.slot[i]];
-            for (k, g) in self.lg.iter().enumerate() {
-                row.g_lo[k] = g.lo;
-                row.g_hi[k] = g.hi;
-            }
-            // The row asks L_g h·u ≥ −q.lo, with q.lo a rigorous lower bound of
-            // L_f h + α(h) + ∂h/∂θ·θ̇ over Θ × Θ_d.
-            row.rhs = -q.lo;
-        }
-        match self.clf.map(|c| c.method) {
-            None => {}
-            Some(BarrierMethod::MixedMonotone) => {
-                let e = self
-                    .model
-                    .lyapunov_enclosure(x, &self.theta_box, &mut self.lg)
-                    .ok_or(FilterError::NoLyapunov)?;
-                if let Some(k) = self
-                    .lg
-                    .iter()
-                    .position(|g| !(g.lo.is_finite() && g.hi.is_finite()))
-                {
-                    return Err(self.unbounded(
-                        "lyapunov",
-                        format!("L_g V[{}]", self.model.input_names()[k]),
-                        |m, t, _, lg| {
-                            m.lyapunov_enclosure(x, t, lg).is_some()
-                                && lg[k].lo.is_finite()
-                                && lg[k].hi.is_finite()
-                        },
-                    ));
-                }
-                let row = &mut self.rows.mm_clfs[0];
-                for (k, g) in self.lg.iter().enumerate() {
-                    row.g_lo[k] = g.lo;
-                    row.g_hi[k] = g.hi;
-                }
-                let upper = e.lf_v_alpha.hi.min((e.lf_v + e.alpha_v).hi);
-                if !upper.is_finite() {
-                    return Err(self.unbounded(
-                        "lyapunov",
-                        "L_f V + alpha_V(V)".into(),
-                        |m, t, _, lg| {
-                            m.lyapunov_enclosure(x, t, lg).is_some_and(|e| {
-                                e.lf_v_alpha.hi.min((e.lf_v + e.alpha_v).hi).is_finite()
-                            })
-                        },
-                    ));
-                }
-                // max_G G u <= -upper + delta.
-                self.rows.mm_clfs[0].rhs = -upper;
-            }
-            Some(BarrierMethod::Affine) => {
-                let lr = &mut self.rows.l_clfs[0];
-                let sigma = self
-                    .model
-                    .lyapunov_affine(x, &mut lr.phi, &mut lr.rho, &mut lr.tau)
-                    .ok_or(FilterError::NoLyapunov)?;
-                lr.sigma = sigma;
-                if !lr.is_finite() {
-                    return Err(FilterError::NonFiniteSplit {
-                        barrier: "lyapunov",
-                    });
-                }
-            }
-        }
-        Ok(())
-    }
-
-    /// The error for a non-finite enclosure, with the parameters responsible: each parameter's interval (then
-    /// each rate's) is collapsed in turn to a point, the others kept, and `finite` re-evaluates the quantity
-    /// (error path only: it allocates). The midpoint is tried first; since a pole may sit exactly there
-    /// (`1/a` on [−1, 1]), two points off the centre are tried next, and a parameter is responsible if any of
-    /// the three makes the enclosure finite.
-    fn unbounded(
-        &self,
-        barrier: &'static str,
-        quantity: String,
-        finite: impl Fn(&M, &[Interval], &[Interval], &mut [Interval]) -> bool,
-    ) -> FilterError {
-        // Fractions of the width at which an interval is collapsed; the off-centre ones are irrational-looking
-        // so that a pole at a "round" value (0, the midpoint, a quarter) is unlikely to be hit.
-        const PROBES: [f64; 3] = [0.5, 0.309_016_994, 0.690_983_006];
-        let at = |iv: Interval, f: f64| {
-            if f == 0.5 {
-                iv.mid()
-            } else {
-                (iv.lo + f * (iv.hi - iv.lo)).clamp(iv.lo, iv.hi)
-            }
-        };
-        let names = self.model.param_names();
-        let mut lg = vec![Interval::ZERO; self.model.n_input()];
-        let (mut t, mut r) = (self.theta_box.clone(), self.rate_box.clone());
-        let mut responsible = Vec::new();
-        for i in 0..t.len() {
-            if !t[i].is_point() {
-                let keep = t[i];
-                let hit = PROBES.iter().any(|&f| {
-                    t[i] = Interval::point(at(keep, f));
-                    finite(&self.model, &t, &r, &mut lg)
-                });
-                if hit {
-                    responsible.push(format!("`{}` in [{}, {}]", names[i], keep.lo, keep.hi));
-                }
-                t[i] = keep;
-            }
-        }
-        for i in 0..r.len() {
-            if !r[i].is_point() {
-                let keep = r[i];
-                let hit = PROBES.iter().any(|&f| {
-                    r[i] = Interval::point(at(keep, f));
-                    finite(&self.model, &t, &r, &mut lg)
-                });
-                if hit {
-                    responsible.push(format!(
-                        "the rate of `{}` in [{}, {}]",
-                        names[i], keep.lo, keep.hi
-                    ));
-                }
-                r[i] = keep;
-            }
-        }
-        let tm: Vec<Interval> = t.iter().map(|iv| Interval::point(iv.mid())).collect();
-        let rm: Vec<Interval> = r.iter().map(|iv| Interval::point(iv.mid())).collect();
-        let at_midpoint_finite = finite(&self.model, &tm, &rm, &mut lg);
-        FilterError::UnboundedEnclosure {
-            barrier,
-            quantity,
-            responsible,
-            at_midpoint_finite,
-        }
-    }
-
-    /// One control step at state `x` with reference `reference` (length $m$): assembles the rows, solves the
-    /// QP and writes the input to `u_out`. See the module documentation for the fallback.
-    pub fn control(
+    /// One step at state `x` with reference `reference` (length $m$): assembles the rows, evaluates the cost,
+    /// solves the QP and writes the input to `u_out`; on an infeasible step, the fallback.
+    fn step(
         &mut self,
         x: &[f64],
         reference: &[f64],
@@ -830,11 +546,7 @@ impl<M: Model> RobustController<M> {
         let m = self.model.n_input();
         for (what, len) in [("reference", reference.len()), ("u_out", u_out.len())] {
             if len != m {
-                return Err(FilterError::Dimension {
-                    what,
-                    expected: m,
-                    found: len,
-                });
+                return Err(dimension(what, m, len));
             }
         }
         if let Some(k) = reference.iter().position(|v| !v.is_finite()) {
@@ -888,18 +600,14 @@ impl<M: Model> RobustController<M> {
     }
 
     /// A lower bound of $\min_{\theta, \dot\theta} \dot h_i + \alpha(h_i)$ at `(x, u)` from the rows of the last
-    /// assembled state: for an MM row $\min_G G u - \text{rhs}$ (rigorous); for an affine row the exact minimum
-    /// over the vertices of $\Theta \times \Theta_d$ (in `f64`). Errors: a barrier index out of range or a `u` of
-    /// the wrong length or not finite.
+    /// assembled state (the last `assemble`, `control` or `filter` call): for an MM row $\min_G G u -
+    /// \text{rhs}$ (rigorous); for an affine row the exact minimum over the vertices of $\Theta \times \Theta_d$
+    /// (in `f64`). Errors: a barrier index out of range or a `u` of the wrong length or not finite.
     pub fn margin(&self, barrier: usize, u: &[f64]) -> Result<f64, FilterError> {
         self.check_barrier(barrier)?;
         let m = self.model.n_input();
         if u.len() != m {
-            return Err(FilterError::Dimension {
-                what: "u",
-                expected: m,
-                found: u.len(),
-            });
+            return Err(dimension("u", m, u.len()));
         }
         if let Some(k) = u.iter().position(|v| !v.is_finite()) {
             return Err(FilterError::NonFinite {
@@ -908,8 +616,8 @@ impl<M: Model> RobustController<M> {
         }
         if self.methods[barrier] == BarrierMethod::Affine {
             return Ok(l_margin(
-                &self.theta_set,
-                &self.rate_set,
+                self.sets.param_set(),
+                self.sets.rate_set(),
                 self.affine_row(barrier),
                 u,
             ));
@@ -927,11 +635,138 @@ impl<M: Model> RobustController<M> {
         if i < nb {
             Ok(())
         } else {
-            Err(FilterError::Dimension {
-                what: "barrier index (number of barriers)",
-                expected: nb,
-                found: i,
-            })
+            Err(dimension("barrier index (number of barriers)", nb, i))
         }
+    }
+}
+
+/// The robust controller: the QP (17) with every barrier of the model and, if declared, its Lyapunov function
+/// (see the module documentation). The safety filter [`SafetyFilter`] is this controller without the CLF row
+/// and with $H = I$.
+///
+/// The settings and accessors it shares with the filter (the sets, the solver, the fallback, the bounding of
+/// each barrier, the rows, the conflict and the margins of the last step) are those of [`ControlCore`], which
+/// it dereferences to; the cost and the CLF weight are set here.
+pub struct RobustController<M: Model> {
+    core: ControlCore<M>,
+}
+
+impl<M: Model> fmt::Debug for RobustController<M> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.core
+            .debug_fields(&mut f.debug_struct("RobustController"))
+    }
+}
+
+impl<M: Model> Deref for RobustController<M> {
+    type Target = ControlCore<M>;
+
+    fn deref(&self) -> &ControlCore<M> {
+        &self.core
+    }
+}
+
+impl<M: Model> DerefMut for RobustController<M> {
+    fn deref_mut(&mut self) -> &mut ControlCore<M> {
+        &mut self.core
+    }
+}
+
+impl<M: Model> RobustController<M> {
+    /// The controller (17) for `model` with its declared boxes, its barriers and, if declared, its Lyapunov
+    /// function (CLF weight $p = 1$), the declared cost ([`Cost::Declared`]) or else $H = I$,
+    /// [`Fallback::MaxMargin`] and [`QpSolver::Auto`]. The input box must be finite.
+    ///
+    /// Errors: [`FilterError::FallbackUnavailable`] for a layout on which the max-margin fallback can never run
+    /// (use [`RobustController::with_fallback`] with [`Fallback::Fail`]), and bad declared boxes.
+    pub fn new(model: M) -> Result<Self, FilterError> {
+        let with_clf = model.has_lyapunov();
+        Self::build(model, with_clf, Fallback::default())
+    }
+
+    /// As [`RobustController::new`], with the given fallback for infeasible steps.
+    pub fn with_fallback(model: M, fallback: Fallback) -> Result<Self, FilterError> {
+        let with_clf = model.has_lyapunov();
+        Self::build(model, with_clf, fallback)
+    }
+
+    /// The controller without the CLF row: the safety filter (10) when the reference is the nominal input.
+    pub fn without_clf(model: M) -> Result<Self, FilterError> {
+        Self::build(model, false, Fallback::default())
+    }
+
+    /// The controller without the CLF row, with the given fallback.
+    pub fn without_clf_with_fallback(model: M, fallback: Fallback) -> Result<Self, FilterError> {
+        Self::build(model, false, fallback)
+    }
+
+    fn build(model: M, with_clf: bool, fallback: Fallback) -> Result<Self, FilterError> {
+        Ok(RobustController {
+            core: ControlCore::build(model, with_clf, fallback)?,
+        })
+    }
+
+    /// Set the cost matrix $H$. A constant matrix is checked here (length, finite; symmetry and definiteness
+    /// are checked by the QP at the next step).
+    pub fn set_cost(&mut self, cost: Cost) -> Result<(), FilterError> {
+        let core = &mut self.core;
+        let m = core.model.n_input();
+        if let Cost::Constant(h) = &cost {
+            if h.len() != m * m {
+                return Err(dimension("cost matrix (m * m)", m * m, h.len()));
+            }
+            if let Some(i) = h.iter().position(|v| !v.is_finite()) {
+                return Err(FilterError::NonFinite {
+                    what: format!("cost matrix entry {i} = {}", h[i]),
+                });
+            }
+            core.h.copy_from_slice(h);
+        }
+        if let Cost::Declared = cost {
+            if !core
+                .model
+                .cost(&vec![0.0; core.model.n_state()], &mut core.h)
+            {
+                return Err(FilterError::NoCost);
+            }
+        }
+        if let Cost::Identity = cost {
+            core.h.iter_mut().for_each(|v| *v = 0.0);
+            for j in 0..m {
+                core.h[j * m + j] = 1.0;
+            }
+        }
+        core.cost = cost;
+        Ok(())
+    }
+
+    /// Set the weight $p > 0$ of $\delta^2$ (an error without a CLF row, or for a weight that is not finite and
+    /// positive).
+    pub fn set_clf_weight(&mut self, p: f64) -> Result<(), FilterError> {
+        let Some(clf) = self.core.clf.as_mut() else {
+            return Err(FilterError::NoLyapunov);
+        };
+        if !(p.is_finite() && p > 0.0) {
+            return Err(FilterError::RobustQp(RobustQpError::InvalidRelax { p }));
+        }
+        clf.weight = p;
+        self.core.rebuild()
+    }
+
+    /// Assemble the robust rows at state `x` (also done by [`RobustController::control`]): the MM rows
+    /// ([`ControlCore::mm_row`]), the affine splits ([`ControlCore::affine_row`]) and the CLF row.
+    pub fn assemble(&mut self, x: &[f64]) -> Result<(), FilterError> {
+        self.core.assemble(x)
+    }
+
+    /// One control step at state `x` with reference `reference` (length $m$): assembles the rows, solves the
+    /// QP and writes the input to `u_out`. See the module documentation for the fallback.
+    pub fn control(
+        &mut self,
+        x: &[f64],
+        reference: &[f64],
+        u_out: &mut [f64],
+    ) -> Result<ControlStatus, FilterError> {
+        self.core.step(x, reference, u_out)
     }
 }
