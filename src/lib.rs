@@ -30,6 +30,10 @@ pub use rcbf_runtime::{
 // Sets and intervals.
 pub use rcbf_runtime::{Interval, IntervalError, Polytope, PolytopeError};
 
+// The vectors the filter and the controller accept (slices, arrays, `Vec`, nalgebra vectors), and the nalgebra
+// they accept them from.
+pub use rcbf_runtime::{nalgebra, AsSlice, AsSliceMut};
+
 // The closed-loop simulator.
 pub use rcbf_runtime::{simulate, Record, SimConfig, SimError, StepStatus, Trajectory};
 

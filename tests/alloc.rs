@@ -3,11 +3,12 @@
 //! A counting global allocator (this test binary only) counts every `alloc`, `alloc_zeroed` and `realloc` of
 //! the current thread. After one warm-up step, 2000 control steps of each controller must allocate nothing:
 //! the robust rows, the generated enclosures, the QP data, the dense solver and the verification all work in
-//! buffers allocated at construction.
+//! buffers allocated at construction. The same holds when the vectors are nalgebra's (borrowed in place).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
+use rcbf::nalgebra::{DVector, Vector1, Vector2};
 use rcbf::{ControlStatus, Cost, Model, QpSolver, RobustController, SafetyFilter};
 use rcbf_models::{AccKnownMass, AccKnownMassAffine, Shoulder, ShoulderAffine};
 
@@ -144,6 +145,32 @@ fn control_steps_with_the_dense_solver_do_not_allocate() {
         0,
         "shoulder L"
     );
+}
+
+#[test]
+fn control_steps_with_nalgebra_vectors_do_not_allocate() {
+    // The state, the reference and the answer as nalgebra vectors and views: borrowed in place, like slices.
+    let states: Vec<Vector2<f64>> = acc_states()
+        .iter()
+        .map(|x| Vector2::new(x[0], x[1]))
+        .collect();
+    let mut c = RobustController::new(AccKnownMass::default()).unwrap();
+    c.set_solver(QpSolver::Dense).unwrap();
+    let mut f = SafetyFilter::new(AccKnownMassAffine::default()).unwrap();
+    let (reference, nominal) = (DVector::from_element(1, 0.0), Vector1::new(1000.0));
+    let mut u = DVector::from_element(3, 0.0);
+    let mut v = Vector1::zeros();
+    c.control(&states[0], &reference, &mut u.rows_mut(1, 1))
+        .expect("warm-up step");
+    f.filter(&states[0], &nominal, &mut v)
+        .expect("warm-up step");
+    let before = allocations();
+    for x in &states {
+        c.control(x, &reference, &mut u.rows_mut(1, 1)).unwrap();
+        f.filter(&x.rows(0, 2), &nominal, &mut v).unwrap();
+        c.margin(0, &v).unwrap();
+    }
+    assert_eq!(allocations() - before, 0, "nalgebra vectors");
 }
 
 #[test]

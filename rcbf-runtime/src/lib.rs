@@ -90,6 +90,7 @@
 //! answer) and re-check every row of the returned $u$ in plain `f64`; [`sim`] runs the closed loop.
 #![warn(missing_docs)]
 
+pub mod args;
 pub mod bounds;
 pub mod control;
 pub mod dense;
@@ -99,6 +100,7 @@ pub mod polytope;
 pub mod qp;
 mod sets;
 pub mod sim;
+pub use args::{AsSlice, AsSliceMut};
 pub use bounds::{BoundForm, EnclosureError};
 pub use control::{
     ControlCore, ControlStatus, Cost, CostFn, Fallback, RobustController, SafetyFilter,
@@ -106,6 +108,9 @@ pub use control::{
 pub use dense::{DenseError, DenseQp, DenseStatus};
 pub use error::{DimensionError, FilterError};
 pub use model::*;
+/// The nalgebra this crate is built with: its vectors and matrices are accepted by the filter, the controller and
+/// [`Polytope::from_matrix`] (module [`args`]); name them through this path to get exactly this version.
+pub use nalgebra;
 pub use polytope::{Polytope, PolytopeError};
 pub use qp::{
     l_clf_max, l_margin, robust_l_value, AffineClfRow, AffineRow, FilterQp, InputSet,

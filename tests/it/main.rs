@@ -15,6 +15,7 @@ mod differential;
 mod errors;
 mod forms;
 mod many_barriers;
+mod nalgebra_args;
 mod singular;
 mod soundness;
 mod synthetic;

@@ -26,6 +26,7 @@
 use std::ops::{Deref, DerefMut};
 
 use super::{ControlCore, ControlStatus, Fallback, RobustController};
+use crate::args::{AsSlice, AsSliceMut};
 use crate::error::FilterError;
 use crate::model::Model;
 use crate::qp::RobustRow;
@@ -82,10 +83,11 @@ impl<M: Model> SafetyFilter<M> {
     }
 
     /// Assemble the robust rows at state `x` (also done by [`SafetyFilter::filter`]); returns the MM row of
-    /// every barrier (meaningful for MM barriers; affine barriers: [`ControlCore::affine_row`]).
-    pub fn assemble(&mut self, x: &[f64]) -> Result<Vec<RobustRow>, FilterError> {
+    /// every barrier (meaningful for MM barriers; affine barriers: [`ControlCore::affine_row`]). `x` is any
+    /// [`AsSlice`] vector.
+    pub fn assemble(&mut self, x: &(impl AsSlice + ?Sized)) -> Result<Vec<RobustRow>, FilterError> {
         let core = &mut self.inner.core;
-        core.assemble(x)?;
+        core.assemble(x.as_f64_slice())?;
         Ok((0..core.model().n_barrier())
             .map(|i| core.mm_row(i).clone())
             .collect())
@@ -95,12 +97,19 @@ impl<M: Model> SafetyFilter<M> {
     /// row and the input set; with no such input, the [`Fallback`] (by default the input that maximises the
     /// smallest worst-case barrier margin, reported as [`ControlStatus::Fallback`]). Never an unchecked
     /// solution.
+    ///
+    /// The vectors are slices, arrays, `Vec`s or nalgebra vectors ([`AsSlice`], [`AsSliceMut`]), borrowed in
+    /// place: no allocation for any of them.
     pub fn filter(
         &mut self,
-        x: &[f64],
-        u_nominal: &[f64],
-        u_out: &mut [f64],
+        x: &(impl AsSlice + ?Sized),
+        u_nominal: &(impl AsSlice + ?Sized),
+        u_out: &mut (impl AsSliceMut + ?Sized),
     ) -> Result<ControlStatus, FilterError> {
-        self.inner.core.step(x, u_nominal, u_out)
+        self.inner.core.step(
+            x.as_f64_slice(),
+            u_nominal.as_f64_slice(),
+            u_out.as_f64_slice_mut(),
+        )
     }
 }

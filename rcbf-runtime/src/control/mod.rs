@@ -62,7 +62,10 @@ pub use filter::SafetyFilter;
 use std::fmt;
 use std::ops::{Deref, DerefMut};
 
-use crate::error::FilterError;
+use nalgebra::{Dim, Matrix, RawStorage};
+
+use crate::args::{row_major, AsSlice, AsSliceMut};
+use crate::error::{DimensionError, FilterError};
 use crate::model::{BarrierMethod, Bounding, Model};
 use crate::polytope::Polytope;
 use crate::qp::{
@@ -87,6 +90,30 @@ pub enum Cost {
     /// The $H(x)$ declared in the model (`cost = [[...], ...]`, [`Model::cost`]), evaluated at every step; the
     /// default of [`RobustController::new`] for a model that declares one.
     Declared,
+}
+
+impl Cost {
+    /// [`Cost::Constant`] from a nalgebra matrix ($m \times m$, any storage: read by index and stored
+    /// row-major, the layout of [`Cost::Constant`]). Errors: a matrix that is not square (its size against
+    /// $m$ is checked by [`RobustController::set_cost`]).
+    ///
+    /// ```
+    /// use rcbf_runtime::nalgebra::Matrix2;
+    /// use rcbf_runtime::Cost;
+    ///
+    /// let h = Cost::from_matrix(&Matrix2::new(2.0, 1.0, 1.0, 3.0)).unwrap();
+    /// assert!(matches!(h, Cost::Constant(v) if v == [2.0, 1.0, 1.0, 3.0]));
+    /// ```
+    pub fn from_matrix<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
+        h: &Matrix<f64, R, C, S>,
+    ) -> Result<Cost, DimensionError> {
+        DimensionError::check(
+            "cost matrix columns (a square matrix)",
+            h.nrows(),
+            h.ncols(),
+        )?;
+        Ok(Cost::Constant(row_major(h)))
+    }
 }
 
 impl fmt::Debug for Cost {
@@ -602,8 +629,10 @@ impl<M: Model> ControlCore<M> {
     /// A lower bound of $\min_{\theta, \dot\theta} \dot h_i + \alpha(h_i)$ at `(x, u)` from the rows of the last
     /// assembled state (the last `assemble`, `control` or `filter` call): for an MM row $\min_G G u -
     /// \text{rhs}$ (rigorous); for an affine row the exact minimum over the vertices of $\Theta \times \Theta_d$
-    /// (in `f64`). Errors: a barrier index out of range or a `u` of the wrong length or not finite.
-    pub fn margin(&self, barrier: usize, u: &[f64]) -> Result<f64, FilterError> {
+    /// (in `f64`). `u` is any [`AsSlice`] vector (a slice, an array, a `Vec`, a nalgebra vector). Errors: a
+    /// barrier index out of range or a `u` of the wrong length or not finite.
+    pub fn margin(&self, barrier: usize, u: &(impl AsSlice + ?Sized)) -> Result<f64, FilterError> {
+        let u = u.as_f64_slice();
         self.check_barrier(barrier)?;
         let m = self.model.n_input();
         if u.len() != m {
@@ -754,19 +783,27 @@ impl<M: Model> RobustController<M> {
     }
 
     /// Assemble the robust rows at state `x` (also done by [`RobustController::control`]): the MM rows
-    /// ([`ControlCore::mm_row`]), the affine splits ([`ControlCore::affine_row`]) and the CLF row.
-    pub fn assemble(&mut self, x: &[f64]) -> Result<(), FilterError> {
-        self.core.assemble(x)
+    /// ([`ControlCore::mm_row`]), the affine splits ([`ControlCore::affine_row`]) and the CLF row. `x` is any
+    /// [`AsSlice`] vector.
+    pub fn assemble(&mut self, x: &(impl AsSlice + ?Sized)) -> Result<(), FilterError> {
+        self.core.assemble(x.as_f64_slice())
     }
 
     /// One control step at state `x` with reference `reference` (length $m$): assembles the rows, solves the
     /// QP and writes the input to `u_out`. See the module documentation for the fallback.
+    ///
+    /// The vectors are slices, arrays, `Vec`s or nalgebra vectors ([`AsSlice`], [`AsSliceMut`]), borrowed in
+    /// place: `controller.control(&Vector2::new(v, d), &[0.0], &mut u)` allocates nothing.
     pub fn control(
         &mut self,
-        x: &[f64],
-        reference: &[f64],
-        u_out: &mut [f64],
+        x: &(impl AsSlice + ?Sized),
+        reference: &(impl AsSlice + ?Sized),
+        u_out: &mut (impl AsSliceMut + ?Sized),
     ) -> Result<ControlStatus, FilterError> {
-        self.core.step(x, reference, u_out)
+        self.core.step(
+            x.as_f64_slice(),
+            reference.as_f64_slice(),
+            u_out.as_f64_slice_mut(),
+        )
     }
 }
