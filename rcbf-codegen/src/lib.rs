@@ -3,12 +3,15 @@
 //! This crate is an implementation detail of `rcbf` and is exempt from semantic versioning. It is a normal
 //! library (not a proc-macro crate) so that it can be unit-tested and reused by the `rcbf` command-line tool.
 //! Pipeline: tokens → [`parse`] (spanned [`ast`]) → [`lower`] (validation, symbolic model) →
-//! `rcbf_symbolic::derive` → [`mod@expand`] (Rust tokens).
+//! [`mod@analyse`] (`rcbf_symbolic::derive`, the checks and affine splits that can still reject the model → a
+//! [`analyse::Plan`]) → [`emit`] (Rust tokens); [`report`] writes the derivation texts.
 
+pub mod analyse;
 pub mod ast;
-pub mod expand;
+pub mod emit;
 pub mod lower;
 pub mod parse;
+pub mod report;
 
 use proc_macro2::TokenStream;
 
@@ -45,7 +48,7 @@ pub fn try_expand(input: TokenStream) -> syn::Result<TokenStream> {
     let mut out = TokenStream::new();
     let mut errors: Option<syn::Error> = None;
     for decl in models.0 {
-        match lower::lower(decl).and_then(expand::generate) {
+        match lower::lower(decl).and_then(generate) {
             Ok(ts) => out.extend(ts),
             Err(e) => match &mut errors {
                 Some(x) => x.combine(e),
@@ -57,6 +60,11 @@ pub fn try_expand(input: TokenStream) -> syn::Result<TokenStream> {
         Some(e) => Err(e),
         None => Ok(out),
     }
+}
+
+/// Generate the items of one lowered model: analyse it, then emit the plan.
+pub fn generate(l: lower::Lowered) -> syn::Result<TokenStream> {
+    Ok(emit::model(&analyse::plan(l)?))
 }
 
 /// Parse an invocation body, first rejecting nesting deeper than [`parse::MAX_NESTING`] (`syn` recurses on the
@@ -87,17 +95,17 @@ pub fn derivations(src: &str) -> Result<Vec<String>, String> {
     let ts: TokenStream = src.parse().map_err(|e| format!("{e}"))?;
     Ok(analyse(ts)?
         .iter()
-        .map(|(l, d)| expand::derivation_text_pub(l, d))
+        .map(|(l, d)| report::derivation_text(l, d))
         .collect())
 }
 
 /// The full derivation report of each model in the source text of an `rcbf_model!` body (what `rcbf derive`
-/// prints; see [`expand::derivation_report`]): readable text, or LaTeX with `latex`.
+/// prints; see [`report::derivation_report`]): readable text, or LaTeX with `latex`.
 pub fn derivation_reports(src: &str, latex: bool) -> Result<Vec<String>, String> {
     let ts: TokenStream = src.parse().map_err(|e| format!("{e}"))?;
     let mut out = Vec::new();
     for (mut l, d) in analyse(ts)? {
-        out.push(expand::derivation_report(&mut l, &d, latex).map_err(messages)?);
+        out.push(report::derivation_report(&mut l, &d, latex).map_err(messages)?);
     }
     Ok(out)
 }

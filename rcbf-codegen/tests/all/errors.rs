@@ -255,7 +255,7 @@ fn barrier_with_identically_zero_lg_h() {
 
 #[test]
 fn lg_h_check_runs_only_after_lowering_succeeds() {
-    // NOTE (limitation, not asserted as a bug): the L_g h ≡ 0 check runs in `expand::generate`, after `lower`
+    // NOTE (limitation, not asserted as a bug): the L_g h ≡ 0 check runs in `analyse::plan`, after `lower`
     // succeeded, so a model with a lowering error AND a barrier without input action reports only the
     // lowering error; the second appears once the first is fixed.
     let src = acc_with("barrier ttc = d - tc*(v - vl)", "barrier ttc = d - 5")
