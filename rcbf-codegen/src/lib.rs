@@ -4,11 +4,13 @@
 //! library (not a proc-macro crate) so that it can be unit-tested and reused by the `rcbf` command-line tool.
 //! Pipeline: tokens → [`parse`] (spanned [`ast`]) → [`lower`] (validation, symbolic model) →
 //! [`mod@analyse`] (`rcbf_symbolic::derive`, the checks and affine splits that can still reject the model → a
-//! [`analyse::Plan`]) → [`emit`] (Rust tokens); [`report`] writes the derivation texts.
+//! [`analyse::Plan`]) → [`emit`] (Rust tokens); [`report`] writes the derivation texts, and [`fallback`] the
+//! stub of a rejected model.
 
 pub mod analyse;
 pub mod ast;
 pub mod emit;
+pub mod fallback;
 pub mod lower;
 pub mod parse;
 pub mod report;
@@ -17,8 +19,28 @@ use proc_macro2::TokenStream;
 
 /// Expand the body of one `rcbf_model!` invocation. Never fails: errors become `compile_error!` tokens,
 /// spanned at the offending part of the declaration, and a panic becomes an "internal error" message.
+///
+/// Next to the errors, each rejected model whose name could be read gets a stub ([`fallback`]), so that user
+/// code naming it reports nothing but the declaration's own errors; the models of the invocation that were
+/// not rejected are expanded as usual.
 pub fn expand(input: TokenStream) -> TokenStream {
-    guarded(|| try_expand(input))
+    guarded(|| {
+        let mut out = TokenStream::new();
+        match expand_models(input.clone()) {
+            Ok(x) => {
+                out.extend(x.code);
+                if let Some(e) = x.errors {
+                    out.extend(e.to_compile_error());
+                }
+                out.extend(x.rejected.iter().map(fallback::stub));
+            }
+            Err(e) => {
+                out.extend(e.to_compile_error());
+                out.extend(fallback::scan(&input).iter().map(fallback::stub));
+            }
+        }
+        Ok(out)
+    })
 }
 
 /// Run an expansion, turning its error into `compile_error!` tokens and a panic into one
@@ -42,24 +64,47 @@ pub fn guarded(f: impl FnOnce() -> syn::Result<TokenStream>) -> TokenStream {
     }
 }
 
-/// Expand, returning the error instead of `compile_error!` tokens.
+/// Expand, returning the error instead of `compile_error!` tokens (and no stub).
 pub fn try_expand(input: TokenStream) -> syn::Result<TokenStream> {
+    let x = expand_models(input)?;
+    match x.errors {
+        Some(e) => Err(e),
+        None => Ok(x.code),
+    }
+}
+
+/// The models of a parsed invocation, each expanded or rejected.
+struct Expansion {
+    /// The items of the models that expanded.
+    code: TokenStream,
+    /// The errors of the others, combined in declaration order.
+    errors: Option<syn::Error>,
+    /// What the stubs of the rejected models are built from.
+    rejected: Vec<fallback::Skeleton>,
+}
+
+/// Parse an invocation body (the parse error, if any, is the only error), then lower and generate each model.
+fn expand_models(input: TokenStream) -> syn::Result<Expansion> {
     let models = parse_models(input)?;
-    let mut out = TokenStream::new();
-    let mut errors: Option<syn::Error> = None;
+    let mut x = Expansion {
+        code: TokenStream::new(),
+        errors: None,
+        rejected: Vec::new(),
+    };
     for decl in models.0 {
+        let skeleton = fallback::Skeleton::of(&decl);
         match lower::lower(decl).and_then(generate) {
-            Ok(ts) => out.extend(ts),
-            Err(e) => match &mut errors {
-                Some(x) => x.combine(e),
-                None => errors = Some(e),
-            },
+            Ok(ts) => x.code.extend(ts),
+            Err(e) => {
+                match &mut x.errors {
+                    Some(x) => x.combine(e),
+                    None => x.errors = Some(e),
+                }
+                x.rejected.push(skeleton);
+            }
         }
     }
-    match errors {
-        Some(e) => Err(e),
-        None => Ok(out),
-    }
+    Ok(x)
 }
 
 /// Generate the items of one lowered model: analyse it, then emit the plan.

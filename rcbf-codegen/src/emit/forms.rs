@@ -8,7 +8,7 @@ use quote::{format_ident, quote};
 use rcbf_symbolic::{Id, VarKind};
 
 /// Tokens for a `BoundForm` value named in a declaration.
-pub(super) fn form_tokens(name: &str) -> TokenStream {
+pub(crate) fn form_tokens(name: &str) -> TokenStream {
     let v = match name {
         "natural" => quote!(Natural),
         "remainder" => quote!(Remainder),

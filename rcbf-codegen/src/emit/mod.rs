@@ -7,15 +7,17 @@
 //!
 //! The items, in the order they are emitted: the struct ([`struct_item`]) with its `Default` impl
 //! ([`default_impl`]), the inherent impl with the dimensions, `DERIVATION` and the `bound` items
-//! ([`inherent_impl`]), the hidden helper methods of the enclosure forms, and the `impl Model`.
+//! ([`inherent_impl`]), the hidden helper methods of the enclosure forms, and the `impl Model`. The first
+//! three read only an [`Outline`] of the declaration, so that [`crate::fallback`] can emit them for a model
+//! that was rejected.
 
 mod dag;
 mod forms;
 
 use crate::analyse::{BarrierPlan, FormSet, Plan};
-use crate::ast::ModelDecl;
+use crate::ast::{ConstDecl, ModelDecl};
 use dag::{f64_lit, usize_lit, Emitter, Mode};
-use forms::form_tokens;
+pub(crate) use forms::form_tokens;
 use proc_macro2::TokenStream;
 use quote::{format_ident, quote};
 use rcbf_symbolic::{AffineSplit, Id};
@@ -29,9 +31,10 @@ pub fn model(plan: &Plan) -> TokenStream {
     };
     let (bound_methods, bound_helpers) = bound_items(plan, &em);
     let derivation = crate::report::derivation_text(&plan.l, &plan.d);
-    let struct_item = struct_item(decl);
-    let default_impl = default_impl(decl);
-    let inherent_impl = inherent_impl(decl, &derivation, bound_methods);
+    let outline = Outline::of(decl);
+    let struct_item = struct_item(&outline);
+    let default_impl = default_impl(&outline);
+    let inherent_impl = inherent_impl(&outline, &derivation, bound_methods);
     let helpers_impl = helpers_impl(plan, &em, bound_helpers);
     let model_impl = model_impl(plan, &em);
     quote! {
@@ -67,10 +70,43 @@ fn box_array(bounds: impl Iterator<Item = (f64, f64)>) -> TokenStream {
     quote!([#(#items),*])
 }
 
+/// What the struct, its `Default` impl and the inherent impl are built from: the declaration's attributes,
+/// visibility, name and constants, and its dimensions.
+pub struct Outline<'a> {
+    /// Outer attributes (doc comments).
+    pub attrs: &'a [syn::Attribute],
+    /// Visibility of the struct.
+    pub vis: &'a syn::Visibility,
+    /// The model's name.
+    pub name: &'a syn::Ident,
+    /// The constants: one field each.
+    pub consts: &'a [ConstDecl],
+    /// Numbers of states, inputs, parameters and barriers.
+    pub dims: [usize; 4],
+}
+
+impl<'a> Outline<'a> {
+    /// The outline of a parsed declaration.
+    pub fn of(decl: &'a ModelDecl) -> Self {
+        Outline {
+            attrs: &decl.attrs,
+            vis: &decl.vis,
+            name: &decl.name,
+            consts: &decl.consts,
+            dims: [
+                decl.states.len(),
+                decl.inputs.len(),
+                decl.params.len(),
+                decl.barriers.len(),
+            ],
+        }
+    }
+}
+
 /// The model's struct: the declared attributes and visibility, one public `f64` field per constant.
-pub fn struct_item(decl: &ModelDecl) -> TokenStream {
-    let (name, vis, attrs) = (&decl.name, &decl.vis, &decl.attrs);
-    let const_fields = decl.consts.iter().map(|c| {
+pub fn struct_item(o: &Outline<'_>) -> TokenStream {
+    let (name, vis, attrs) = (o.name, o.vis, o.attrs);
+    let const_fields = o.consts.iter().map(|c| {
         let cn = &c.name;
         let doc = format!("Constant `{}` (declared default {:?}).", cn, c.value);
         quote!(#[doc = #doc] pub #cn: f64,)
@@ -85,9 +121,9 @@ pub fn struct_item(decl: &ModelDecl) -> TokenStream {
 }
 
 /// `Default`: every constant at its declared value.
-pub fn default_impl(decl: &ModelDecl) -> TokenStream {
-    let name = &decl.name;
-    let const_defaults = decl.consts.iter().map(|c| {
+pub fn default_impl(o: &Outline<'_>) -> TokenStream {
+    let name = o.name;
+    let const_defaults = o.consts.iter().map(|c| {
         let cn = &c.name;
         let v = f64_lit(c.value);
         quote!(#cn: #v,)
@@ -105,15 +141,12 @@ pub fn default_impl(decl: &ModelDecl) -> TokenStream {
 /// The inherent impl users see: the dimensions, `DERIVATION` (the text `derivation`) and the items of the
 /// `bound` quantities.
 pub fn inherent_impl(
-    decl: &ModelDecl,
+    o: &Outline<'_>,
     derivation: &str,
     bound_methods: Vec<TokenStream>,
 ) -> TokenStream {
-    let name = &decl.name;
-    let n_lit = usize_lit(decl.states.len());
-    let m_lit = usize_lit(decl.inputs.len());
-    let p_lit = usize_lit(decl.params.len());
-    let nb_lit = usize_lit(decl.barriers.len());
+    let name = o.name;
+    let [n_lit, m_lit, p_lit, nb_lit] = o.dims.map(usize_lit);
     let derivation = crate::report::multiline_str_lit(derivation);
     let deriv_doc = "What `rcbf_model!` derived for this model, in readable form.".to_string();
     quote! {

@@ -3,6 +3,7 @@
 
 mod determinism;
 mod errors;
+mod fallback;
 mod large;
 mod literals;
 mod occurrences;
