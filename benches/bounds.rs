@@ -16,7 +16,7 @@
 //! term, q); `barrier_row` only what the robust row needs (q and L_g h), which is what the filter calls.
 
 use divan::{black_box, Bencher};
-use rcbf::{BoundForm, Bounding, Interval, Model, SafetyFilter};
+use rcbf::{BoundForm, Bounding, Interval, Model, ParamBoxes, SafetyFilter};
 use rcbf_models::zoo::BoundZoo;
 use rcbf_models::AccKnownMass;
 use std::fmt;
@@ -43,8 +43,7 @@ fn acc_barrier_enclosure_default(bencher: Bencher) {
         black_box(&acc).barrier_enclosure(
             0,
             black_box(&ACC_X),
-            black_box(tb),
-            black_box(rb),
+            ParamBoxes::new(black_box(tb), black_box(rb)),
             black_box(Bounding::default()),
             black_box(&mut lg[..]),
             black_box(&mut dh[..]),
@@ -89,8 +88,7 @@ fn acc_barrier_enclosure(bencher: Bencher, b: Bnd) {
         black_box(&acc).barrier_enclosure(
             0,
             black_box(&ACC_X),
-            black_box(tb),
-            black_box(rb),
+            ParamBoxes::new(black_box(tb), black_box(rb)),
             black_box(b.0),
             black_box(&mut lg[..]),
             black_box(&mut dh[..]),
@@ -108,8 +106,7 @@ fn acc_barrier_row_default(bencher: Bencher) {
         black_box(&acc).barrier_row(
             0,
             black_box(&ACC_X),
-            black_box(tb),
-            black_box(rb),
+            ParamBoxes::new(black_box(tb), black_box(rb)),
             black_box(Bounding::default()),
             black_box(&mut lg[..]),
         )
@@ -126,8 +123,7 @@ fn acc_barrier_row(bencher: Bencher, b: Bnd) {
         black_box(&acc).barrier_row(
             0,
             black_box(&ACC_X),
-            black_box(tb),
-            black_box(rb),
+            ParamBoxes::new(black_box(tb), black_box(rb)),
             black_box(b.0),
             black_box(&mut lg[..]),
         )

@@ -8,7 +8,7 @@
 //!
 //! Run: `cargo run --release --example bound_tightness` (writes `results/bound_tightness.md`).
 
-use rcbf::{BoundForm, Bounding, Interval, Model};
+use rcbf::{BoundForm, Bounding, Interval, Model, ParamBoxes};
 use rcbf_models::rng::Rng;
 use rcbf_models::zoo::BoundZoo;
 use rcbf_models::AccKnownMass;
@@ -255,7 +255,7 @@ fn acc_rows(rows: &mut Vec<Row>, rng: &mut Rng) {
                 let (mut lg, mut dh) = ([Interval::ZERO], [Interval::ZERO; 4]);
                 let b = Bounding { form, joint };
                 let e = acc
-                    .barrier_enclosure(0, &x, &tb, &rb, b, &mut lg, &mut dh)
+                    .barrier_enclosure(0, &x, ParamBoxes::new(&tb, &rb), b, &mut lg, &mut dh)
                     .q;
                 assert!(
                     e.lo <= sampled.lo && e.hi >= sampled.hi,
@@ -266,8 +266,7 @@ fn acc_rows(rows: &mut Vec<Row>, rng: &mut Rng) {
                     acc.barrier_enclosure(
                         0,
                         std::hint::black_box(&x),
-                        &tb,
-                        &rb,
+                        ParamBoxes::new(&tb, &rb),
                         b,
                         &mut lg,
                         &mut dh,

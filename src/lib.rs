@@ -16,7 +16,7 @@ pub use rcbf_macros::rcbf_model;
 // The model: the trait, the values its methods return and the per-barrier settings.
 pub use rcbf_runtime::{
     BarrierEnclosure, BarrierMethod, BarrierPoint, BoundForm, Bounding, EnclosureError,
-    LyapunovEnclosure, LyapunovPoint, Model,
+    LyapunovEnclosure, LyapunovPoint, Model, ParamBoxes,
 };
 
 // The filter and the controller, their settings, and the types their methods and errors expose (rows from
@@ -58,6 +58,6 @@ pub mod solver {
 pub mod __private {
     pub use rcbf_runtime::{
         bounds, scalar, BarrierEnclosure, BarrierMethod, BarrierPoint, BoundForm, Bounding,
-        EnclosureError, Interval, LyapunovEnclosure, LyapunovPoint, Model,
+        EnclosureError, Interval, LyapunovEnclosure, LyapunovPoint, Model, ParamBoxes,
     };
 }

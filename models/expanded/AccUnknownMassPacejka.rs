@@ -651,8 +651,10 @@ impl ::rcbf::__private::Model for AccUnknownMassPacejka {
         &self,
         __rcbf_i: usize,
         __rcbf_x: &[f64],
-        __rcbf_theta: &[::rcbf::__private::Interval],
-        __rcbf_theta_dot: &[::rcbf::__private::Interval],
+        ::rcbf::__private::ParamBoxes {
+            theta: __rcbf_theta,
+            theta_dot: __rcbf_theta_dot,
+        }: ::rcbf::__private::ParamBoxes<'_>,
         __rcbf_bounding: ::rcbf::__private::Bounding,
         __rcbf_lg_h: &mut [::rcbf::__private::Interval],
         __rcbf_dh_dtheta: &mut [::rcbf::__private::Interval],
@@ -774,18 +776,22 @@ impl ::rcbf::__private::Model for AccUnknownMassPacejka {
                     let _ = ::rcbf::__private::bounds::enclose(
                         __rcbf_form,
                         &__rcbf_zb,
-                        &__rcbf_nat,
-                        &__rcbf_only,
-                        &__rcbf_jacv,
-                        |
-                            __rcbf_b: &[::rcbf::__private::Interval],
-                            __rcbf_o: &mut [::rcbf::__private::Interval]|
-                        self.__rcbf_b0_q(__rcbf_x, __rcbf_b, __rcbf_o),
-                        |
-                            __rcbf_b: &[::rcbf::__private::Interval],
-                            __rcbf_j: usize,
-                            __rcbf_o: &mut [::rcbf::__private::Interval]|
-                        self.__rcbf_b0_jcol(__rcbf_x, __rcbf_b, __rcbf_j, __rcbf_o),
+                        ::rcbf::__private::bounds::NaturalPass {
+                            natural: &__rcbf_nat,
+                            natural_only: &__rcbf_only,
+                            jac: &__rcbf_jacv,
+                        },
+                        ::rcbf::__private::bounds::Evaluators {
+                            eval: |
+                                __rcbf_b: &[::rcbf::__private::Interval],
+                                __rcbf_o: &mut [::rcbf::__private::Interval]|
+                            self.__rcbf_b0_q(__rcbf_x, __rcbf_b, __rcbf_o),
+                            jcol: |
+                                __rcbf_b: &[::rcbf::__private::Interval],
+                                __rcbf_j: usize,
+                                __rcbf_o: &mut [::rcbf::__private::Interval]|
+                            self.__rcbf_b0_jcol(__rcbf_x, __rcbf_b, __rcbf_j, __rcbf_o),
+                        },
                         ::rcbf::__private::bounds::Scratch {
                             corner: &mut __rcbf_s1,
                             center: &mut __rcbf_s2,
@@ -832,8 +838,10 @@ impl ::rcbf::__private::Model for AccUnknownMassPacejka {
         &self,
         __rcbf_i: usize,
         __rcbf_x: &[f64],
-        __rcbf_theta: &[::rcbf::__private::Interval],
-        __rcbf_theta_dot: &[::rcbf::__private::Interval],
+        ::rcbf::__private::ParamBoxes {
+            theta: __rcbf_theta,
+            theta_dot: __rcbf_theta_dot,
+        }: ::rcbf::__private::ParamBoxes<'_>,
         __rcbf_bounding: ::rcbf::__private::Bounding,
         __rcbf_lg_h: &mut [::rcbf::__private::Interval],
     ) -> ::rcbf::__private::Interval {
@@ -949,18 +957,22 @@ impl ::rcbf::__private::Model for AccUnknownMassPacejka {
                     let _ = ::rcbf::__private::bounds::enclose(
                         __rcbf_form,
                         &__rcbf_zb,
-                        &__rcbf_nat,
-                        &__rcbf_only,
-                        &__rcbf_jacv,
-                        |
-                            __rcbf_b: &[::rcbf::__private::Interval],
-                            __rcbf_o: &mut [::rcbf::__private::Interval]|
-                        self.__rcbf_b0_q(__rcbf_x, __rcbf_b, __rcbf_o),
-                        |
-                            __rcbf_b: &[::rcbf::__private::Interval],
-                            __rcbf_j: usize,
-                            __rcbf_o: &mut [::rcbf::__private::Interval]|
-                        self.__rcbf_b0_jcol(__rcbf_x, __rcbf_b, __rcbf_j, __rcbf_o),
+                        ::rcbf::__private::bounds::NaturalPass {
+                            natural: &__rcbf_nat,
+                            natural_only: &__rcbf_only,
+                            jac: &__rcbf_jacv,
+                        },
+                        ::rcbf::__private::bounds::Evaluators {
+                            eval: |
+                                __rcbf_b: &[::rcbf::__private::Interval],
+                                __rcbf_o: &mut [::rcbf::__private::Interval]|
+                            self.__rcbf_b0_q(__rcbf_x, __rcbf_b, __rcbf_o),
+                            jcol: |
+                                __rcbf_b: &[::rcbf::__private::Interval],
+                                __rcbf_j: usize,
+                                __rcbf_o: &mut [::rcbf::__private::Interval]|
+                            self.__rcbf_b0_jcol(__rcbf_x, __rcbf_b, __rcbf_j, __rcbf_o),
+                        },
                         ::rcbf::__private::bounds::Scratch {
                             corner: &mut __rcbf_s1,
                             center: &mut __rcbf_s2,

@@ -142,18 +142,22 @@ g[u, w] = 0
             let _ = ::rcbf::__private::bounds::enclose(
                 __rcbf_form,
                 &__rcbf_zb,
-                &__rcbf_nat,
-                &__rcbf_only,
-                &__rcbf_jacv,
-                |
-                    __rcbf_b: &[::rcbf::__private::Interval],
-                    __rcbf_o: &mut [::rcbf::__private::Interval]|
-                self.__rcbf_q0_q(__rcbf_x, __rcbf_b, __rcbf_o),
-                |
-                    __rcbf_b: &[::rcbf::__private::Interval],
-                    __rcbf_j: usize,
-                    __rcbf_o: &mut [::rcbf::__private::Interval]|
-                self.__rcbf_q0_jcol(__rcbf_x, __rcbf_b, __rcbf_j, __rcbf_o),
+                ::rcbf::__private::bounds::NaturalPass {
+                    natural: &__rcbf_nat,
+                    natural_only: &__rcbf_only,
+                    jac: &__rcbf_jacv,
+                },
+                ::rcbf::__private::bounds::Evaluators {
+                    eval: |
+                        __rcbf_b: &[::rcbf::__private::Interval],
+                        __rcbf_o: &mut [::rcbf::__private::Interval]|
+                    self.__rcbf_q0_q(__rcbf_x, __rcbf_b, __rcbf_o),
+                    jcol: |
+                        __rcbf_b: &[::rcbf::__private::Interval],
+                        __rcbf_j: usize,
+                        __rcbf_o: &mut [::rcbf::__private::Interval]|
+                    self.__rcbf_q0_jcol(__rcbf_x, __rcbf_b, __rcbf_j, __rcbf_o),
+                },
                 ::rcbf::__private::bounds::Scratch {
                     corner: &mut __rcbf_s1,
                     center: &mut __rcbf_s2,
@@ -311,18 +315,22 @@ g[u, w] = 0
             let _ = ::rcbf::__private::bounds::enclose(
                 __rcbf_form,
                 &__rcbf_zb,
-                &__rcbf_nat,
-                &__rcbf_only,
-                &__rcbf_jacv,
-                |
-                    __rcbf_b: &[::rcbf::__private::Interval],
-                    __rcbf_o: &mut [::rcbf::__private::Interval]|
-                self.__rcbf_q3_q(__rcbf_x, __rcbf_b, __rcbf_o),
-                |
-                    __rcbf_b: &[::rcbf::__private::Interval],
-                    __rcbf_j: usize,
-                    __rcbf_o: &mut [::rcbf::__private::Interval]|
-                self.__rcbf_q3_jcol(__rcbf_x, __rcbf_b, __rcbf_j, __rcbf_o),
+                ::rcbf::__private::bounds::NaturalPass {
+                    natural: &__rcbf_nat,
+                    natural_only: &__rcbf_only,
+                    jac: &__rcbf_jacv,
+                },
+                ::rcbf::__private::bounds::Evaluators {
+                    eval: |
+                        __rcbf_b: &[::rcbf::__private::Interval],
+                        __rcbf_o: &mut [::rcbf::__private::Interval]|
+                    self.__rcbf_q3_q(__rcbf_x, __rcbf_b, __rcbf_o),
+                    jcol: |
+                        __rcbf_b: &[::rcbf::__private::Interval],
+                        __rcbf_j: usize,
+                        __rcbf_o: &mut [::rcbf::__private::Interval]|
+                    self.__rcbf_q3_jcol(__rcbf_x, __rcbf_b, __rcbf_j, __rcbf_o),
+                },
                 ::rcbf::__private::bounds::Scratch {
                     corner: &mut __rcbf_s1,
                     center: &mut __rcbf_s2,
@@ -402,18 +410,22 @@ g[u, w] = 0
             let _ = ::rcbf::__private::bounds::enclose(
                 __rcbf_form,
                 &__rcbf_zb,
-                &__rcbf_nat,
-                &__rcbf_only,
-                &__rcbf_jacv,
-                |
-                    __rcbf_b: &[::rcbf::__private::Interval],
-                    __rcbf_o: &mut [::rcbf::__private::Interval]|
-                self.__rcbf_q4_q(__rcbf_x, __rcbf_b, __rcbf_o),
-                |
-                    __rcbf_b: &[::rcbf::__private::Interval],
-                    __rcbf_j: usize,
-                    __rcbf_o: &mut [::rcbf::__private::Interval]|
-                self.__rcbf_q4_jcol(__rcbf_x, __rcbf_b, __rcbf_j, __rcbf_o),
+                ::rcbf::__private::bounds::NaturalPass {
+                    natural: &__rcbf_nat,
+                    natural_only: &__rcbf_only,
+                    jac: &__rcbf_jacv,
+                },
+                ::rcbf::__private::bounds::Evaluators {
+                    eval: |
+                        __rcbf_b: &[::rcbf::__private::Interval],
+                        __rcbf_o: &mut [::rcbf::__private::Interval]|
+                    self.__rcbf_q4_q(__rcbf_x, __rcbf_b, __rcbf_o),
+                    jcol: |
+                        __rcbf_b: &[::rcbf::__private::Interval],
+                        __rcbf_j: usize,
+                        __rcbf_o: &mut [::rcbf::__private::Interval]|
+                    self.__rcbf_q4_jcol(__rcbf_x, __rcbf_b, __rcbf_j, __rcbf_o),
+                },
                 ::rcbf::__private::bounds::Scratch {
                     corner: &mut __rcbf_s1,
                     center: &mut __rcbf_s2,
@@ -540,18 +552,22 @@ g[u, w] = 0
             let _ = ::rcbf::__private::bounds::enclose(
                 __rcbf_form,
                 &__rcbf_zb,
-                &__rcbf_nat,
-                &__rcbf_only,
-                &__rcbf_jacv,
-                |
-                    __rcbf_b: &[::rcbf::__private::Interval],
-                    __rcbf_o: &mut [::rcbf::__private::Interval]|
-                self.__rcbf_q6_q(__rcbf_x, __rcbf_b, __rcbf_o),
-                |
-                    __rcbf_b: &[::rcbf::__private::Interval],
-                    __rcbf_j: usize,
-                    __rcbf_o: &mut [::rcbf::__private::Interval]|
-                self.__rcbf_q6_jcol(__rcbf_x, __rcbf_b, __rcbf_j, __rcbf_o),
+                ::rcbf::__private::bounds::NaturalPass {
+                    natural: &__rcbf_nat,
+                    natural_only: &__rcbf_only,
+                    jac: &__rcbf_jacv,
+                },
+                ::rcbf::__private::bounds::Evaluators {
+                    eval: |
+                        __rcbf_b: &[::rcbf::__private::Interval],
+                        __rcbf_o: &mut [::rcbf::__private::Interval]|
+                    self.__rcbf_q6_q(__rcbf_x, __rcbf_b, __rcbf_o),
+                    jcol: |
+                        __rcbf_b: &[::rcbf::__private::Interval],
+                        __rcbf_j: usize,
+                        __rcbf_o: &mut [::rcbf::__private::Interval]|
+                    self.__rcbf_q6_jcol(__rcbf_x, __rcbf_b, __rcbf_j, __rcbf_o),
+                },
                 ::rcbf::__private::bounds::Scratch {
                     corner: &mut __rcbf_s1,
                     center: &mut __rcbf_s2,
@@ -639,18 +655,22 @@ g[u, w] = 0
             let _ = ::rcbf::__private::bounds::enclose(
                 __rcbf_form,
                 &__rcbf_zb,
-                &__rcbf_nat,
-                &__rcbf_only,
-                &__rcbf_jacv,
-                |
-                    __rcbf_b: &[::rcbf::__private::Interval],
-                    __rcbf_o: &mut [::rcbf::__private::Interval]|
-                self.__rcbf_q7_q(__rcbf_x, __rcbf_b, __rcbf_o),
-                |
-                    __rcbf_b: &[::rcbf::__private::Interval],
-                    __rcbf_j: usize,
-                    __rcbf_o: &mut [::rcbf::__private::Interval]|
-                self.__rcbf_q7_jcol(__rcbf_x, __rcbf_b, __rcbf_j, __rcbf_o),
+                ::rcbf::__private::bounds::NaturalPass {
+                    natural: &__rcbf_nat,
+                    natural_only: &__rcbf_only,
+                    jac: &__rcbf_jacv,
+                },
+                ::rcbf::__private::bounds::Evaluators {
+                    eval: |
+                        __rcbf_b: &[::rcbf::__private::Interval],
+                        __rcbf_o: &mut [::rcbf::__private::Interval]|
+                    self.__rcbf_q7_q(__rcbf_x, __rcbf_b, __rcbf_o),
+                    jcol: |
+                        __rcbf_b: &[::rcbf::__private::Interval],
+                        __rcbf_j: usize,
+                        __rcbf_o: &mut [::rcbf::__private::Interval]|
+                    self.__rcbf_q7_jcol(__rcbf_x, __rcbf_b, __rcbf_j, __rcbf_o),
+                },
                 ::rcbf::__private::bounds::Scratch {
                     corner: &mut __rcbf_s1,
                     center: &mut __rcbf_s2,
@@ -1383,8 +1403,10 @@ impl ::rcbf::__private::Model for BoundZoo {
         &self,
         __rcbf_i: usize,
         __rcbf_x: &[f64],
-        __rcbf_theta: &[::rcbf::__private::Interval],
-        __rcbf_theta_dot: &[::rcbf::__private::Interval],
+        ::rcbf::__private::ParamBoxes {
+            theta: __rcbf_theta,
+            theta_dot: __rcbf_theta_dot,
+        }: ::rcbf::__private::ParamBoxes<'_>,
         __rcbf_bounding: ::rcbf::__private::Bounding,
         __rcbf_lg_h: &mut [::rcbf::__private::Interval],
         __rcbf_dh_dtheta: &mut [::rcbf::__private::Interval],
@@ -1406,8 +1428,10 @@ impl ::rcbf::__private::Model for BoundZoo {
         &self,
         __rcbf_i: usize,
         __rcbf_x: &[f64],
-        __rcbf_theta: &[::rcbf::__private::Interval],
-        __rcbf_theta_dot: &[::rcbf::__private::Interval],
+        ::rcbf::__private::ParamBoxes {
+            theta: __rcbf_theta,
+            theta_dot: __rcbf_theta_dot,
+        }: ::rcbf::__private::ParamBoxes<'_>,
         __rcbf_bounding: ::rcbf::__private::Bounding,
         __rcbf_lg_h: &mut [::rcbf::__private::Interval],
     ) -> ::rcbf::__private::Interval {

@@ -769,8 +769,10 @@ impl ::rcbf::__private::Model for ShoulderAffine {
         &self,
         __rcbf_i: usize,
         __rcbf_x: &[f64],
-        __rcbf_theta: &[::rcbf::__private::Interval],
-        __rcbf_theta_dot: &[::rcbf::__private::Interval],
+        ::rcbf::__private::ParamBoxes {
+            theta: __rcbf_theta,
+            theta_dot: __rcbf_theta_dot,
+        }: ::rcbf::__private::ParamBoxes<'_>,
         __rcbf_bounding: ::rcbf::__private::Bounding,
         __rcbf_lg_h: &mut [::rcbf::__private::Interval],
         __rcbf_dh_dtheta: &mut [::rcbf::__private::Interval],
@@ -1062,8 +1064,10 @@ impl ::rcbf::__private::Model for ShoulderAffine {
         &self,
         __rcbf_i: usize,
         __rcbf_x: &[f64],
-        __rcbf_theta: &[::rcbf::__private::Interval],
-        __rcbf_theta_dot: &[::rcbf::__private::Interval],
+        ::rcbf::__private::ParamBoxes {
+            theta: __rcbf_theta,
+            theta_dot: __rcbf_theta_dot,
+        }: ::rcbf::__private::ParamBoxes<'_>,
         __rcbf_bounding: ::rcbf::__private::Bounding,
         __rcbf_lg_h: &mut [::rcbf::__private::Interval],
     ) -> ::rcbf::__private::Interval {

@@ -142,7 +142,7 @@ mod tests {
     //! The claims of the module documentation, checked on the generated code alone (the Model trait; the
     //! robust minima are computed here, independently of the runtime's filter).
     use super::*;
-    use rcbf::{Bounding, Interval, Model};
+    use rcbf::{Bounding, Interval, Model, ParamBoxes};
 
     const UMAX: f64 = 4855.95;
 
@@ -152,8 +152,7 @@ mod tests {
         let q = m.barrier_row(
             0,
             x,
-            m.default_param_box(),
-            m.default_rate_box(),
+            ParamBoxes::new(m.default_param_box(), m.default_rate_box()),
             Bounding::default(),
             &mut lg,
         );
@@ -214,8 +213,7 @@ mod tests {
         let q = known.barrier_row(
             0,
             &x,
-            known.default_param_box(),
-            known.default_rate_box(),
+            ParamBoxes::new(known.default_param_box(), known.default_rate_box()),
             Bounding::default(),
             &mut lg,
         );

@@ -55,7 +55,7 @@ use std::cell::Cell;
 use crate::rng::Rng;
 use rcbf::{
     BarrierEnclosure, BarrierMethod, BarrierPoint, Bounding, Interval, LyapunovEnclosure,
-    LyapunovPoint, Model, SafetyFilter,
+    LyapunovPoint, Model, ParamBoxes, SafetyFilter,
 };
 
 /// The kind of a campaign scenario (see the module documentation).
@@ -570,26 +570,23 @@ impl<M: Model + ?Sized> Model for Probe<'_, M> {
         &self,
         i: usize,
         x: &[f64],
-        theta: &[Interval],
-        theta_dot: &[Interval],
+        boxes: ParamBoxes<'_>,
         bounding: Bounding,
         lg_h: &mut [Interval],
         dh_dtheta: &mut [Interval],
     ) -> BarrierEnclosure {
         self.inner
-            .barrier_enclosure(i, x, theta, theta_dot, bounding, lg_h, dh_dtheta)
+            .barrier_enclosure(i, x, boxes, bounding, lg_h, dh_dtheta)
     }
     fn barrier_row(
         &self,
         i: usize,
         x: &[f64],
-        theta: &[Interval],
-        theta_dot: &[Interval],
+        boxes: ParamBoxes<'_>,
         bounding: Bounding,
         lg_h: &mut [Interval],
     ) -> Interval {
-        self.inner
-            .barrier_row(i, x, theta, theta_dot, bounding, lg_h)
+        self.inner.barrier_row(i, x, boxes, bounding, lg_h)
     }
     fn lyapunov(&self, x: &[f64], theta: &[f64]) -> Option<f64> {
         self.inner.lyapunov(x, theta)

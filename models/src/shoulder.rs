@@ -155,7 +155,7 @@ mod tests {
     //! The claims of the module documentation, checked on the generated code alone (the Model trait; the
     //! robust minima are computed here, independently of the runtime's filter).
     use super::*;
-    use rcbf::{Bounding, Interval, Model};
+    use rcbf::{Bounding, Interval, Model, ParamBoxes};
 
     const BH: [f64; 3] = [3.0; 3];
 
@@ -170,8 +170,7 @@ mod tests {
         let q = m.barrier_row(
             i,
             x,
-            m.default_param_box(),
-            m.default_rate_box(),
+            ParamBoxes::new(m.default_param_box(), m.default_rate_box()),
             Bounding::default(),
             &mut lg,
         );
@@ -302,8 +301,7 @@ mod tests {
                 let q = m.barrier_row(
                     i,
                     &x,
-                    m.default_param_box(),
-                    m.default_rate_box(),
+                    ParamBoxes::new(m.default_param_box(), m.default_rate_box()),
                     Bounding::default(),
                     &mut lg,
                 );

@@ -192,11 +192,11 @@ pub fn stub(s: &Skeleton) -> TokenStream {
             ) -> Option<f64> { #never }
             fn barrier_bounding(&self, _: usize) -> ::rcbf::__private::Bounding { #never }
             fn barrier_enclosure(
-                &self, _: usize, _: &[f64], _: &[#iv], _: &[#iv], _: ::rcbf::__private::Bounding,
+                &self, _: usize, _: &[f64], _: ::rcbf::__private::ParamBoxes<'_>, _: ::rcbf::__private::Bounding,
                 _: &mut [#iv], _: &mut [#iv],
             ) -> ::rcbf::__private::BarrierEnclosure { #never }
             fn barrier_row(
-                &self, _: usize, _: &[f64], _: &[#iv], _: &[#iv], _: ::rcbf::__private::Bounding,
+                &self, _: usize, _: &[f64], _: ::rcbf::__private::ParamBoxes<'_>, _: ::rcbf::__private::Bounding,
                 _: &mut [#iv],
             ) -> #iv { #never }
             fn lyapunov(&self, _: &[f64], _: &[f64]) -> Option<f64> { #never }

@@ -190,6 +190,28 @@ pub struct Scratch<'a> {
     pub at_center: &'a mut [Interval],
 }
 
+/// What the caller computed over the box for [`enclose`] (the natural pass): K quantities over a box of
+/// dimension d.
+#[derive(Clone, Copy, Debug)]
+pub struct NaturalPass<'a> {
+    /// The natural enclosures of the quantities over the box (K).
+    pub natural: &'a [Interval],
+    /// The quantities that keep their natural enclosure (K): a singular place that may lie in the box (see the
+    /// module docs), or a quantity the caller does not need tightened.
+    pub natural_only: &'a [bool],
+    /// The natural enclosure of ∂q_k/∂z_j over the box (K·d, row-major by quantity).
+    pub jac: &'a [Interval],
+}
+
+/// The natural evaluators that [`enclose`] calls on other boxes than the caller's.
+#[derive(Clone, Copy, Debug)]
+pub struct Evaluators<E, C> {
+    /// `eval(box, out)`: the natural enclosures of the K quantities over a box (used at points).
+    pub eval: E,
+    /// `jcol(box, j, out)`: the natural enclosure of column j of the Jacobian over a box.
+    pub jcol: C,
+}
+
 fn valid(iv: Interval) -> bool {
     !iv.lo.is_nan() && !iv.hi.is_nan()
 }
@@ -214,12 +236,11 @@ fn penalty_up(terms: impl Iterator<Item = (f64, f64)>) -> f64 {
 
 /// Tighter enclosures of K quantities over the box `bx` (dimension d).
 ///
-/// - `natural` (K): the natural enclosures over `bx`, computed by the caller;
-/// - `natural_only` (K): quantities that keep their natural enclosure (a kink inside the box, see the module
-///   docs, or a quantity the caller does not need tightened);
-/// - `jac` (K·d, row-major by quantity): the natural enclosure of ∂q_k/∂z_j over `bx`;
-/// - `eval(box, out)`: the natural enclosures of the K quantities over another box (used at points);
-/// - `jcol(box, j, out)`: the natural enclosure of column j of the Jacobian over a box.
+/// - `pass`: what the caller computed over `bx` ([`NaturalPass`]): the natural enclosures (K), the quantities
+///   that keep them (K: a kink inside the box, see the module docs, or a quantity the caller does not need
+///   tightened), and the natural enclosure of the Jacobian (K·d);
+/// - `f`: the natural evaluators over other boxes ([`Evaluators`]): of the quantities (used at points) and of
+///   one column of the Jacobian.
 ///
 /// `out` (K) receives the intersection of the selected forms. A quantity whose natural enclosure is undefined
 /// (NaN) stays undefined; a Jacobian-based form that comes out undefined or infinite is simply not used, and a
@@ -237,7 +258,7 @@ fn penalty_up(terms: impl Iterator<Item = (f64, f64)>) -> f64 {
 ///
 /// ```
 /// use rcbf_interval::Interval;
-/// use rcbf_runtime::bounds::{enclose, BoundForm, Scratch};
+/// use rcbf_runtime::bounds::{enclose, BoundForm, Evaluators, NaturalPass, Scratch};
 ///
 /// let q = |b: &[Interval], out: &mut [Interval]| out[0] = b[0] - b[0].sqr();
 /// let dq = |b: &[Interval], _j: usize, out: &mut [Interval]| {
@@ -253,22 +274,20 @@ fn penalty_up(terms: impl Iterator<Item = (f64, f64)>) -> f64 {
 /// let mut sc = [[Interval::ZERO]; 7];
 /// let [c, m, v, vl, col, acc, at] = &mut sc;
 /// let scratch = Scratch { corner: c, center: m, vals: v, vals_lo: vl, col, acc, at_center: at };
-/// assert!(enclose(BoundForm::Default, &bx, &natural, &[false], &jac, q, dq, scratch, &mut out));
+/// let pass = NaturalPass { natural: &natural, natural_only: &[false], jac: &jac };
+/// let f = Evaluators { eval: q, jcol: dq };
+/// assert!(enclose(BoundForm::Default, &bx, pass, f, scratch, &mut out));
 ///
 /// // Rigorous: the true range [0, 1/4] is inside; and twice as tight as the natural extension.
 /// assert!(out[0].lo <= 0.0 && out[0].hi >= 0.25);
 /// assert!(out[0].lo >= -0.25 - 1e-12 && out[0].hi <= 0.75 + 1e-12);
 /// ```
 #[must_use = "false means that the forms disagreed (a bug) and the quantities concerned are now undefined"]
-#[allow(clippy::too_many_arguments)]
 pub fn enclose<E, C>(
     form: BoundForm,
     bx: &[Interval],
-    natural: &[Interval],
-    natural_only: &[bool],
-    jac: &[Interval],
-    eval: E,
-    jcol: C,
+    pass: NaturalPass<'_>,
+    f: Evaluators<E, C>,
     s: Scratch<'_>,
     out: &mut [Interval],
 ) -> bool
@@ -276,7 +295,7 @@ where
     E: FnMut(&[Interval], &mut [Interval]),
     C: FnMut(&[Interval], usize, &mut [Interval]),
 {
-    enclose_forms(form, bx, natural, natural_only, jac, eval, jcol, s, out);
+    enclose_forms(form, bx, pass, f, s, out);
     let mut consistent = true;
     for v in out.iter_mut() {
         // Every form encloses the same nonempty range, so their intersection cannot be empty: an inverted result
@@ -295,21 +314,23 @@ where
     consistent
 }
 
-#[allow(clippy::too_many_arguments)]
 fn enclose_forms<E, C>(
     form: BoundForm,
     bx: &[Interval],
-    natural: &[Interval],
-    natural_only: &[bool],
-    jac: &[Interval],
-    mut eval: E,
-    mut jcol: C,
+    pass: NaturalPass<'_>,
+    f: Evaluators<E, C>,
     s: Scratch<'_>,
     out: &mut [Interval],
 ) where
     E: FnMut(&[Interval], &mut [Interval]),
     C: FnMut(&[Interval], usize, &mut [Interval]),
 {
+    let NaturalPass {
+        natural,
+        natural_only,
+        jac,
+    } = pass;
+    let Evaluators { mut eval, mut jcol } = f;
     let k_n = natural.len();
     let d = bx.len();
     out.copy_from_slice(natural);

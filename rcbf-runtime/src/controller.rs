@@ -642,8 +642,7 @@ impl<M: Model> RobustController<M> {
             let q = self.model.barrier_row(
                 i,
                 x,
-                &self.theta_box,
-                &self.rate_box,
+                crate::model::ParamBoxes::new(&self.theta_box, &self.rate_box),
                 self.bounding[i],
                 &mut self.lg,
             );
@@ -658,7 +657,7 @@ impl<M: Model> RobustController<M> {
                     name,
                     format!("L_g h[{}]", self.model.input_names()[k]),
                     |m, t, r, lg| {
-                        m.barrier_row(i, x, t, r, b, lg);
+                        m.barrier_row(i, x, crate::model::ParamBoxes::new(t, r), b, lg);
                         lg[k].lo.is_finite() && lg[k].hi.is_finite()
                     },
                 ));
@@ -668,7 +667,11 @@ impl<M: Model> RobustController<M> {
                 return Err(self.unbounded(
                     name,
                     "L_f h + alpha(h) + dh/dtheta * rate".into(),
-                    |m, t, r, lg| m.barrier_row(i, x, t, r, b, lg).lo.is_finite(),
+                    |m, t, r, lg| {
+                        m.barrier_row(i, x, crate::model::ParamBoxes::new(t, r), b, lg)
+                            .lo
+                            .is_finite()
+                    },
                 ));
             }
             let row = &mut self.rows[i];

@@ -32,6 +32,23 @@ impl Default for Bounding {
     }
 }
 
+/// The parameter box $\Theta$ and the rate box $\Theta_d$ over which a barrier's pieces are enclosed (one
+/// interval per parameter each), passed together to [`Model::barrier_enclosure`] and [`Model::barrier_row`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ParamBoxes<'a> {
+    /// $\Theta$, length $p$.
+    pub theta: &'a [Interval],
+    /// $\Theta_d$, length $p$ (`[0, 0]` entries for constant parameters).
+    pub theta_dot: &'a [Interval],
+}
+
+impl<'a> ParamBoxes<'a> {
+    /// The boxes $\Theta$ (`theta`) and $\Theta_d$ (`theta_dot`).
+    pub const fn new(theta: &'a [Interval], theta_dot: &'a [Interval]) -> Self {
+        ParamBoxes { theta, theta_dot }
+    }
+}
+
 /// How a barrier's robust condition is formed (declared with `method = mm | affine`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
 pub enum BarrierMethod {
@@ -220,15 +237,13 @@ pub trait Model {
     ) -> Option<f64>;
     /// The bounding declared for barrier `i` (`bound = ...`, `rate = joint | separate`).
     fn barrier_bounding(&self, i: usize) -> Bounding;
-    /// Enclosures of the pieces of $\dot h_i + \alpha(h_i)$ over $\Theta \times \Theta_d$ at the state `x`;
-    /// `lg_h` and [`BarrierEnclosure::q`] use `bounding`, the other fields are natural enclosures.
-    #[allow(clippy::too_many_arguments)]
+    /// Enclosures of the pieces of $\dot h_i + \alpha(h_i)$ over $\Theta \times \Theta_d$ (`boxes`) at the
+    /// state `x`; `lg_h` and [`BarrierEnclosure::q`] use `bounding`, the other fields are natural enclosures.
     fn barrier_enclosure(
         &self,
         i: usize,
         x: &[f64],
-        theta: &[Interval],
-        theta_dot: &[Interval],
+        boxes: ParamBoxes<'_>,
         bounding: Bounding,
         lg_h: &mut [Interval],
         dh_dtheta: &mut [Interval],
@@ -236,14 +251,13 @@ pub trait Model {
 
     /// Only what the robust row (5) needs, at the lowest cost: the enclosure of
     /// $q = L_f h + \alpha(h) + \frac{\partial h}{\partial\theta}\dot\theta$ by `bounding` (returned) and of $L_g h$
-    /// (written to `lg_h`). Equal to the `q` and `lg_h` of [`Model::barrier_enclosure`].
-    #[allow(clippy::too_many_arguments)]
+    /// (written to `lg_h`) over $\Theta \times \Theta_d$ (`boxes`). Equal to the `q` and `lg_h` of
+    /// [`Model::barrier_enclosure`].
     fn barrier_row(
         &self,
         i: usize,
         x: &[f64],
-        theta: &[Interval],
-        theta_dot: &[Interval],
+        boxes: ParamBoxes<'_>,
         bounding: Bounding,
         lg_h: &mut [Interval],
     ) -> Interval;

@@ -6,7 +6,7 @@
 
 use crate::common::*;
 use crate::zoo::Zoo;
-use rcbf::{BarrierMethod, Interval, Model};
+use rcbf::{BarrierMethod, Interval, Model, ParamBoxes};
 use rcbf_models::rng::Rng;
 use rcbf_models::{
     AccKnownMass, AccKnownMassAffine, AccUnknownMass, AccUnknownMassAffine, AccUnknownMassPacejka,
@@ -117,8 +117,7 @@ fn check(model: &dyn Model, src: &str, consts: &[f64], seed: u64) {
             let en = model.barrier_enclosure(
                 i,
                 &x,
-                &tb,
-                &rb,
+                ParamBoxes::new(&tb, &rb),
                 rcbf::Bounding {
                     form: rcbf::BoundForm::Natural,
                     joint: true,
@@ -220,8 +219,15 @@ fn check_row(model: &dyn Model, seed: u64) {
             for form in rcbf::BoundForm::ALL {
                 for joint in [true, false] {
                     let b = rcbf::Bounding { form, joint };
-                    let e = model.barrier_enclosure(i, &x, &tb, &rb, b, &mut lg1, &mut dh);
-                    let q = model.barrier_row(i, &x, &tb, &rb, b, &mut lg2);
+                    let e = model.barrier_enclosure(
+                        i,
+                        &x,
+                        ParamBoxes::new(&tb, &rb),
+                        b,
+                        &mut lg1,
+                        &mut dh,
+                    );
+                    let q = model.barrier_row(i, &x, ParamBoxes::new(&tb, &rb), b, &mut lg2);
                     assert!(same_iv(q, e.q), "{b:?}: row {q:?} vs enclosure {:?}", e.q);
                     assert!(lg1.iter().zip(&lg2).all(|(a, c)| same_iv(*a, *c)));
                 }

@@ -7,7 +7,7 @@
 
 use crate::common::*;
 use crate::zoo::Zoo;
-use rcbf::{BoundForm, Bounding, Interval, Model};
+use rcbf::{BoundForm, Bounding, Interval, Model, ParamBoxes};
 use rcbf_models::rng::Rng;
 use rcbf_models::zoo::BoundZoo;
 use rcbf_models::AccKnownMass;
@@ -286,7 +286,7 @@ fn sample_barriers(
         for i in 0..model.n_barrier() {
             for (b, (q, lgi)) in boundings.iter().zip(encl.iter_mut()) {
                 *q = model
-                    .barrier_enclosure(i, &x, &tb, &rb, *b, lgi, &mut dhi)
+                    .barrier_enclosure(i, &x, ParamBoxes::new(&tb, &rb), *b, lgi, &mut dhi)
                     .q;
                 *non_finite += usize::from(!q.is_finite());
                 *non_finite += lgi.iter().filter(|e| !e.is_finite()).count();
@@ -427,8 +427,10 @@ fn barrier_cases() -> Vec<(String, [Interval; 6])> {
                             .barrier_enclosure(
                                 i,
                                 x,
-                                model.default_param_box(),
-                                model.default_rate_box(),
+                                ParamBoxes::new(
+                                    model.default_param_box(),
+                                    model.default_rate_box(),
+                                ),
                                 Bounding { form, joint },
                                 &mut lgi,
                                 &mut dhi,
@@ -512,7 +514,14 @@ fn default_is_no_wider_than_any_single_form_on_random_sub_boxes() {
                     let q = BoundForm::ALL.map(|form| {
                         let b = Bounding { form, joint };
                         model
-                            .barrier_enclosure(i, &x, &tb, &rb, b, &mut lgi, &mut dhi)
+                            .barrier_enclosure(
+                                i,
+                                &x,
+                                ParamBoxes::new(&tb, &rb),
+                                b,
+                                &mut lgi,
+                                &mut dhi,
+                            )
                             .q
                     });
                     cases.push((

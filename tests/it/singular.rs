@@ -26,7 +26,9 @@
 //! every `Bounding`: every form, joint and separate), and the safety filter on the three barriers of the issue
 //! against a dense grid of the true ḣ + α(h) over the parameter.
 
-use rcbf::{BoundForm, Bounding, ControlStatus, FilterError, Interval, Model, SafetyFilter};
+use rcbf::{
+    BoundForm, Bounding, ControlStatus, FilterError, Interval, Model, ParamBoxes, SafetyFilter,
+};
 use rcbf_models::rng::Rng;
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::fmt::Debug;
@@ -1086,7 +1088,9 @@ fn row_outcome(
     bounding: Bounding,
     lg: &mut [Interval],
 ) -> Result<Interval, String> {
-    model.barrier_row(i, x, th, rate, bounding, lg).outcome()
+    model
+        .barrier_row(i, x, ParamBoxes::new(th, rate), bounding, lg)
+        .outcome()
 }
 
 fn every_bounding() -> Vec<Bounding> {

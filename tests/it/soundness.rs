@@ -5,7 +5,7 @@
 
 use crate::common::*;
 use crate::zoo::Zoo;
-use rcbf::{BoundForm, Bounding, Interval, Model};
+use rcbf::{BoundForm, Bounding, Interval, Model, ParamBoxes};
 use rcbf_models::rng::Rng;
 use rcbf_models::{
     AccKnownMass, AccUnknownMass, AccUnknownMassAffine, AccUnknownMassPacejka, Shoulder,
@@ -58,7 +58,14 @@ fn check(model: &dyn Model, draws: usize, seed: u64) {
             for form in BoundForm::ALL {
                 for joint in [true, false] {
                     let b = Bounding { form, joint };
-                    let en = model.barrier_enclosure(i, &x, &tb, &rb, b, &mut lgi, &mut dhi);
+                    let en = model.barrier_enclosure(
+                        i,
+                        &x,
+                        ParamBoxes::new(&tb, &rb),
+                        b,
+                        &mut lgi,
+                        &mut dhi,
+                    );
                     assert!(
                         en.q.contains(pt.q),
                         "{}: q = {:e} outside {:?} with {b:?} at x={x:?} θ={th:?} θ̇={thd:?} Θ={tb:?} Θd={rb:?}",
@@ -80,7 +87,14 @@ fn check(model: &dyn Model, draws: usize, seed: u64) {
                 form: BoundForm::Natural,
                 joint: true,
             };
-            let en = model.barrier_enclosure(i, &x, &tb, &rb, natural, &mut lgi, &mut dhi);
+            let en = model.barrier_enclosure(
+                i,
+                &x,
+                ParamBoxes::new(&tb, &rb),
+                natural,
+                &mut lgi,
+                &mut dhi,
+            );
             let pairs = [
                 ("h", pt.h, en.h),
                 ("alpha(h)", pt.alpha_h, en.alpha_h),
@@ -178,8 +192,7 @@ fn acc_enclosure_is_exact_where_it_should_be() {
     let en = acc.barrier_enclosure(
         0,
         &x,
-        acc.default_param_box(),
-        acc.default_rate_box(),
+        ParamBoxes::new(acc.default_param_box(), acc.default_rate_box()),
         rcbf::Bounding::default(),
         &mut lgi,
         &mut dhi,

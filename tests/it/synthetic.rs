@@ -3,7 +3,7 @@
 //! value of q = L_f h + α(h) + ∂h/∂θ·θ̇ and of L_g h lies inside the enclosure, with no tolerance, and the
 //! Jacobian-based forms are tighter than the natural extension (they are in use).
 
-use rcbf::{BoundForm, Bounding, Interval, Model};
+use rcbf::{BoundForm, Bounding, Interval, Model, ParamBoxes};
 use rcbf_models::rng::Rng;
 use rcbf_models::synthetic::{SyntheticP1, SyntheticP16, SyntheticP4, SyntheticP64};
 
@@ -44,8 +44,13 @@ fn check<M: Model>(model: &M, seed: u64) -> (usize, f64) {
             .iter()
             .enumerate()
             .map(|(f, &form)| {
-                let q =
-                    model.barrier_row(0, &x, &sb, &sr, Bounding { form, joint: true }, &mut lg_enc);
+                let q = model.barrier_row(
+                    0,
+                    &x,
+                    ParamBoxes::new(&sb, &sr),
+                    Bounding { form, joint: true },
+                    &mut lg_enc,
+                );
                 assert!(q.lo.is_finite() && q.hi.is_finite(), "{form:?}: {q:?}");
                 widths[f] = q.hi - q.lo;
                 (q, lg_enc.clone())

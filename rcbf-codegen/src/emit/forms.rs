@@ -172,11 +172,15 @@ impl Emitter<'_> {
                 let _ = ::rcbf::__private::bounds::enclose(
                     __rcbf_form,
                     &__rcbf_zb,
-                    &__rcbf_nat,
-                    &__rcbf_only,
-                    &__rcbf_jacv,
-                    |__rcbf_b: &[#iv], __rcbf_o: &mut [#iv]| self.#qn(__rcbf_x, __rcbf_b, __rcbf_o),
-                    |__rcbf_b: &[#iv], __rcbf_j: usize, __rcbf_o: &mut [#iv]| self.#cn(__rcbf_x, __rcbf_b, __rcbf_j, __rcbf_o),
+                    ::rcbf::__private::bounds::NaturalPass {
+                        natural: &__rcbf_nat,
+                        natural_only: &__rcbf_only,
+                        jac: &__rcbf_jacv,
+                    },
+                    ::rcbf::__private::bounds::Evaluators {
+                        eval: |__rcbf_b: &[#iv], __rcbf_o: &mut [#iv]| self.#qn(__rcbf_x, __rcbf_b, __rcbf_o),
+                        jcol: |__rcbf_b: &[#iv], __rcbf_j: usize, __rcbf_o: &mut [#iv]| self.#cn(__rcbf_x, __rcbf_b, __rcbf_j, __rcbf_o),
+                    },
                     ::rcbf::__private::bounds::Scratch {
                         corner: &mut __rcbf_s1,
                         center: &mut __rcbf_s2,
