@@ -357,16 +357,12 @@ struct Outcome {
 }
 
 /// Simulates `true_model` under `controller` from the setup, recording min h and its time with a [`Probe`].
-#[allow(clippy::too_many_arguments)]
 fn run_loop<M, C, S, E>(
-    family: Family,
-    method: Method,
-    seed: u64,
+    (family, method, seed): (Family, Method, u64),
     s: &Setup,
     true_model: &M,
     controller: C,
-    fallback: &[f64],
-    cfg: &SimConfig,
+    (fallback, cfg): (&[f64], &SimConfig),
     theta_hat0: Option<[f64; 4]>,
     save: Option<&str>,
 ) -> Outcome
@@ -474,14 +470,11 @@ fn run(family: Family, method: Method, seed: u64, save: Option<&str>) -> Outcome
             ctrl.set_clf_weight(1.0).expect("valid weight");
             let r = vec![0.0; model.n_input()];
             run_loop(
-                family,
-                method,
-                seed,
+                (family, method, seed),
                 &s,
                 &model,
                 |_t, x: &[f64], u: &mut [f64]| ctrl.control(x, &r, u),
-                $fallback,
-                $cfg,
+                ($fallback, $cfg),
                 None,
                 save,
             )
@@ -498,17 +491,14 @@ fn run(family: Family, method: Method, seed: u64, save: Option<&str>) -> Outcome
             }
             let nominal = CruiseController::default();
             run_loop(
-                family,
-                method,
-                seed,
+                (family, method, seed),
                 &s,
                 &model,
                 |_t, x: &[f64], u: &mut [f64]| {
                     let k = [nominal.control_with(model.m, model.vd, x)];
                     filter.filter(x, &k, u)
                 },
-                &brake,
-                &acc_cfg,
+                (&brake, &acc_cfg),
                 None,
                 save,
             )
@@ -521,7 +511,13 @@ fn run(family: Family, method: Method, seed: u64, save: Option<&str>) -> Outcome
     let acc = AccKnownMass::default();
     let base = |ctrl: &mut BaselineFn<'_>, hat: Option<[f64; 4]>| {
         run_loop(
-            family, method, seed, &s, &acc, ctrl, &brake, &acc_cfg, hat, save,
+            (family, method, seed),
+            &s,
+            &acc,
+            ctrl,
+            (&brake, &acc_cfg),
+            hat,
+            save,
         )
     };
     match (family, method) {

@@ -205,20 +205,23 @@ fn every_bounding() -> Vec<Bounding> {
 /// Point and enclosure checks of one `bound` item: `boxes` boxes (alternately the whole box and a random sub-box
 /// around a drawn point), `per_box` points per box. With `states`, the state x is drawn per box. Returns the
 /// number of (point, box) samples, each checked against all six forms; counts non-finite enclosures.
-#[allow(clippy::too_many_arguments)]
 fn sample_bound(
     z: &BoundZoo,
-    pt: Pt,
-    en: En,
-    bx: &[Interval],
-    x0: [f64; 2],
+    item: &Entry,
     states: Option<&[Interval]>,
     boxes: usize,
     per_box: usize,
     rng: &mut Rng,
     non_finite: &mut usize,
-    what: &str,
 ) -> usize {
+    let Entry {
+        name: what,
+        pt,
+        en,
+        bx,
+        x: x0,
+    } = item;
+    let (pt, en, x0) = (*pt, *en, *x0);
     let mut samples = 0;
     let mut p = vec![0.0; bx.len()];
     let mut x = x0;
@@ -330,34 +333,25 @@ fn every_form_contains_every_sample() {
     let mut non_finite = 0usize;
     let mut bound_samples = 0usize;
     for e in entries() {
-        bound_samples += sample_bound(
-            &z,
-            e.pt,
-            e.en,
-            &e.bx,
-            e.x,
-            None,
-            1000,
-            8,
-            &mut rng,
-            &mut non_finite,
-            &e.name,
-        );
+        bound_samples += sample_bound(&z, &e, None, 1000, 8, &mut rng, &mut non_finite);
     }
     // acc_accel at random states.
     let states = [iv(0.0, 30.0), iv(-5000.0, 5000.0)];
-    bound_samples += sample_bound(
-        &z,
+    let acc_accel = entry(
+        "acc_accel, random states",
         BoundZoo::acc_accel,
         BoundZoo::acc_accel_enclosure,
-        &zoo_box(&[]),
+        &[],
         [0.0, 0.0],
+    );
+    bound_samples += sample_bound(
+        &z,
+        &acc_accel,
         Some(&states),
         3000,
         8,
         &mut rng,
         &mut non_finite,
-        "acc_accel, random states",
     );
     let zoo_samples = sample_barriers(&Zoo::default(), 3000, 4, &mut rng, &mut non_finite);
     let acc_samples = sample_barriers(&AccKnownMass::default(), 3000, 4, &mut rng, &mut non_finite);

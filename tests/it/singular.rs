@@ -694,11 +694,9 @@ enum Strictness {
 
 /// Check one enclosure outcome against what the points showed. `bad` says whether the quantity is singular on
 /// the box (then an error or the undefined interval is allowed).
-#[allow(clippy::too_many_arguments)]
 fn check_outcome(
     c: &mut Counts,
-    key: &dyn Fn() -> String,
-    what: &dyn Fn() -> String,
+    (key, what): (&dyn Fn() -> String, &dyn Fn() -> String),
     out: Result<Interval, String>,
     ex: &Extremes,
     bad: bool,
@@ -885,7 +883,7 @@ fn bound_items(strict: Strictness) {
                 let key = || format!("{} {form:?}", q.name);
                 let what = || format!("{} with {form:?} on {:?}", q.name, used);
                 let natural = form == BoundForm::Natural;
-                check_outcome(&mut c, &key, &what, out, &ex, bad, natural, strict);
+                check_outcome(&mut c, (&key, &what), out, &ex, bad, natural, strict);
             }
         }
     }
@@ -944,12 +942,9 @@ fn samples_1d(lo: f64, hi: f64, n: usize, near: &[f64]) -> Vec<f64> {
 /// The regression of one quantity of t1 on one box: every form is an interval (not inverted, no NaN) that
 /// contains the value at `probe` (generated and recomputed in plain Rust) and at the samples, or (where
 /// `error_ok`, the quantity being unbounded on the box) a typed error.
-#[allow(clippy::too_many_arguments)]
 fn regression(
     name: &str,
-    pt: Pt,
-    en: En,
-    plain: fn(f64) -> f64,
+    (pt, en, plain): (Pt, En, fn(f64) -> f64),
     bx: Interval,
     probe: Option<f64>,
     near: &[f64],
@@ -1014,9 +1009,11 @@ fn issue_bound_items_are_never_inverted_and_contain_their_values() {
     let mut wrong = Vec::new();
     wrong.extend(regression(
         "1/t1 + t1",
-        Singular::recip_plus,
-        |m, x, b, f| m.recip_plus_enclosure(x, b, f).outcome(),
-        |t| 1.0 / t + t,
+        (
+            Singular::recip_plus,
+            |m, x, b, f| m.recip_plus_enclosure(x, b, f).outcome(),
+            |t| 1.0 / t + t,
+        ),
         Interval::new(-1.0, 1.0),
         None,
         &[0.0],
@@ -1024,9 +1021,11 @@ fn issue_bound_items_are_never_inverted_and_contain_their_values() {
     ));
     wrong.extend(regression(
         "tan(t1) + t1^2",
-        Singular::tan_sq,
-        |m, x, b, f| m.tan_sq_enclosure(x, b, f).outcome(),
-        |t| t.tan() + t * t,
+        (
+            Singular::tan_sq,
+            |m, x, b, f| m.tan_sq_enclosure(x, b, f).outcome(),
+            |t| t.tan() + t * t,
+        ),
         one_two,
         Some(1.6),
         &[FRAC_PI_2],
@@ -1035,9 +1034,11 @@ fn issue_bound_items_are_never_inverted_and_contain_their_values() {
     // atan(tan(t1)) is bounded (a jump of −π at π/2): its enclosure must be a finite interval.
     wrong.extend(regression(
         "atan(tan(t1)) + t1^2",
-        Singular::atan_tan,
-        |m, x, b, f| m.atan_tan_enclosure(x, b, f).outcome(),
-        |t| t.tan().atan() + t * t,
+        (
+            Singular::atan_tan,
+            |m, x, b, f| m.atan_tan_enclosure(x, b, f).outcome(),
+            |t| t.tan().atan() + t * t,
+        ),
         one_two,
         Some(1.6),
         &[FRAC_PI_2],
@@ -1169,7 +1170,7 @@ fn barrier_rows(strict: Strictness) {
                 };
                 let key = || format!("{} {bounding:?}", model.barrier_names()[i]);
                 let natural = bounding.form == BoundForm::Natural;
-                check_outcome(&mut c, &key, &what, out, &ex, bad, natural, strict);
+                check_outcome(&mut c, (&key, &what), out, &ex, bad, natural, strict);
                 // L_g h = e_i: the enclosure must contain it.
                 if !lgi[i].contains(1.0) && !lgi[i].is_nan() {
                     c.fail(key(), format!("{}: L_g h = {:?}", what(), lgi[i]));

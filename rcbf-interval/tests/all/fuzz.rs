@@ -284,14 +284,19 @@ fn check_unary(
     Ok(())
 }
 
-/// Checks one binary operation on `(x, y)`; every endpoint pair and the sampled pairs.
-#[allow(clippy::too_many_arguments)]
-fn check_binary(
-    name: &str,
+/// The operands of a binary check: the intervals and the samples drawn in each.
+#[derive(Clone, Copy)]
+struct Operands<'a> {
     x: Interval,
     y: Interval,
-    sx: &[Sample],
-    sy: &[Sample],
+    sx: &'a [Sample],
+    sy: &'a [Sample],
+}
+
+/// Checks one binary operation on `(x, y)`; every endpoint pair and the sampled pairs.
+fn check_binary(
+    name: &str,
+    Operands { x, y, sx, sy }: Operands<'_>,
     iv: impl Fn(Interval, Interval) -> Interval,
     pt: impl Fn(f64, f64) -> f64,
     undefined_ok: impl Fn(Interval, Interval) -> bool,
@@ -481,55 +486,18 @@ fn set_ops(x: Interval, y: Interval, sx: &[Sample], sy: &[Sample]) -> Result<(),
 
 fn binary_ops(x: Interval, y: Interval, sx: &[Sample], sy: &[Sample]) -> Result<(), TestCaseError> {
     let div0 = |_: Interval, d: Interval| is_zero(d);
-    check_binary("add", x, y, sx, sy, |a, b| a + b, |p, q| p + q, never2)?;
-    check_binary("sub", x, y, sx, sy, |a, b| a - b, |p, q| p - q, never2)?;
-    check_binary("mul", x, y, sx, sy, |a, b| a * b, |p, q| p * q, never2)?;
-    check_binary("div", x, y, sx, sy, |a, b| a / b, |p, q| p / q, div0)?;
-    check_binary(
-        "add method",
-        x,
-        y,
-        sx,
-        sy,
-        Interval::add,
-        |p, q| p + q,
-        never2,
-    )?;
-    check_binary(
-        "sub method",
-        x,
-        y,
-        sx,
-        sy,
-        Interval::sub,
-        |p, q| p - q,
-        never2,
-    )?;
-    check_binary(
-        "mul method",
-        x,
-        y,
-        sx,
-        sy,
-        Interval::mul,
-        |p, q| p * q,
-        never2,
-    )?;
-    check_binary(
-        "div method",
-        x,
-        y,
-        sx,
-        sy,
-        Interval::div,
-        |p, q| p / q,
-        div0,
-    )?;
-    check_binary("min", x, y, sx, sy, Interval::min, scalar::min, never2)?;
-    check_binary("max", x, y, sx, sy, Interval::max, scalar::max, never2)?;
-    check_binary("pow", x, y, sx, sy, Interval::pow, scalar::pow, |b, _| {
-        b.lo <= 0.0
-    })?;
+    let o = Operands { x, y, sx, sy };
+    check_binary("add", o, |a, b| a + b, |p, q| p + q, never2)?;
+    check_binary("sub", o, |a, b| a - b, |p, q| p - q, never2)?;
+    check_binary("mul", o, |a, b| a * b, |p, q| p * q, never2)?;
+    check_binary("div", o, |a, b| a / b, |p, q| p / q, div0)?;
+    check_binary("add method", o, Interval::add, |p, q| p + q, never2)?;
+    check_binary("sub method", o, Interval::sub, |p, q| p - q, never2)?;
+    check_binary("mul method", o, Interval::mul, |p, q| p * q, never2)?;
+    check_binary("div method", o, Interval::div, |p, q| p / q, div0)?;
+    check_binary("min", o, Interval::min, scalar::min, never2)?;
+    check_binary("max", o, Interval::max, scalar::max, never2)?;
+    check_binary("pow", o, Interval::pow, scalar::pow, |b, _| b.lo <= 0.0)?;
     set_ops(x, y, sx, sy)
 }
 
@@ -613,7 +581,7 @@ proptest! {
 
     #[test]
     fn fuzz_pow(x in pos_base(), y in exponent(), sx in samples(), sy in samples()) {
-        check_binary("pow", x, y, &sx, &sy, Interval::pow, scalar::pow, |b, _| b.lo <= 0.0)?;
+        check_binary("pow", Operands { x, y, sx: &sx, sy: &sy }, Interval::pow, scalar::pow, |b, _| b.lo <= 0.0)?;
     }
 
     #[test]
