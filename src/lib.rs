@@ -16,7 +16,7 @@ pub use rcbf_macros::rcbf_model;
 // The model: the trait, the values its methods return and the per-barrier settings.
 pub use rcbf_runtime::{
     BarrierEnclosure, BarrierMethod, BarrierPoint, BoundForm, Bounding, EnclosureError,
-    LyapunovEnclosure, LyapunovPoint, Model,
+    LyapunovEnclosure, LyapunovPoint, Model, ParamBoxes,
 };
 
 // The filter and the controller, the core both dereference to (their shared settings and accessors), their
@@ -59,6 +59,6 @@ pub mod solver {
 pub mod __private {
     pub use rcbf_runtime::{
         bounds, scalar, BarrierEnclosure, BarrierMethod, BarrierPoint, BoundForm, Bounding,
-        EnclosureError, Interval, LyapunovEnclosure, LyapunovPoint, Model,
+        EnclosureError, Interval, LyapunovEnclosure, LyapunovPoint, Model, ParamBoxes,
     };
 }

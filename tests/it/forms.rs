@@ -7,7 +7,7 @@
 
 use crate::common::*;
 use crate::zoo::Zoo;
-use rcbf::{BoundForm, Bounding, Interval, Model};
+use rcbf::{BoundForm, Bounding, Interval, Model, ParamBoxes};
 use rcbf_models::rng::Rng;
 use rcbf_models::zoo::BoundZoo;
 use rcbf_models::AccKnownMass;
@@ -205,20 +205,23 @@ fn every_bounding() -> Vec<Bounding> {
 /// Point and enclosure checks of one `bound` item: `boxes` boxes (alternately the whole box and a random sub-box
 /// around a drawn point), `per_box` points per box. With `states`, the state x is drawn per box. Returns the
 /// number of (point, box) samples, each checked against all six forms; counts non-finite enclosures.
-#[allow(clippy::too_many_arguments)]
 fn sample_bound(
     z: &BoundZoo,
-    pt: Pt,
-    en: En,
-    bx: &[Interval],
-    x0: [f64; 2],
+    item: &Entry,
     states: Option<&[Interval]>,
     boxes: usize,
     per_box: usize,
     rng: &mut Rng,
     non_finite: &mut usize,
-    what: &str,
 ) -> usize {
+    let Entry {
+        name: what,
+        pt,
+        en,
+        bx,
+        x: x0,
+    } = item;
+    let (pt, en, x0) = (*pt, *en, *x0);
     let mut samples = 0;
     let mut p = vec![0.0; bx.len()];
     let mut x = x0;
@@ -286,7 +289,7 @@ fn sample_barriers(
         for i in 0..model.n_barrier() {
             for (b, (q, lgi)) in boundings.iter().zip(encl.iter_mut()) {
                 *q = model
-                    .barrier_enclosure(i, &x, &tb, &rb, *b, lgi, &mut dhi)
+                    .barrier_enclosure(i, &x, ParamBoxes::new(&tb, &rb), *b, lgi, &mut dhi)
                     .q;
                 *non_finite += usize::from(!q.is_finite());
                 *non_finite += lgi.iter().filter(|e| !e.is_finite()).count();
@@ -330,34 +333,25 @@ fn every_form_contains_every_sample() {
     let mut non_finite = 0usize;
     let mut bound_samples = 0usize;
     for e in entries() {
-        bound_samples += sample_bound(
-            &z,
-            e.pt,
-            e.en,
-            &e.bx,
-            e.x,
-            None,
-            1000,
-            8,
-            &mut rng,
-            &mut non_finite,
-            &e.name,
-        );
+        bound_samples += sample_bound(&z, &e, None, 1000, 8, &mut rng, &mut non_finite);
     }
     // acc_accel at random states.
     let states = [iv(0.0, 30.0), iv(-5000.0, 5000.0)];
-    bound_samples += sample_bound(
-        &z,
+    let acc_accel = entry(
+        "acc_accel, random states",
         BoundZoo::acc_accel,
         BoundZoo::acc_accel_enclosure,
-        &zoo_box(&[]),
+        &[],
         [0.0, 0.0],
+    );
+    bound_samples += sample_bound(
+        &z,
+        &acc_accel,
         Some(&states),
         3000,
         8,
         &mut rng,
         &mut non_finite,
-        "acc_accel, random states",
     );
     let zoo_samples = sample_barriers(&Zoo::default(), 3000, 4, &mut rng, &mut non_finite);
     let acc_samples = sample_barriers(&AccKnownMass::default(), 3000, 4, &mut rng, &mut non_finite);
@@ -427,8 +421,10 @@ fn barrier_cases() -> Vec<(String, [Interval; 6])> {
                             .barrier_enclosure(
                                 i,
                                 x,
-                                model.default_param_box(),
-                                model.default_rate_box(),
+                                ParamBoxes::new(
+                                    model.default_param_box(),
+                                    model.default_rate_box(),
+                                ),
                                 Bounding { form, joint },
                                 &mut lgi,
                                 &mut dhi,
@@ -512,7 +508,14 @@ fn default_is_no_wider_than_any_single_form_on_random_sub_boxes() {
                     let q = BoundForm::ALL.map(|form| {
                         let b = Bounding { form, joint };
                         model
-                            .barrier_enclosure(i, &x, &tb, &rb, b, &mut lgi, &mut dhi)
+                            .barrier_enclosure(
+                                i,
+                                &x,
+                                ParamBoxes::new(&tb, &rb),
+                                b,
+                                &mut lgi,
+                                &mut dhi,
+                            )
                             .q
                     });
                     cases.push((

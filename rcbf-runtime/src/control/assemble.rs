@@ -19,7 +19,7 @@
 
 use super::{dimension, ControlCore};
 use crate::error::FilterError;
-use crate::model::{BarrierMethod, Model};
+use crate::model::{BarrierMethod, Model, ParamBoxes};
 use rcbf_interval::Interval;
 
 impl<M: Model> ControlCore<M> {
@@ -54,8 +54,7 @@ impl<M: Model> ControlCore<M> {
             let q = self.model.barrier_row(
                 i,
                 x,
-                self.sets.param_box(),
-                self.sets.rate_box(),
+                ParamBoxes::new(self.sets.param_box(), self.sets.rate_box()),
                 self.bounding[i],
                 &mut self.lg,
             );
@@ -70,7 +69,7 @@ impl<M: Model> ControlCore<M> {
                     name,
                     format!("L_g h[{}]", self.model.input_names()[k]),
                     |m, t, r, lg| {
-                        m.barrier_row(i, x, t, r, b, lg);
+                        m.barrier_row(i, x, ParamBoxes::new(t, r), b, lg);
                         lg[k].lo.is_finite() && lg[k].hi.is_finite()
                     },
                 ));
@@ -80,7 +79,11 @@ impl<M: Model> ControlCore<M> {
                 return Err(self.unbounded(
                     name,
                     "L_f h + alpha(h) + dh/dtheta * rate".into(),
-                    |m, t, r, lg| m.barrier_row(i, x, t, r, b, lg).lo.is_finite(),
+                    |m, t, r, lg| {
+                        m.barrier_row(i, x, ParamBoxes::new(t, r), b, lg)
+                            .lo
+                            .is_finite()
+                    },
                 ));
             }
             let row = &mut self.rows.mm_barriers[self.slot[i]];
