@@ -33,15 +33,16 @@
 //!
 //! **No allocation per step** with the dense solver: the rows are assembled in place into rows allocated at
 //! construction, stored contiguously per kind in the QP's order, and the QP reads them where they are
-//! ([`crate::qp::Rows`]).
+//! ([`crate::qp::Rows`]). The state, the reference and the answer are borrowed where the caller keeps them,
+//! slices or nalgebra vectors alike ([`AsSlice`], [`AsSliceMut`]).
 //!
 //! # The three types
 //! [`ControlCore`] is everything the controller and the filter share: the model, its barrier rows, the sets
-//! $\Theta$, $\Theta_d$, $\mathcal U$ (held once each, in the crate's `sets.rs`), the QP with its solver and fallback, and what the last
-//! step left to inspect (its rows, status, conflict, margins). [`RobustController`] and [`SafetyFilter`] both
-//! dereference to it, so its settings and accessors are called on either directly
-//! (`filter.set_param_box(..)`, `controller.conflict()`). What only the controller may change is on
-//! [`RobustController`] itself: the cost $H$ ([`RobustController::set_cost`]) and the CLF weight
+//! $\Theta$, $\Theta_d$, $\mathcal U$ (held once each, in the crate's `sets.rs`), the QP with its solver and
+//! fallback, and what the last step left to inspect (its rows, status, conflict, margins).
+//! [`RobustController`] and [`SafetyFilter`] both dereference to it, so its settings and accessors are called
+//! on either directly (`filter.set_param_box(..)`, `controller.conflict()`). What only the controller may
+//! change is on [`RobustController`] itself: the cost $H$ ([`RobustController::set_cost`]) and the CLF weight
 //! ([`RobustController::set_clf_weight`]); the filter has no CLF row and keeps $H = I$.
 //!
 //! # Where things are
@@ -53,8 +54,8 @@
 //!   ([`ControlCore::describe_conflict`]) and the margins ([`ControlCore::margin`]).
 //! * `filter.rs`: [`SafetyFilter`].
 //!
-//! The rows are solved in [`crate::qp`] ([`RobustQp::solve`]) and checked in its `verify.rs`; the sets live in the
-//! crate's `sets.rs`; the error, [`FilterError`], is in the crate's `error.rs`.
+//! The rows are solved in [`crate::qp`] ([`RobustQp::solve`]) and checked in its `verify.rs`; the sets live in
+//! the crate's `sets.rs`; the error, [`FilterError`], is in the crate's `error.rs`.
 
 mod assemble;
 mod filter;
