@@ -95,6 +95,7 @@ pub mod controller;
 pub mod dense;
 mod error;
 pub mod filter;
+mod linalg;
 pub mod model;
 pub mod polytope;
 pub mod qp;
