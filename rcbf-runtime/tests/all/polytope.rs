@@ -1,6 +1,6 @@
 //! Tests of `Polytope`: vertices of boxes, simplices and rotated boxes, and the construction errors.
 
-use rcbf_runtime::{Interval, Polytope, PolytopeError};
+use rcbf_runtime::{DimensionError, Interval, Polytope, PolytopeError};
 
 /// Whether two vertex lists are the same set (within `tol`, any order).
 fn same_vertices(got: &[Vec<f64>], want: &[Vec<f64>], tol: f64) -> bool {
@@ -247,15 +247,15 @@ fn construction_errors() {
     // Shapes.
     assert!(matches!(
         Polytope::new(2, vec![1.0, 0.0, 1.0], vec![1.0, 1.0]),
-        Err(PolytopeError::Dimension { .. })
+        Err(PolytopeError::Dimension(DimensionError { .. }))
     ));
     assert!(matches!(
         Polytope::new(0, vec![], vec![]),
-        Err(PolytopeError::Dimension { .. })
+        Err(PolytopeError::Dimension(DimensionError { .. }))
     ));
     assert!(matches!(
         Polytope::from_box(&[]),
-        Err(PolytopeError::Dimension { .. })
+        Err(PolytopeError::Dimension(DimensionError { .. }))
     ));
     // Messages are specific.
     assert_eq!(PolytopeError::Empty.to_string(), "polytope is empty");
