@@ -35,7 +35,6 @@
 
 use crate::Interval;
 use std::cmp::Ordering;
-use std::fmt;
 
 /// The three roundings of a decimal numeral (see the [module documentation](self)).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -61,21 +60,12 @@ impl Rounded {
 }
 
 /// Why a text is not a decimal numeral.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum DecimalError {
     /// The text is not `[+-]digits[.digits][(e|E)[+-]digits]` with at least one mantissa digit.
+    #[error("not a decimal number")]
     Malformed,
 }
-
-impl fmt::Display for DecimalError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            DecimalError::Malformed => write!(f, "not a decimal number"),
-        }
-    }
-}
-
-impl std::error::Error for DecimalError {}
 
 /// A decimal numeral read exactly: `(-1)^neg * digits * 10^exp`, `digits` without leading or trailing zeros
 /// (empty for zero).

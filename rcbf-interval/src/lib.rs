@@ -72,11 +72,13 @@ pub struct Interval {
 }
 
 /// Why [`Interval::try_new`] rejected a pair of endpoints.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 pub enum IntervalError {
     /// An endpoint is NaN.
+    #[error("interval endpoint is NaN")]
     NanEndpoint,
     /// The endpoints are inverted: `lo > hi`.
+    #[error("inverted interval: lower endpoint {lo} exceeds upper endpoint {hi}")]
     Inverted {
         /// The lower endpoint given.
         lo: f64,
@@ -84,22 +86,6 @@ pub enum IntervalError {
         hi: f64,
     },
 }
-
-impl fmt::Display for IntervalError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            IntervalError::NanEndpoint => write!(f, "interval endpoint is NaN"),
-            IntervalError::Inverted { lo, hi } => {
-                write!(
-                    f,
-                    "inverted interval: lower endpoint {lo} exceeds upper endpoint {hi}"
-                )
-            }
-        }
-    }
-}
-
-impl std::error::Error for IntervalError {}
 
 impl Interval {
     /// The whole real line `[-inf, inf]`.

@@ -22,7 +22,6 @@
 //! split shares the graph's nodes rather than rebuilding them.
 
 use std::collections::BTreeMap;
-use std::fmt;
 
 use crate::expr::{Graph, Id, Node, Var, VarKind};
 
@@ -88,7 +87,8 @@ impl AffineSplit {
 }
 
 /// Why an expression is not affine: the node where affinity breaks, and a reason.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("not affine in the uncertain variables: {reason} (node {})", .node.0)]
 pub struct NotAffine {
     /// The sub-expression where affinity breaks: the function node for
     /// [`NotAffineReason::Nonlinear`], the product (or square) that created the offending monomial for
@@ -98,12 +98,13 @@ pub struct NotAffine {
     pub reason: NotAffineReason,
 }
 
-/// The reason of a [`NotAffine`].
-#[derive(Clone, Debug, PartialEq, Eq)]
+/// The reason of a [`NotAffine`]; its message is the middle of the [`NotAffine`]'s.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum NotAffineReason {
     /// An uncertain variable (θ_i, θ̇_i or u_k) reaches a function that is not affine: `func` is its name
     /// (`"sin"`, `"powi 3"`, `"pow"`, `"min"`, `"max"`, `"/"` for an uncertain denominator, ...). `var` is
     /// the first uncertain variable (in the order of [`Var`]) of the offending argument's polynomial form.
+    #[error("{} reaches the non-affine function `{func}`", var_name(*.var))]
     Nonlinear {
         /// The uncertain variable that reaches the function.
         var: Var,
@@ -113,6 +114,7 @@ pub enum NotAffineReason {
     /// A product of two uncertain quantities other than θ_i·u_k (e.g. θ_i θ_j, θ̇_i θ_j, u_k u_l, θ̇_i u_k),
     /// or a product of three or more (then `a`, `b` are two of its factors whose product is not allowed).
     /// `a <= b` in the order of [`Var`] (inputs before parameters before rates).
+    #[error("product {}·{}", var_name(*.a), var_name(*.b))]
     Product {
         /// The first factor.
         a: Var,
@@ -131,28 +133,6 @@ fn var_name(v: Var) -> String {
     };
     format!("{base}[{}]", v.index)
 }
-
-impl fmt::Display for NotAffine {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match &self.reason {
-            NotAffineReason::Nonlinear { var, func } => write!(
-                f,
-                "not affine in the uncertain variables: {} reaches the non-affine function `{func}` (node {})",
-                var_name(*var),
-                self.node.0
-            ),
-            NotAffineReason::Product { a, b } => write!(
-                f,
-                "not affine in the uncertain variables: product {}·{} (node {})",
-                var_name(*a),
-                var_name(*b),
-                self.node.0
-            ),
-        }
-    }
-}
-
-impl std::error::Error for NotAffine {}
 
 /// Whether a variable is one of the uncertain quantities θ, θ̇, u.
 fn is_uncertain(v: Var) -> bool {

@@ -977,3 +977,30 @@ fn split_is_deterministic() {
     assert_eq!(s1, s2);
     assert_eq!(g.len(), n, "a second split adds no nodes");
 }
+
+/// The messages of [`NotAffine`], word for word: the reason between the common prefix and the node.
+#[test]
+fn not_affine_messages() {
+    let nonlinear = NotAffine {
+        node: Id(7),
+        reason: NotAffineReason::Nonlinear {
+            var: Var::param(1),
+            func: "sin".to_string(),
+        },
+    };
+    assert_eq!(
+        nonlinear.to_string(),
+        "not affine in the uncertain variables: theta[1] reaches the non-affine function `sin` (node 7)"
+    );
+    let product = NotAffine {
+        node: Id(3),
+        reason: NotAffineReason::Product {
+            a: Var::input(0),
+            b: Var::rate(2),
+        },
+    };
+    assert_eq!(
+        product.to_string(),
+        "not affine in the uncertain variables: product u[0]·theta_dot[2] (node 3)"
+    );
+}
