@@ -114,41 +114,30 @@ impl BoundForm {
 ///
 /// An *unbounded* enclosure is not an error: `[-inf, inf]` is a valid answer for a quantity with a pole in the
 /// box, and [`Interval::is_finite`] tells it apart.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum EnclosureError {
     /// The quantity is undefined somewhere on the box: `ln` or `sqrt` of an argument whose enclosure reaches
     /// below 0 (or to 0, for `ln`), a real power of a base that may be ≤ 0, a division by exactly zero, or a
     /// NaN in the inputs.
+    #[error(
+        "the enclosure of `{quantity}` is undefined on this box (an argument outside the domain of ln, sqrt or \
+         a real power, or a division by zero)"
+    )]
     Undefined {
         /// The quantity's declared name.
         quantity: &'static str,
     },
     /// The enclosure forms disagreed (their intersection was empty). Every form encloses the same range, so
     /// this is a bug in rcbf: please report the model. The natural form (`BoundForm::Natural`) still works.
+    #[error(
+        "the enclosure forms of `{quantity}` disagree (an empty intersection): this is a bug in rcbf, please \
+         report the model; the natural form is unaffected"
+    )]
     Inconsistent {
         /// The quantity's declared name.
         quantity: &'static str,
     },
 }
-
-impl std::fmt::Display for EnclosureError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            EnclosureError::Undefined { quantity } => write!(
-                f,
-                "the enclosure of `{quantity}` is undefined on this box (an argument outside the domain of ln, \
-                 sqrt or a real power, or a division by zero)"
-            ),
-            EnclosureError::Inconsistent { quantity } => write!(
-                f,
-                "the enclosure forms of `{quantity}` disagree (an empty intersection): this is a bug in rcbf, \
-                 please report the model; the natural form is unaffected"
-            ),
-        }
-    }
-}
-
-impl std::error::Error for EnclosureError {}
 
 /// The result of a generated `NAME_enclosure` method from the natural enclosure and the final one (used by
 /// generated code).

@@ -12,6 +12,7 @@ use std::fmt;
 use std::io::{self, Write};
 use std::path::Path;
 
+use crate::error::DimensionError;
 use crate::model::Model;
 
 /// Timing of a closed-loop simulation.
@@ -174,18 +175,13 @@ fn push_num(out: &mut String, v: f64) {
 }
 
 /// Errors of [`simulate`].
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SimError {
     /// A slice has the wrong length for the model.
-    Dimension {
-        /// Which argument.
-        what: &'static str,
-        /// The model's length.
-        expected: usize,
-        /// The length given.
-        found: usize,
-    },
+    #[error("{0}")]
+    Dimension(#[from] DimensionError),
     /// A value became (or was given as) NaN or infinite.
+    #[error("non-finite {what} at t = {t}")]
     NonFinite {
         /// Which value, e.g. `x[1]`, `theta[0]`, `h_dist`.
         what: String,
@@ -193,32 +189,12 @@ pub enum SimError {
         t: f64,
     },
     /// The configuration is invalid.
+    #[error("invalid simulation config: {message}")]
     InvalidConfig {
         /// What is wrong.
         message: String,
     },
 }
-
-impl fmt::Display for SimError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            SimError::Dimension {
-                what,
-                expected,
-                found,
-            } => write!(
-                f,
-                "wrong length of {what}: expected {expected}, found {found}"
-            ),
-            SimError::NonFinite { what, t } => write!(f, "non-finite {what} at t = {t}"),
-            SimError::InvalidConfig { message } => {
-                write!(f, "invalid simulation config: {message}")
-            }
-        }
-    }
-}
-
-impl std::error::Error for SimError {}
 
 fn validate_config(cfg: &SimConfig) -> Result<(), SimError> {
     let bad = |message: String| Err(SimError::InvalidConfig { message });
@@ -307,20 +283,8 @@ where
         model.n_param(),
         model.n_barrier(),
     );
-    if x0.len() != n {
-        return Err(SimError::Dimension {
-            what: "x0",
-            expected: n,
-            found: x0.len(),
-        });
-    }
-    if fallback.len() != m {
-        return Err(SimError::Dimension {
-            what: "fallback",
-            expected: m,
-            found: fallback.len(),
-        });
-    }
+    DimensionError::check("x0", n, x0.len())?;
+    DimensionError::check("fallback", m, fallback.len())?;
     if let Some(i) = first_non_finite(x0) {
         return Err(SimError::NonFinite {
             what: format!("x0[{i}]"),

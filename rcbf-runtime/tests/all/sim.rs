@@ -1,8 +1,8 @@
 //! Tests of the closed-loop simulator with hand-written models.
 
 use rcbf_runtime::{
-    simulate, BarrierEnclosure, BarrierPoint, Interval, LyapunovEnclosure, LyapunovPoint, Model,
-    SimConfig, SimError, StepStatus,
+    simulate, BarrierEnclosure, BarrierPoint, DimensionError, Interval, LyapunovEnclosure,
+    LyapunovPoint, Model, SimConfig, SimError, StepStatus,
 };
 
 /// ẋ = θ0 − a x + b u with barrier h = 1 − x (a, b fixed per instance).
@@ -522,19 +522,19 @@ fn errors() {
         |x0: &[f64], fb: &[f64], c: SimConfig| simulate(&model, x0, th, constant(0.0), fb, &c);
     assert!(matches!(
         run(&[0.0, 1.0], &[0.0], cfg(0.1, 1, 1.0)),
-        Err(SimError::Dimension {
+        Err(SimError::Dimension(DimensionError {
             what: "x0",
             expected: 1,
             found: 2
-        })
+        }))
     ));
     assert!(matches!(
         run(&[0.0], &[], cfg(0.1, 1, 1.0)),
-        Err(SimError::Dimension {
+        Err(SimError::Dimension(DimensionError {
             what: "fallback",
             expected: 1,
             found: 0
-        })
+        }))
     ));
     assert!(matches!(
         run(&[f64::NAN], &[0.0], cfg(0.1, 1, 1.0)),
