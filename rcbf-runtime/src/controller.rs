@@ -349,11 +349,11 @@ impl<M: Model> RobustController<M> {
     /// its bounding box (Assumption 1 of the paper).
     pub fn set_param_polytope(&mut self, set: Polytope) -> Result<(), FilterError> {
         if set.dim() != self.model.n_param() {
-            return Err(FilterError::Dimension {
+            return Err(FilterError::Dimension(crate::DimensionError {
                 what: "parameter polytope",
                 expected: self.model.n_param(),
                 found: set.dim(),
-            });
+            }));
         }
         self.theta_box.copy_from_slice(set.bounding_box());
         self.theta_set = set;
@@ -363,11 +363,11 @@ impl<M: Model> RobustController<M> {
     /// Replace $\Theta_d$ by a polytope; MM rows use its bounding box.
     pub fn set_rate_polytope(&mut self, set: Polytope) -> Result<(), FilterError> {
         if set.dim() != self.model.n_param() {
-            return Err(FilterError::Dimension {
+            return Err(FilterError::Dimension(crate::DimensionError {
                 what: "rate polytope",
                 expected: self.model.n_param(),
                 found: set.dim(),
-            });
+            }));
         }
         self.rate_box.copy_from_slice(set.bounding_box());
         self.rate_set = set;
@@ -385,11 +385,11 @@ impl<M: Model> RobustController<M> {
     /// Replace the input set by a bounded polytope $\{A_U u \le b_U\}$ of dimension `n_input`.
     pub fn set_input_polytope(&mut self, set: Polytope) -> Result<(), FilterError> {
         if set.dim() != self.model.n_input() {
-            return Err(FilterError::Dimension {
+            return Err(FilterError::Dimension(crate::DimensionError {
                 what: "input polytope",
                 expected: self.model.n_input(),
                 found: set.dim(),
-            });
+            }));
         }
         self.input_box.copy_from_slice(set.bounding_box());
         self.input = InputSet::Polytope(set);
@@ -418,11 +418,11 @@ impl<M: Model> RobustController<M> {
         let m = self.model.n_input();
         if let Cost::Constant(h) = &cost {
             if h.len() != m * m {
-                return Err(FilterError::Dimension {
+                return Err(FilterError::Dimension(crate::DimensionError {
                     what: "cost matrix (m * m)",
                     expected: m * m,
                     found: h.len(),
-                });
+                }));
             }
             if let Some(i) = h.iter().position(|v| !v.is_finite()) {
                 return Err(FilterError::NonFinite {
@@ -614,11 +614,11 @@ impl<M: Model> RobustController<M> {
     pub fn assemble(&mut self, x: &[f64]) -> Result<(), FilterError> {
         let n = self.model.n_state();
         if x.len() != n {
-            return Err(FilterError::Dimension {
+            return Err(FilterError::Dimension(crate::DimensionError {
                 what: "x",
                 expected: n,
                 found: x.len(),
-            });
+            }));
         }
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
             return Err(FilterError::NonFinite {
@@ -815,11 +815,11 @@ impl<M: Model> RobustController<M> {
         let m = self.model.n_input();
         for (what, len) in [("reference", reference.len()), ("u_out", u_out.len())] {
             if len != m {
-                return Err(FilterError::Dimension {
+                return Err(FilterError::Dimension(crate::DimensionError {
                     what,
                     expected: m,
                     found: len,
-                });
+                }));
             }
         }
         if let Some(k) = reference.iter().position(|v| !v.is_finite()) {
@@ -927,11 +927,11 @@ impl<M: Model> RobustController<M> {
         self.check_barrier(barrier)?;
         let m = self.model.n_input();
         if u.len() != m {
-            return Err(FilterError::Dimension {
+            return Err(FilterError::Dimension(crate::DimensionError {
                 what: "u",
                 expected: m,
                 found: u.len(),
-            });
+            }));
         }
         if let Some(k) = u.iter().position(|v| !v.is_finite()) {
             return Err(FilterError::NonFinite {
@@ -959,11 +959,11 @@ impl<M: Model> RobustController<M> {
         if i < nb {
             Ok(())
         } else {
-            Err(FilterError::Dimension {
+            Err(FilterError::Dimension(crate::DimensionError {
                 what: "barrier index (number of barriers)",
                 expected: nb,
                 found: i,
-            })
+            }))
         }
     }
 }

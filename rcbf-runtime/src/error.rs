@@ -5,7 +5,6 @@
 use crate::polytope::PolytopeError;
 use crate::qp_robust::RobustQpError;
 use rcbf_interval::Interval;
-use std::fmt;
 
 /// A slice, a count or a set of the wrong length or dimension: the one dimension error of the runtime. Every
 /// error enum of the crate that can report a length has a `Dimension(DimensionError)` variant, so that the
@@ -37,29 +36,29 @@ impl DimensionError {
 }
 
 /// Why the filter returned no input.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum FilterError {
     /// A slice had the wrong length.
-    Dimension {
-        /// Which argument.
-        what: &'static str,
-        /// The length the model needs.
-        expected: usize,
-        /// The length given.
-        found: usize,
-    },
+    #[error("{0}")]
+    Dimension(#[from] DimensionError),
     /// A state, a nominal input or a box bound was NaN or infinite.
+    #[error("{what} is not finite")]
     NonFinite {
         /// What it was.
         what: String,
     },
     /// A box was inverted, NaN, or (for the input) unbounded.
+    #[error("invalid box: {what}")]
     InvalidBox {
         /// Which box and entry.
         what: String,
     },
     /// An enclosure was unbounded or undefined (NaN), e.g. a division by an interval containing zero. It is
     /// never handed to a solver.
+    #[error(
+        "the enclosure of {quantity} for `{barrier}` over the parameter box is unbounded or undefined{}",
+        unbounded_cause(.responsible, .at_midpoint_finite)
+    )]
     UnboundedEnclosure {
         /// The barrier (`lyapunov` for the Lyapunov function).
         barrier: &'static str,
@@ -77,16 +76,23 @@ pub enum FilterError {
     /// The QP failed: the solver did not report an optimum, or its answer failed the check, or its data were
     /// invalid (e.g. a cost matrix that is not positive definite). Infeasibility is [`FilterError::Infeasible`]
     /// or a fallback.
-    RobustQp(RobustQpError),
+    #[error("robust QP failed: {0}")]
+    RobustQp(#[from] RobustQpError),
     /// A parameter set is not a valid polytope (empty, unbounded, wrong dimension, not finite).
-    Polytope(PolytopeError),
+    #[error("invalid parameter set: {0}")]
+    Polytope(#[from] PolytopeError),
     /// The affine split of a barrier declared with `method = affine` has a non-finite entry at this state.
+    #[error("the affine split of barrier `{barrier}` is not finite at this state")]
     NonFiniteSplit {
         /// The barrier (`lyapunov` for the split of the Lyapunov function).
         barrier: &'static str,
     },
     /// No input satisfies every robust barrier row (with
     /// [`Fallback::Fail`](crate::controller::Fallback::Fail)); the conflicting rows, named.
+    #[error(
+        "no input satisfies the robust rows; an infeasible subset: {}",
+        .conflict.join(", ")
+    )]
     Infeasible {
         /// An infeasible subset of the rows, e.g. ``["barrier `ttc` (rCBF-MM)", "lower bound of input `u`"]``.
         conflict: Vec<String>,
@@ -96,89 +102,36 @@ pub enum FilterError {
     /// ([`crate::qp_robust::RobustQp::fallback_unavailable`]): reported when the controller is built or its sets
     /// change, not at the first infeasible step. Build it with `with_fallback(model, Fallback::Fail)` instead;
     /// an infeasible step then names its conflicting rows.
+    #[error(
+        "the max-margin fallback cannot run on this layout: {reason}; build the filter with \
+         `with_fallback(model, Fallback::Fail)`, which reports the conflicting rows instead"
+    )]
     FallbackUnavailable {
         /// Why.
         reason: &'static str,
     },
     /// A CLF setting was given for a model without a Lyapunov function.
+    #[error("the model declares no Lyapunov function")]
     NoLyapunov,
     /// [`crate::controller::Cost::Declared`] was chosen for a model that declares no `cost`.
+    #[error("the model declares no `cost`")]
     NoCost,
 }
 
-impl fmt::Display for FilterError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            FilterError::Dimension {
-                what,
-                expected,
-                found,
-            } => write!(f, "`{what}` has length {found}, expected {expected}"),
-            FilterError::NonFinite { what } => write!(f, "{what} is not finite"),
-            FilterError::InvalidBox { what } => write!(f, "invalid box: {what}"),
-            FilterError::UnboundedEnclosure {
-                barrier,
-                quantity,
-                responsible,
-                at_midpoint_finite,
-            } => {
-                write!(
-                    f,
-                    "the enclosure of {quantity} for `{barrier}` over the parameter box is unbounded or undefined"
-                )?;
-                if !responsible.is_empty() {
-                    write!(
-                        f,
-                        ": it is finite when the interval of {} is collapsed to a point (for example, a \
-                         division by an interval that contains 0, or a pole of tan inside the box)",
-                        responsible.join(", or of ")
-                    )
-                } else if *at_midpoint_finite {
-                    write!(
-                        f,
-                        ": no single parameter is responsible (it is finite with every parameter at its \
-                         midpoint); shrink the box"
-                    )
-                } else {
-                    write!(
-                        f,
-                        ": it is undefined at this state even at the midpoint of the parameter box"
-                    )
-                }
-            }
-            FilterError::RobustQp(e) => write!(f, "robust QP failed: {e}"),
-            FilterError::Polytope(e) => write!(f, "invalid parameter set: {e}"),
-            FilterError::NonFiniteSplit { barrier } => write!(
-                f,
-                "the affine split of barrier `{barrier}` is not finite at this state"
-            ),
-            FilterError::Infeasible { conflict } => write!(
-                f,
-                "no input satisfies the robust rows; an infeasible subset: {}",
-                conflict.join(", ")
-            ),
-            FilterError::FallbackUnavailable { reason } => write!(
-                f,
-                "the max-margin fallback cannot run on this layout: {reason}; build the filter with \
-                 `with_fallback(model, Fallback::Fail)`, which reports the conflicting rows instead"
-            ),
-            FilterError::NoLyapunov => write!(f, "the model declares no Lyapunov function"),
-            FilterError::NoCost => write!(f, "the model declares no `cost`"),
-        }
-    }
-}
-
-impl std::error::Error for FilterError {}
-
-impl From<RobustQpError> for FilterError {
-    fn from(e: RobustQpError) -> Self {
-        FilterError::RobustQp(e)
-    }
-}
-
-impl From<PolytopeError> for FilterError {
-    fn from(e: PolytopeError) -> Self {
-        FilterError::Polytope(e)
+/// The end of the message of [`FilterError::UnboundedEnclosure`]: the parameters responsible, or why none is.
+fn unbounded_cause(responsible: &[String], at_midpoint_finite: &bool) -> String {
+    if !responsible.is_empty() {
+        format!(
+            ": it is finite when the interval of {} is collapsed to a point (for example, a division by an \
+             interval that contains 0, or a pole of tan inside the box)",
+            responsible.join(", or of ")
+        )
+    } else if *at_midpoint_finite {
+        ": no single parameter is responsible (it is finite with every parameter at its midpoint); shrink the \
+         box"
+            .to_string()
+    } else {
+        ": it is undefined at this state even at the midpoint of the parameter box".to_string()
     }
 }
 

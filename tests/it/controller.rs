@@ -2,8 +2,8 @@
 //! rCBF-L, dense solver against Clarabel, the fallback on states constructed to be infeasible, and typed errors.
 
 use rcbf::{
-    simulate, ControlStatus, Cost, Fallback, FilterError, Interval, Model, QpSolver,
-    RobustController, SimConfig,
+    simulate, ControlStatus, Cost, DimensionError, Fallback, FilterError, Interval, Model,
+    QpSolver, RobustController, SimConfig,
 };
 use rcbf_models::rng::Rng;
 use rcbf_models::scenario::Scenario;
@@ -186,7 +186,7 @@ fn bad_input_is_a_typed_error() {
     ));
     assert!(matches!(
         c.control(&[1.0], &[0.0], &mut u),
-        Err(FilterError::Dimension { what: "x", .. })
+        Err(FilterError::Dimension(DimensionError { what: "x", .. }))
     ));
     assert!(matches!(
         c.control(&[10.0, 50.0], &[f64::INFINITY], &mut u),
@@ -194,7 +194,7 @@ fn bad_input_is_a_typed_error() {
     ));
     assert!(matches!(
         c.set_cost(Cost::Constant(vec![1.0, 2.0])),
-        Err(FilterError::Dimension { .. })
+        Err(FilterError::Dimension(DimensionError { .. }))
     ));
     c.set_cost(Cost::Constant(vec![-1.0])).unwrap();
     assert!(matches!(

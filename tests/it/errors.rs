@@ -2,8 +2,8 @@
 //! the parameter responsible, NaN and infinite data, bad boxes, polytopes, weights, indices and dimensions.
 
 use rcbf::{
-    Cost, FilterError, Interval, Model, Polytope, PolytopeError, RobustController, SafetyFilter,
-    SimConfig, SimError,
+    Cost, DimensionError, FilterError, Interval, Model, Polytope, PolytopeError, RobustController,
+    SafetyFilter, SimConfig, SimError,
 };
 use rcbf_models::AccKnownMass;
 
@@ -144,11 +144,11 @@ fn bad_numbers_are_typed_errors() {
     ));
     assert!(matches!(
         f.filter(&[10.0, 50.0], &[0.0, 1.0], &mut u),
-        Err(FilterError::Dimension { .. })
+        Err(FilterError::Dimension(DimensionError { .. }))
     ));
     assert!(matches!(
         f.filter(&[10.0, 50.0], &[0.0], &mut []),
-        Err(FilterError::Dimension { .. })
+        Err(FilterError::Dimension(DimensionError { .. }))
     ));
     // Inverted, NaN, unbounded and mis-sized boxes.
     let good = AccKnownMass::default().default_param_box().to_vec();
@@ -186,20 +186,20 @@ fn bad_numbers_are_typed_errors() {
     let square = Polytope::from_box(&[Interval::new(0.0, 1.0); 2]).unwrap();
     assert!(matches!(
         f.set_param_polytope(square.clone()),
-        Err(FilterError::Dimension { .. })
+        Err(FilterError::Dimension(DimensionError { .. }))
     ));
     assert!(matches!(
         f.set_input_polytope(square),
-        Err(FilterError::Dimension { .. })
+        Err(FilterError::Dimension(DimensionError { .. }))
     ));
     // Indices and dimensions through the dynamic API.
     assert!(matches!(
         f.margin(3, &[0.0]),
-        Err(FilterError::Dimension { .. })
+        Err(FilterError::Dimension(DimensionError { .. }))
     ));
     assert!(matches!(
         f.margin(0, &[0.0, 0.0]),
-        Err(FilterError::Dimension { .. })
+        Err(FilterError::Dimension(DimensionError { .. }))
     ));
     assert!(matches!(
         f.margin(0, &[f64::NAN]),
@@ -309,4 +309,60 @@ fn a_fallback_that_cannot_run_is_refused_when_the_filter_is_built() {
     }
     // A feasible state is solved as usual.
     f.filter(&[20.0], &[0.0; 24], &mut u).unwrap();
+}
+
+/// `source()` leads from an error to its cause: here from the filter's error, through the polytope's, to the
+/// dimension error at the bottom, each message ending with its cause's.
+#[test]
+fn errors_chain_to_their_cause() {
+    use std::error::Error;
+    fn set_theta(
+        f: &mut SafetyFilter<AccKnownMass>,
+        a: Vec<f64>,
+        b: Vec<f64>,
+    ) -> Result<(), FilterError> {
+        let set = Polytope::new(4, a, b)?;
+        f.set_param_polytope(set)
+    }
+    let mut f = SafetyFilter::new(AccKnownMass::default()).unwrap();
+    // Three rows of A for four entries of b.
+    let e = set_theta(&mut f, vec![1.0; 12], vec![1.0; 4]).unwrap_err();
+    let chain: Vec<String> = std::iter::successors(Some(&e as &dyn Error), |e| (*e).source())
+        .map(|e| e.to_string())
+        .collect();
+    assert_eq!(chain.len(), 3, "{chain:?}");
+    assert!(chain[0].starts_with("invalid parameter set: "), "{chain:?}");
+    assert!(
+        chain[0].ends_with(&chain[1]) && chain[1].ends_with(&chain[2]),
+        "{chain:?}"
+    );
+    let polytope = e.source().unwrap().downcast_ref::<PolytopeError>().unwrap();
+    assert!(matches!(polytope, PolytopeError::Dimension(_)));
+    let dim = polytope.source().unwrap().downcast_ref::<DimensionError>();
+    assert_eq!(
+        dim,
+        Some(&DimensionError {
+            what: "a (rows * dim)",
+            expected: 16,
+            found: 12
+        })
+    );
+    assert!(dim.unwrap().source().is_none());
+    // An empty box written as rows (z0 <= 1 and z0 >= 2): the polytope's error has no cause of its own.
+    let mut a = vec![0.0; 32];
+    for j in 0..4 {
+        a[j * 4 + j] = 1.0;
+        a[(4 + j) * 4 + j] = -1.0;
+    }
+    let mut b = vec![1.0; 8];
+    b[4] = -2.0;
+    let e = set_theta(&mut f, a, b).unwrap_err();
+    let cause = e.source().unwrap();
+    assert_eq!(
+        cause.downcast_ref::<PolytopeError>(),
+        Some(&PolytopeError::Empty)
+    );
+    assert!(cause.source().is_none());
+    // The filter is unchanged by the failed calls.
+    f.filter(&[10.0, 50.0], &[0.0], &mut [0.0]).unwrap();
 }
