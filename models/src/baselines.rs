@@ -84,8 +84,6 @@
 //! [`Acbf::reset`] / [`Racbf::reset`] start a new run; a call with a time earlier than the previous one is an
 //! error ([`BaselineError::TimeWentBack`]).
 
-use std::fmt;
-
 use rcbf::solver::{MmRow, RobustQp, RobustQpLayout};
 use rcbf::{InputSet, Interval, Model, RobustQpError};
 
@@ -103,25 +101,22 @@ pub const NOMINAL_THETA: [f64; N_PARAM] = [0.1, 5.0, 0.25, 13.0];
 const VL: usize = 3;
 
 /// Errors of the baseline controllers.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum BaselineError {
     /// The QP was not solved (infeasible rows, solver failure, inaccurate answer, bad data).
-    Qp(RobustQpError),
+    #[error("baseline qp: {0}")]
+    Qp(#[from] RobustQpError),
     /// A slice has the wrong length.
-    Dimension {
-        /// Which argument.
-        what: &'static str,
-        /// The required length.
-        expected: usize,
-        /// The length given.
-        found: usize,
-    },
+    #[error("{0}")]
+    Dimension(#[from] rcbf::DimensionError),
     /// A value is NaN or infinite.
+    #[error("non-finite {what}")]
     NonFinite {
         /// Which value.
         what: String,
     },
     /// `control` was called with a time before the previous call's (use `reset` to start a new run).
+    #[error("control called at t = {t} after t = {previous} (reset the controller for a new run)")]
     TimeWentBack {
         /// The previous call's time.
         previous: f64,
@@ -129,47 +124,11 @@ pub enum BaselineError {
         t: f64,
     },
     /// A gain cannot be chosen or is invalid (e.g. the start is outside the set the bound needs).
+    #[error("invalid gain: {message}")]
     InvalidGain {
         /// What is wrong.
         message: String,
     },
-}
-
-impl fmt::Display for BaselineError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            BaselineError::Qp(e) => write!(f, "baseline qp: {e}"),
-            BaselineError::Dimension {
-                what,
-                expected,
-                found,
-            } => write!(
-                f,
-                "wrong length of {what}: expected {expected}, found {found}"
-            ),
-            BaselineError::NonFinite { what } => write!(f, "non-finite {what}"),
-            BaselineError::TimeWentBack { previous, t } => write!(
-                f,
-                "control called at t = {t} after t = {previous} (reset the controller for a new run)"
-            ),
-            BaselineError::InvalidGain { message } => write!(f, "invalid gain: {message}"),
-        }
-    }
-}
-
-impl std::error::Error for BaselineError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        match self {
-            BaselineError::Qp(e) => Some(e),
-            _ => None,
-        }
-    }
-}
-
-impl From<RobustQpError> for BaselineError {
-    fn from(e: RobustQpError) -> Self {
-        BaselineError::Qp(e)
-    }
 }
 
 /// The weights of the QP (17a) shared by all four controllers (see the module documentation).
@@ -228,20 +187,8 @@ pub fn scenario_rate(scenario: &Scenario, t: f64, out: &mut [f64]) {
 }
 
 fn check_io(x: &[f64], u: &[f64]) -> Result<(), BaselineError> {
-    if x.len() != 2 {
-        return Err(BaselineError::Dimension {
-            what: "x",
-            expected: 2,
-            found: x.len(),
-        });
-    }
-    if u.len() != 1 {
-        return Err(BaselineError::Dimension {
-            what: "u",
-            expected: 1,
-            found: u.len(),
-        });
-    }
+    rcbf::DimensionError::check("x", 2, x.len())?;
+    rcbf::DimensionError::check("u", 1, u.len())?;
     if let Some(i) = x.iter().position(|v| !v.is_finite()) {
         return Err(BaselineError::NonFinite {
             what: format!("x[{i}]"),
@@ -1070,13 +1017,7 @@ impl OracleCbf {
     ) -> Result<(), BaselineError> {
         check_io(x, u_out)?;
         for (what, v) in [("theta", theta), ("theta_dot", theta_dot)] {
-            if v.len() != N_PARAM {
-                return Err(BaselineError::Dimension {
-                    what,
-                    expected: N_PARAM,
-                    found: v.len(),
-                });
-            }
+            rcbf::DimensionError::check(what, N_PARAM, v.len())?;
             check_finite(what, v)?;
         }
         let a = point_qp(

@@ -219,9 +219,10 @@ pub struct PaperScenario {
 }
 
 /// Errors of [`run`].
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum PaperError {
     /// The method does not apply to the scenario's plant (or needs a constant θ*).
+    #[error("{} does not apply to {scenario}", .method.label())]
     NotApplicable {
         /// The scenario.
         scenario: &'static str,
@@ -229,50 +230,17 @@ pub enum PaperError {
         method: Method,
     },
     /// A controller could not be built.
-    Filter(FilterError),
+    #[error("controller: {0}")]
+    Filter(#[from] FilterError),
     /// A baseline could not be built.
-    Baseline(BaselineError),
+    #[error("baseline: {0}")]
+    Baseline(#[from] BaselineError),
     /// A QP could not be built.
-    Qp(RobustQpError),
+    #[error("qp: {0}")]
+    Qp(#[from] RobustQpError),
     /// The simulation stopped.
-    Sim(SimError),
-}
-
-impl fmt::Display for PaperError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            PaperError::NotApplicable { scenario, method } => {
-                write!(f, "{} does not apply to {scenario}", method.label())
-            }
-            PaperError::Filter(e) => write!(f, "controller: {e}"),
-            PaperError::Baseline(e) => write!(f, "baseline: {e}"),
-            PaperError::Qp(e) => write!(f, "qp: {e}"),
-            PaperError::Sim(e) => write!(f, "simulation: {e}"),
-        }
-    }
-}
-
-impl std::error::Error for PaperError {}
-
-impl From<FilterError> for PaperError {
-    fn from(e: FilterError) -> Self {
-        PaperError::Filter(e)
-    }
-}
-impl From<BaselineError> for PaperError {
-    fn from(e: BaselineError) -> Self {
-        PaperError::Baseline(e)
-    }
-}
-impl From<RobustQpError> for PaperError {
-    fn from(e: RobustQpError) -> Self {
-        PaperError::Qp(e)
-    }
-}
-impl From<SimError> for PaperError {
-    fn from(e: SimError) -> Self {
-        PaperError::Sim(e)
-    }
+    #[error("simulation: {0}")]
+    Sim(#[from] SimError),
 }
 
 /// The outcome of one scenario × method.

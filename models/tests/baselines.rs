@@ -582,7 +582,10 @@ fn errors_are_typed_and_leave_the_input_untouched() {
     let mut n = NominalCbf::new(acc.clone());
     assert!(matches!(
         n.control(0.0, &[1.0], &mut u),
-        Err(BaselineError::Dimension { what: "x", .. })
+        Err(BaselineError::Dimension(rcbf::DimensionError {
+            what: "x",
+            ..
+        }))
     ));
     assert!(matches!(
         n.control(0.0, &[f64::NAN, 1.0], &mut u),
@@ -590,7 +593,10 @@ fn errors_are_typed_and_leave_the_input_untouched() {
     ));
     assert!(matches!(
         n.control(0.0, &[14.0, 30.0], &mut [0.0, 0.0]),
-        Err(BaselineError::Dimension { what: "u", .. })
+        Err(BaselineError::Dimension(rcbf::DimensionError {
+            what: "u",
+            ..
+        }))
     ));
     n.control(0.0, &[14.0, 30.0], &mut u).unwrap();
     assert!(u[0].abs() <= U_MAX);
@@ -629,4 +635,40 @@ fn all_four_share_the_qp_weights() {
         o.control(0.0, &x, &mut uo).unwrap();
         assert!((un[0] - uo[0]).abs() <= 1e-6 * U_MAX, "{un:?} vs {uo:?}");
     }
+}
+
+/// `source()` walks from the paper runner's error through the baseline's to the QP's.
+#[test]
+fn errors_chain_to_their_cause() {
+    use rcbf_models::paper::PaperError;
+    use std::error::Error;
+    let e = PaperError::from(BaselineError::from(rcbf::RobustQpError::Infeasible));
+    let chain: Vec<String> = std::iter::successors(Some(&e as &dyn Error), |e| (*e).source())
+        .map(|e| e.to_string())
+        .collect();
+    assert_eq!(chain.len(), 3, "{chain:?}");
+    assert!(chain[0].starts_with("baseline: baseline qp: "), "{chain:?}");
+    assert!(
+        chain[0].ends_with(&chain[1]) && chain[1].ends_with(&chain[2]),
+        "{chain:?}"
+    );
+    let qp = e
+        .source()
+        .and_then(|b| b.source())
+        .and_then(|q| q.downcast_ref::<rcbf::RobustQpError>());
+    assert_eq!(qp, Some(&rcbf::RobustQpError::Infeasible));
+    // A wrong length: the baseline's error and the shared dimension error under it.
+    let mut n = NominalCbf::new(AccKnownMass::default());
+    let e = n.control(0.0, &[1.0], &mut [0.0]).unwrap_err();
+    let dim = e
+        .source()
+        .and_then(|d| d.downcast_ref::<rcbf::DimensionError>());
+    assert_eq!(
+        dim,
+        Some(&rcbf::DimensionError {
+            what: "x",
+            expected: 2,
+            found: 1
+        })
+    );
 }
