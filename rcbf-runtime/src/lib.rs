@@ -1,8 +1,8 @@
 //! Runtime of rcbf: the traits that generated models implement, the robust safety filter and CLF-CBF
 //! controller with a dense QP solver (and Clarabel), and a closed-loop simulator.
 //!
-//! This crate compiles no symbolic machinery (no egg, no syn): a control loop that uses rcbf links only this,
-//! the interval crate and Clarabel.
+//! This crate compiles no symbolic machinery (no egg): a control loop that uses rcbf links only this, the
+//! interval crate, Clarabel and nalgebra (and thiserror, whose derive writes the error messages).
 //!
 //! # The robust conditions, as the runtime forms them
 //!

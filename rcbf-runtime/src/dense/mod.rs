@@ -22,10 +22,10 @@
 //! Updates of $J$ and $R$ use Givens rotations, as in the paper; nothing is refactorised during a solve.
 //!
 //! **Code.** This module holds the data, the objective (its Jacobi scaling, its Cholesky factorisation and
-//! $L^{-\top}$, by [`crate::linalg`] on nalgebra) and the answer; [`active_set`](self) the solve: the choice of
-//! the row to add, the primal and dual steps, the Givens updates of $J$ and $R$ (hand-written: nalgebra has no
-//! update of a QR factorisation, and its rotations overflow where `hypot` does not, see [`crate::linalg`]),
-//! the infeasibility certificates, the refinement and the final check.
+//! $L^{-\top}$, computed on nalgebra by the crate's private `linalg` module) and the answer;
+//! `dense/active_set.rs` the solve: the choice of the row to add, the primal and dual steps, the Givens updates
+//! of $J$ and $R$ (hand-written: nalgebra has no update of a QR factorisation, and its rotations overflow where
+//! `hypot` does not, see `linalg`), the infeasibility certificates, the refinement and the final check.
 //!
 //! **Scaling.** The method works in the variables $y = D^{-1} z$, $D = \mathrm{diag}(G)^{-1/2}$ (Jacobi
 //! scaling: $\tilde G = D G D$ has unit diagonal, the rows become $D a_i$), so that variables on very

@@ -36,7 +36,8 @@
 //!
 //! **Code.** This module holds the type, its validation, the recognition of boxes, the membership test and
 //! [`Polytope::min_linear`]; `certificate` the bounding box of a general set (the coordinate LPs and their
-//! dual certificates); `vertices` the vertex enumeration (LU factorisations by [`crate::linalg`], on nalgebra).
+//! dual certificates); `vertices` the vertex enumeration (LU factorisations on nalgebra, by the crate's private
+//! `linalg` module).
 
 mod certificate;
 mod vertices;
