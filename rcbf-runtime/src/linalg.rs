@@ -19,6 +19,16 @@
 //! copies its input into its own column-major buffer, and a row-major triangular factor reaches nalgebra
 //! as the column-major view of its transpose (the same memory), solved with the variant that fits.
 //!
+//! **Small sizes.** nalgebra's dynamic-size routines create a view, with its checks, for every column operation;
+//! on the QPs of a control step (one to three inputs and a relaxation) that overhead exceeds the arithmetic.
+//! Up to `4 x 4` the Cholesky factorisation and the inverse therefore run on nalgebra's
+//! fixed-size matrices, on the stack, where the sizes are constants. Measured with callgrind (instruction
+//! counts, which the load of the machine does not change): on an ACC-sized QP ($n = 2$: one input and the
+//! relaxation) `DenseQp::set_objective` took about 1190 instructions with the hand-written loops this module
+//! replaces, 1540 on the dynamic-size path and 1120 on the fixed-size one (at $n = 3$: 2050, 2520, 1810); over
+//! the control steps of `tests/alloc.rs` (ACC, rCLF/rCBF-MM and -L, and the safety filter, release build) the
+//! runtime executes the same number of instructions as before, to within 0.001 %.
+//!
 //! **What stays outside.** The dense solver updates the factors $J$ and $R$ of its active set by Givens
 //! rotations when a row enters or leaves (see [`crate::dense`]). nalgebra offers no such update of a QR
 //! factorisation (its `Cholesky::insert_column` and `remove_column` return a new, freshly allocated factor), and
@@ -28,7 +38,7 @@
 //! built on `f64::hypot`, take data across the whole range of `f64`. Those two rotation loops stay
 //! hand-written in `dense/active_set.rs`.
 
-use nalgebra::{DMatrix, DMatrixView, Dyn, MatrixView, MatrixViewMut, VecStorage, LU};
+use nalgebra::{DMatrix, DMatrixView, Dyn, MatrixView, MatrixViewMut, SMatrix, VecStorage, LU};
 
 /// A matrix view with run-time strides.
 type View<'a> = MatrixView<'a, f64, Dyn, Dyn, Dyn, Dyn>;
@@ -40,11 +50,6 @@ type ViewMut<'a> = MatrixViewMut<'a, f64, Dyn, Dyn, Dyn, Dyn>;
 /// (unit row stride, column stride `ld`): the same memory.
 fn transposed(data: &[f64], n: usize, ld: usize) -> View<'_> {
     View::from_slice_with_strides_generic(data, Dyn(n), Dyn(n), Dyn(1), Dyn(ld))
-}
-
-/// The mutable form of [`transposed`].
-fn transposed_mut(data: &mut [f64], n: usize, ld: usize) -> ViewMut<'_> {
-    ViewMut::from_slice_with_strides_generic(data, Dyn(n), Dyn(n), Dyn(1), Dyn(ld))
 }
 
 /// A column vector over a slice (unit stride), for nalgebra's in-place solves.
@@ -67,6 +72,8 @@ pub(crate) struct NotPositiveDefinite {
 pub(crate) struct Cholesky {
     /// $L$, column-major `n x n`; the strict upper triangle holds whatever the factorisation left there.
     buf: Vec<f64>,
+    /// Work space of [`Cholesky::inverse_transpose_into`].
+    work: Vec<f64>,
     n: usize,
 }
 
@@ -75,6 +82,7 @@ impl Cholesky {
     pub(crate) fn with_capacity(cap: usize) -> Cholesky {
         Cholesky {
             buf: Vec::with_capacity(cap * cap),
+            work: Vec::with_capacity(cap * cap),
             n: 0,
         }
     }
@@ -98,13 +106,24 @@ impl Cholesky {
         ld: usize,
         rel_pivot: f64,
     ) -> Result<(), NotPositiveDefinite> {
-        let mut buf = std::mem::take(&mut self.buf);
-        buf.clear();
-        // Column-major: entry (i, k) at k * n + i.
-        buf.extend((0..n * n).map(|e| a[(e % n) * ld + e / n]));
-        let m = DMatrix::from_data(VecStorage::new(Dyn(n), Dyn(n), buf));
-        let l = nalgebra::Cholesky::new_unchecked(m).unpack_dirty();
-        self.buf = l.data.into();
+        // Fixed sizes up to 4 (module documentation, "Small sizes").
+        match n {
+            1 => factor_fixed::<1>(a, ld, &mut self.buf),
+            2 => factor_fixed::<2>(a, ld, &mut self.buf),
+            3 => factor_fixed::<3>(a, ld, &mut self.buf),
+            4 => factor_fixed::<4>(a, ld, &mut self.buf),
+            _ => {
+                let mut buf = std::mem::take(&mut self.buf);
+                buf.clear();
+                // Column-major, entry (i, k) at k * n + i.
+                for k in 0..n {
+                    buf.extend((0..n).map(|i| a[i * ld + k]));
+                }
+                let m = DMatrix::from_data(VecStorage::new(Dyn(n), Dyn(n), buf));
+                let l = nalgebra::Cholesky::new_unchecked(m).unpack_dirty();
+                self.buf = l.data.into();
+            }
+        }
         self.n = n;
         let l = self.l();
         for j in 0..n {
@@ -113,7 +132,7 @@ impl Cholesky {
             for k in 0..j {
                 d -= l[(j, k)] * l[(j, k)];
             }
-            if !(d > rel_pivot * ajj) {
+            if d.is_nan() || d <= rel_pivot * ajj {
                 return Err(NotPositiveDefinite { column: j });
             }
         }
@@ -125,20 +144,49 @@ impl Cholesky {
         DMatrixView::from_slice(&self.buf, self.n, self.n)
     }
 
-    /// Writes $L^{-\top}$ (upper triangular) row-major into `out` with row stride `ld`: column-major, the same
-    /// memory holds $L^{-1}$, the solve $L X = I$.
-    pub(crate) fn inverse_transpose_into(&self, out: &mut [f64], ld: usize) {
-        let mut x = transposed_mut(out, self.n, ld);
-        x.fill_with_identity();
+    /// Writes $L^{-\top}$ (upper triangular) row-major into `out` with row stride `ld`: $X = L^{-1}$ from the
+    /// solve $L X = I$ in the work space, column-major, so that column $i$ of $X$ is row $i$ of $L^{-\top}$ and
+    /// is copied as a block. (Solving into a strided view of `out` instead gave the same instruction count at
+    /// `n = 2` and about 400 more at `n = 5`, under callgrind.)
+    pub(crate) fn inverse_transpose_into(&mut self, out: &mut [f64], ld: usize) {
+        let n = self.n;
+        match n {
+            1 => return inverse_transpose_fixed::<1>(&self.buf, out, ld),
+            2 => return inverse_transpose_fixed::<2>(&self.buf, out, ld),
+            3 => return inverse_transpose_fixed::<3>(&self.buf, out, ld),
+            4 => return inverse_transpose_fixed::<4>(&self.buf, out, ld),
+            _ => {}
+        }
+        let mut work = std::mem::take(&mut self.work);
+        work.clear();
+        work.resize(n * n, 0.0);
+        let mut x = DMatrix::from_data(VecStorage::new(Dyn(n), Dyn(n), work));
+        x.fill_diagonal(1.0);
         self.l().solve_lower_triangular_unchecked_mut(&mut x);
+        let work: Vec<f64> = x.data.into();
+        for (i, col) in work.chunks_exact(n.max(1)).enumerate() {
+            out[i * ld..i * ld + n].copy_from_slice(col);
+        }
+        self.work = work;
     }
+}
 
-    /// Solves $L L^\top x = b$ in place (`x` holds $b$ on entry).
-    pub(crate) fn solve_in_place(&self, x: &mut [f64]) {
-        let mut x = column_mut(x);
-        let l = self.l();
-        l.solve_lower_triangular_unchecked_mut(&mut x);
-        l.tr_solve_lower_triangular_unchecked_mut(&mut x);
+/// [`Cholesky::factor`] for `N x N` on nalgebra's fixed-size matrices (module documentation, "Small sizes"): the
+/// factor, column-major, into `buf`.
+fn factor_fixed<const N: usize>(a: &[f64], ld: usize, buf: &mut Vec<f64>) {
+    let m = SMatrix::<f64, N, N>::from_fn(|i, k| a[i * ld + k]);
+    let l = nalgebra::Cholesky::new_unchecked(m).unpack_dirty();
+    buf.clear();
+    buf.extend_from_slice(l.as_slice());
+}
+
+/// [`Cholesky::inverse_transpose_into`] for the `N x N` factor `l` (column-major) on fixed-size matrices.
+fn inverse_transpose_fixed<const N: usize>(l: &[f64], out: &mut [f64], ld: usize) {
+    let l = SMatrix::<f64, N, N>::from_column_slice(l);
+    let mut x = SMatrix::<f64, N, N>::identity();
+    l.solve_lower_triangular_unchecked_mut(&mut x);
+    for (i, col) in x.as_slice().chunks_exact(N).enumerate() {
+        out[i * ld..i * ld + N].copy_from_slice(col);
     }
 }
 
@@ -146,12 +194,18 @@ impl Cholesky {
 /// stride `ld` (its strict lower triangle is not read); `x` holds $b$ on entry. A zero pivot gives infinities
 /// or NaN, never a panic.
 pub(crate) fn solve_upper(u: &[f64], q: usize, ld: usize, x: &mut [f64]) {
+    if q == 0 {
+        return;
+    }
     // U = (U^T)^T with U^T lower triangular and column-major in the same memory.
     transposed(u, q, ld).tr_solve_lower_triangular_unchecked_mut(&mut column_mut(x));
 }
 
 /// Solves $U^\top x = b$ in place, $U$ as for [`solve_upper`].
 pub(crate) fn solve_upper_transposed(u: &[f64], q: usize, ld: usize, x: &mut [f64]) {
+    if q == 0 {
+        return;
+    }
     transposed(u, q, ld).solve_lower_triangular_unchecked_mut(&mut column_mut(x));
 }
 
@@ -188,23 +242,19 @@ mod tests {
     use nalgebra::Vector2;
 
     #[test]
-    fn cholesky_solves_and_reports_the_failing_column() {
+    fn cholesky_factor_and_the_failing_column() {
         // A = [4 2 0; 2 5 1; 0 1 3], row-major with stride 4.
         let a = [4.0, 2.0, 0.0, 9.9, 2.0, 5.0, 1.0, 9.9, 0.0, 1.0, 3.0, 9.9];
         let mut c = Cholesky::with_capacity(4);
         c.factor(&a, 3, 4, 1e-15).unwrap();
         let l = c.l();
         assert_eq!((l[(0, 0)], l[(1, 0)], l[(1, 1)]), (2.0, 1.0, 2.0));
-        let mut x = [2.0, 8.0, 4.0];
-        c.solve_in_place(&mut x);
-        // A (0, 1, 1) = (2, 6, 4): check A x = b to rounding.
-        let ax = [
-            4.0 * x[0] + 2.0 * x[1],
-            2.0 * x[0] + 5.0 * x[1] + x[2],
-            x[1] + 3.0 * x[2],
-        ];
-        for (v, b) in ax.iter().zip([2.0, 8.0, 4.0]) {
-            assert!((v - b).abs() < 1e-14, "{ax:?}");
+        // L L^T = A, to rounding.
+        for i in 0..3 {
+            for k in 0..=i {
+                let v: f64 = (0..=k).map(|j| l[(i, j)] * l[(k, j)]).sum();
+                assert!((v - a[i * 4 + k]).abs() < 1e-14, "{i} {k} {v}");
+            }
         }
         let mut jt = [0.0; 9];
         c.inverse_transpose_into(&mut jt, 3);
@@ -228,6 +278,45 @@ mod tests {
             c.factor(&nan, 1, 1, 0.0),
             Err(NotPositiveDefinite { column: 0 })
         );
+    }
+
+    /// Both paths, fixed-size (up to 4) and dynamic: L L^T = A and L^T J0 = I, with J0 row-major in a wider buffer.
+    #[test]
+    fn factor_and_inverse_at_every_size() {
+        let mut c = Cholesky::with_capacity(7);
+        for n in 1..=7 {
+            // A = B B^T + I with B_ik = sin(1 + i + 2k).
+            let b = |i: usize, k: usize| ((1 + i + 2 * k) as f64).sin();
+            let ld = 8;
+            let mut a = vec![0.0; n * ld];
+            for i in 0..n {
+                for k in 0..n {
+                    a[i * ld + k] =
+                        (0..n).map(|j| b(i, j) * b(k, j)).sum::<f64>() + f64::from(i == k);
+                }
+            }
+            c.factor(&a, n, ld, 1e-15).unwrap();
+            let mut j0 = vec![f64::NAN; n * ld];
+            c.inverse_transpose_into(&mut j0, ld);
+            let l = c.l();
+            for i in 0..n {
+                for k in 0..=i {
+                    let v: f64 = (0..=k).map(|j| l[(i, j)] * l[(k, j)]).sum();
+                    assert!((v - a[i * ld + k]).abs() < 1e-12, "n = {n}: {i} {k} {v}");
+                }
+            }
+            for i in 0..n {
+                for k in 0..n {
+                    // (L^T J0)_ik = sum_j L_ji J0_jk.
+                    let v: f64 = (i..n).map(|j| l[(j, i)] * j0[j * ld + k]).sum();
+                    let want = f64::from(i == k);
+                    assert!((v - want).abs() < 1e-12, "n = {n}: {i} {k} {v}");
+                    if i > k {
+                        assert_eq!(j0[i * ld + k], 0.0, "n = {n}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -321,10 +321,22 @@ impl DenseQp {
             .map_err(|e| DenseError::NotPositiveDefinite { column: e.column })?;
         // J0 = L^{-T} (upper triangular), the J of the unconstrained start.
         self.chol.inverse_transpose_into(&mut self.j0, s);
-        // y0 = -G~^{-1} c~.
-        self.z0[..n].copy_from_slice(&self.cs[..n]);
-        self.chol.solve_in_place(&mut self.z0[..n]);
-        self.z0[..n].iter_mut().for_each(|v| *v = -*v);
+        // y0 = -G~^{-1} c~ = -J0 (J0^T c~): two products with the J0 just computed (the pair of triangular solves
+        // with L through nalgebra cost about 270 instructions more at n = 2, measured with callgrind).
+        for k in 0..n {
+            let mut v = 0.0;
+            for i in 0..n {
+                v += self.j0[i * s + k] * self.cs[i];
+            }
+            self.d[k] = v;
+        }
+        for i in 0..n {
+            let mut v = 0.0;
+            for k in 0..n {
+                v += self.j0[i * s + k] * self.d[k];
+            }
+            self.z0[i] = -v;
+        }
         if let Some(i) = (0..n).position(|i| !(self.dsc[i] * self.z0[i]).is_finite()) {
             return Err(DenseError::NonFinite {
                 what: "unconstrained minimiser -G^-1 c (overflow)",
