@@ -7,22 +7,23 @@
 //! period, and `tests/alloc.rs` finds no allocation in it. nalgebra's factorisations consume an owned matrix;
 //! [`Cholesky`] owns one buffer, sized once by [`Cholesky::with_capacity`], and lends it to nalgebra for each
 //! factorisation: the `Vec` moves into a `DMatrix` and back, neither copied nor reallocated, and a smaller
-//! matrix reuses the same capacity. The triangular solves work in place on views of the caller's buffers.
+//! matrix reuses the same capacity (matrices up to `4 x 4` are factorised on the stack, see "Small sizes",
+//! and only the factor is stored in the buffer). The triangular solves work in place on views of the caller's buffers.
 //! The LU factorisation allocates: it serves [`crate::polytope::Polytope::vertices`], which returns a
 //! freshly allocated list anyway and is never part of a control step.
 //!
 //! **Row-major data, column-major work.** The solvers keep their matrices row-major (row `i` at `i * ld ..`,
 //! `ld` at least the number of columns). nalgebra's `axpy` on a vector view whose row stride is not 1 loops
 //! over the view's memory span instead of its length and so reads and writes out of bounds (nalgebra issue
-//! 1616, open in 0.33 to 0.35), and its column-oriented triangular solves and factorisations are built on that
+//! 1616, open; the code is the same in 0.33 and 0.35), and its column-oriented triangular solves and factorisations are built on that
 //! `axpy`. So every matrix that nalgebra updates column by column here has unit row stride: [`Cholesky`]
 //! copies its input into its own column-major buffer, and a row-major triangular factor reaches nalgebra
 //! as the column-major view of its transpose (the same memory), solved with the variant that fits.
 //!
 //! **Small sizes.** nalgebra's dynamic-size routines create a view, with its checks, for every column operation;
 //! on the QPs of a control step (one to three inputs and a relaxation) that overhead exceeds the arithmetic.
-//! Up to `4 x 4` the Cholesky factorisation and the inverse therefore run on nalgebra's
-//! fixed-size matrices, on the stack, where the sizes are constants. Measured with callgrind (instruction
+//! Up to `4 x 4` the Cholesky factorisation and the inverse therefore run on nalgebra's fixed-size matrices,
+//! on the stack, where the sizes are constants. Measured with callgrind (instruction
 //! counts, which the load of the machine does not change): on an ACC-sized QP ($n = 2$: one input and the
 //! relaxation) `DenseQp::set_objective` took about 1190 instructions with the hand-written loops this module
 //! replaces, 1540 on the dynamic-size path and 1120 on the fixed-size one (at $n = 3$: 2050, 2520, 1810); over
