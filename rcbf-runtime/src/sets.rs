@@ -11,7 +11,7 @@
 //! A setter validates its argument completely before it replaces anything (box checks, dimension, the
 //! polytope's own construction), so a rejected set leaves the old one in place.
 
-use crate::error::{check_box, FilterError};
+use crate::error::{check_box, DimensionError, FilterError};
 use crate::model::Model;
 use crate::polytope::Polytope;
 use crate::qp::InputSet;
@@ -25,15 +25,6 @@ pub(crate) struct Sets {
     input: InputSet,
     p: usize,
     m: usize,
-}
-
-/// The error for a polytope of the wrong dimension.
-fn wrong_dimension(what: &'static str, expected: usize, found: usize) -> FilterError {
-    FilterError::Dimension {
-        what,
-        expected,
-        found,
-    }
 }
 
 impl Sets {
@@ -72,18 +63,14 @@ impl Sets {
 
     /// $\Theta$ becomes `set` (dimension $p$).
     pub(crate) fn set_param_polytope(&mut self, set: Polytope) -> Result<(), FilterError> {
-        if set.dim() != self.p {
-            return Err(wrong_dimension("parameter polytope", self.p, set.dim()));
-        }
+        DimensionError::check("parameter polytope", self.p, set.dim())?;
         self.theta = set;
         Ok(())
     }
 
     /// $\Theta_d$ becomes `set` (dimension $p$).
     pub(crate) fn set_rate_polytope(&mut self, set: Polytope) -> Result<(), FilterError> {
-        if set.dim() != self.p {
-            return Err(wrong_dimension("rate polytope", self.p, set.dim()));
-        }
+        DimensionError::check("rate polytope", self.p, set.dim())?;
         self.rate = set;
         Ok(())
     }
@@ -97,9 +84,7 @@ impl Sets {
 
     /// $\mathcal U$ becomes `set` (dimension $m$).
     pub(crate) fn set_input_polytope(&mut self, set: Polytope) -> Result<(), FilterError> {
-        if set.dim() != self.m {
-            return Err(wrong_dimension("input polytope", self.m, set.dim()));
-        }
+        DimensionError::check("input polytope", self.m, set.dim())?;
         self.input = InputSet::Polytope(set);
         Ok(())
     }

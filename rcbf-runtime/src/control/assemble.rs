@@ -17,8 +17,8 @@
 //! that is unbounded or undefined (NaN), is an error. For an enclosure the error names the parameters
 //! responsible (`unbounded`, on the error path only).
 
-use super::{dimension, ControlCore};
-use crate::error::FilterError;
+use super::ControlCore;
+use crate::error::{DimensionError, FilterError};
 use crate::model::{BarrierMethod, Model, ParamBoxes};
 use rcbf_interval::Interval;
 
@@ -29,9 +29,7 @@ impl<M: Model> ControlCore<M> {
     /// responsible ([`FilterError::UnboundedEnclosure`]).
     pub(super) fn assemble(&mut self, x: &[f64]) -> Result<(), FilterError> {
         let n = self.model.n_state();
-        if x.len() != n {
-            return Err(dimension("x", n, x.len()));
-        }
+        DimensionError::check("x", n, x.len())?;
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
             return Err(FilterError::NonFinite {
                 what: format!("state `{}` = {}", self.model.state_names()[i], x[i]),

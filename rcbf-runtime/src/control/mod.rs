@@ -160,15 +160,6 @@ struct Clf {
     weight: f64,
 }
 
-/// The error for an argument of the wrong length.
-fn dimension(what: &'static str, expected: usize, found: usize) -> FilterError {
-    FilterError::Dimension {
-        what,
-        expected,
-        found,
-    }
-}
-
 /// What [`RobustController`] and [`SafetyFilter`] share (both dereference to it): the model, the rows of its
 /// barriers (and of its Lyapunov function, for a controller that has one), the sets $\Theta$, $\Theta_d$,
 /// $\mathcal U$, the QP with its solver and fallback, and the results of the last step. Not built on its own:
@@ -517,7 +508,11 @@ impl<M: Model> ControlCore<M> {
         if i < nb {
             Ok(())
         } else {
-            Err(dimension("barrier index (number of barriers)", nb, i))
+            Err(FilterError::Dimension(DimensionError {
+                what: "barrier index (number of barriers)",
+                expected: nb,
+                found: i,
+            }))
         }
     }
 }
@@ -594,9 +589,7 @@ impl<M: Model> RobustController<M> {
         let core = &mut self.core;
         let m = core.model.n_input();
         if let Cost::Constant(h) = &cost {
-            if h.len() != m * m {
-                return Err(dimension("cost matrix (m * m)", m * m, h.len()));
-            }
+            DimensionError::check("cost matrix (m * m)", m * m, h.len())?;
             if let Some(i) = h.iter().position(|v| !v.is_finite()) {
                 return Err(FilterError::NonFinite {
                     what: format!("cost matrix entry {i} = {}", h[i]),

@@ -6,9 +6,9 @@
 //! [`RobustQp::solve`](crate::qp::RobustQp::solve) (`qp/verify.rs`), and a fallback step's margins are
 //! recomputed in `f64` by [`RobustQp::solve_max_margin`](crate::qp::RobustQp::solve_max_margin).
 
-use super::{dimension, ControlCore, ControlStatus, Cost, Fallback};
+use super::{ControlCore, ControlStatus, Cost, Fallback};
 use crate::args::AsSlice;
-use crate::error::FilterError;
+use crate::error::{DimensionError, FilterError};
 use crate::model::{BarrierMethod, Model};
 use crate::qp::{l_margin, InputSet, RobustQpError, RowKind, RowRef};
 
@@ -77,9 +77,7 @@ impl<M: Model> ControlCore<M> {
         self.status = None;
         let m = self.model.n_input();
         for (what, len) in [("reference", reference.len()), ("u_out", u_out.len())] {
-            if len != m {
-                return Err(dimension(what, m, len));
-            }
+            DimensionError::check(what, m, len)?;
         }
         if let Some(k) = reference.iter().position(|v| !v.is_finite()) {
             return Err(FilterError::NonFinite {
@@ -140,9 +138,7 @@ impl<M: Model> ControlCore<M> {
         let u = u.as_f64_slice();
         self.check_barrier(barrier)?;
         let m = self.model.n_input();
-        if u.len() != m {
-            return Err(dimension("u", m, u.len()));
-        }
+        DimensionError::check("u", m, u.len())?;
         if let Some(k) = u.iter().position(|v| !v.is_finite()) {
             return Err(FilterError::NonFinite {
                 what: format!("input `{}` = {}", self.model.input_names()[k], u[k]),

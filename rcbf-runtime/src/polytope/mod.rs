@@ -33,9 +33,18 @@
 //! [`Polytope::vertices`] enumerates the vertices by brute force (for tests and for exact verification of small
 //! sets), with iterative refinement of each candidate and an a posteriori check against the LP optima (see
 //! there). [`Polytope::contains`] works on normalised rows, so no row product overflows.
+//!
+//! **Code.** This module holds the type, its validation, the recognition of boxes, the membership test and
+//! [`Polytope::min_linear`]; `certificate` the bounding box of a general set (the coordinate LPs and their
+//! dual certificates); `vertices` the vertex enumeration (LU factorisations on nalgebra, by the crate's private
+//! `linalg` module).
+
+mod certificate;
+mod vertices;
 
 use std::fmt;
 
+use crate::error::DimensionError;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
@@ -66,10 +75,6 @@ pub const LP_FEAS_TOL: f64 = 1e-6;
 /// coordinate minimum and maximum found by the LPs within `VERTEX_REACH_TOL * (1 + max_j |bbox_j|)`.
 pub const VERTEX_REACH_TOL: f64 = 1e-6;
 
-/// Pivots of the normalised square systems of [`Polytope::vertices`] below this count as singular (`64 eps`:
-/// with iterative refinement, systems up to a condition number of about `1e14` are still solved accurately).
-const PIVOT_TOL: f64 = 64.0 * f64::EPSILON;
-
 /// Clarabel's duality-gap and feasibility tolerance for the bounding-box LPs (a retry uses Clarabel's defaults).
 const LP_TOL: f64 = 1e-10;
 
@@ -77,31 +82,29 @@ const LP_TOL: f64 = 1e-10;
 const LP_TOL_RETRY: f64 = 1e-8;
 
 /// Errors of [`Polytope`] construction.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PolytopeError {
     /// A length does not match (`a.len() != rows * dim`), or `dim == 0`, or a vector has the wrong length.
-    Dimension {
-        /// Which argument.
-        what: &'static str,
-        /// The required length.
-        expected: usize,
-        /// The length given.
-        found: usize,
-    },
+    #[error("{0}")]
+    Dimension(#[from] DimensionError),
     /// An entry of `A` or `b` (or a box endpoint) is NaN or infinite (infinite box endpoints give
     /// [`PolytopeError::Unbounded`] instead).
+    #[error("non-finite value in {what}")]
     NonFinite {
         /// Which value, e.g. `a[3]`.
         what: String,
     },
     /// The set is empty.
+    #[error("polytope is empty")]
     Empty,
     /// The set is unbounded along coordinate `coordinate` (the first coordinate found).
+    #[error("polytope is unbounded along coordinate {coordinate}")]
     Unbounded {
         /// Index of the coordinate.
         coordinate: usize,
     },
     /// Clarabel ended a bounding-box LP with a status that proves nothing (or refused the data).
+    #[error("polytope bounding-box lp failed: {status}")]
     Solver {
         /// Clarabel's status (or error) name.
         status: String,
@@ -111,6 +114,10 @@ pub enum PolytopeError {
     /// [`CERT_RESIDUAL_TOL`] (so neither boundedness nor the bounding box is proven: the set may be unbounded
     /// or too badly scaled), or no optimal point satisfies the rows within [`LP_FEAS_TOL`] (nonemptiness is not
     /// shown).
+    #[error(
+        "polytope bounding box along coordinate {coordinate} could not be verified (boundedness and bounds \
+         not proven): {reason}"
+    )]
     Unverified {
         /// The coordinate whose LP failed the check.
         coordinate: usize,
@@ -118,36 +125,6 @@ pub enum PolytopeError {
         reason: String,
     },
 }
-
-impl fmt::Display for PolytopeError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            PolytopeError::Dimension {
-                what,
-                expected,
-                found,
-            } => write!(
-                f,
-                "wrong length of {what}: expected {expected}, found {found}"
-            ),
-            PolytopeError::NonFinite { what } => write!(f, "non-finite value in {what}"),
-            PolytopeError::Empty => write!(f, "polytope is empty"),
-            PolytopeError::Unbounded { coordinate } => {
-                write!(f, "polytope is unbounded along coordinate {coordinate}")
-            }
-            PolytopeError::Solver { status } => {
-                write!(f, "polytope bounding-box lp failed: {status}")
-            }
-            PolytopeError::Unverified { coordinate, reason } => write!(
-                f,
-                "polytope bounding box along coordinate {coordinate} could not be verified \
-                 (boundedness and bounds not proven): {reason}"
-            ),
-        }
-    }
-}
-
-impl std::error::Error for PolytopeError {}
 
 /// A nonempty bounded polytope $\{z \in \mathbb R^{\mathrm{dim}} : A z \le b\}$ ($A$ row-major, `rows x dim`).
 #[derive(Clone, Debug, PartialEq)]
@@ -208,26 +185,22 @@ impl Polytope {
     /// ```
     pub fn new(dim: usize, a: Vec<f64>, b: Vec<f64>) -> Result<Polytope, PolytopeError> {
         if dim == 0 {
-            return Err(PolytopeError::Dimension {
+            return Err(DimensionError {
                 what: "dim (at least 1)",
                 expected: 1,
                 found: 0,
-            });
+            }
+            .into());
         }
         if b.is_empty() {
-            return Err(PolytopeError::Dimension {
+            return Err(DimensionError {
                 what: "b (at least 1 row)",
                 expected: 1,
                 found: 0,
-            });
+            }
+            .into());
         }
-        if a.len() != b.len() * dim {
-            return Err(PolytopeError::Dimension {
-                what: "a (rows * dim)",
-                expected: b.len() * dim,
-                found: a.len(),
-            });
-        }
+        DimensionError::check("a (rows * dim)", b.len() * dim, a.len())?;
         if let Some(k) = a.iter().position(|v| !v.is_finite()) {
             return Err(PolytopeError::NonFinite {
                 what: format!("a[{k}]"),
@@ -282,11 +255,12 @@ impl Polytope {
     pub fn from_box(b: &[Interval]) -> Result<Polytope, PolytopeError> {
         let n = b.len();
         if n == 0 {
-            return Err(PolytopeError::Dimension {
+            return Err(DimensionError {
                 what: "box (at least 1 interval)",
                 expected: 1,
                 found: 0,
-            });
+            }
+            .into());
         }
         for (j, iv) in b.iter().enumerate() {
             if iv.lo.is_nan() || iv.hi.is_nan() {
@@ -352,223 +326,6 @@ impl Polytope {
         ))
     }
 
-    /// The certified, padded bounding box and the hull of the LP optima (module docs): structural checks of
-    /// zero rows and columns, then for every coordinate two Clarabel LPs on the normalised rows (one solver,
-    /// `q` updated in place), each checked a posteriori through its dual solution.
-    // Column-major assembly indexes `a` and the kept rows by the same row index.
-    #[allow(clippy::needless_range_loop)]
-    fn lp_bounding_box(&self) -> Result<(Vec<Interval>, Vec<Interval>), PolytopeError> {
-        let n = self.dim;
-        // Rows kept for the LP, with their normalisation (largest |entry|).
-        let mut keep: Vec<(usize, f64)> = Vec::new();
-        for (k, (row, &bk)) in self.a.chunks_exact(n).zip(&self.b).enumerate() {
-            let m = max_abs(row);
-            if m == 0.0 {
-                if bk < 0.0 {
-                    return Err(PolytopeError::Empty);
-                }
-                continue; // 0 z <= b_k with b_k >= 0: vacuous.
-            }
-            let bn = bk / m;
-            if bn == f64::INFINITY {
-                continue; // constrains z only beyond the range of f64: dropping it enlarges the set.
-            }
-            if !bn.is_finite() {
-                return Err(PolytopeError::NonFinite {
-                    what: format!("b[{k}] / max_j |a[{k}][j]| (overflow)"),
-                });
-            }
-            keep.push((k, m));
-        }
-        let cols: Vec<usize> = (0..n)
-            .filter(|&j| keep.iter().any(|&(k, _)| self.a[k * n + j] != 0.0))
-            .collect();
-        // A coordinate that no kept row involves: unbounded (once the LPs of the others show nonemptiness).
-        let free = (0..n).find(|j| !cols.contains(j));
-        if cols.is_empty() {
-            return Err(PolytopeError::Unbounded { coordinate: 0 });
-        }
-        let (r, nc) = (keep.len(), cols.len());
-        let mut colptr = Vec::with_capacity(nc + 1);
-        let mut rowval = Vec::with_capacity(nc * r);
-        let mut nzval = Vec::with_capacity(nc * r);
-        colptr.push(0);
-        for &j in &cols {
-            for (i, &(k, m)) in keep.iter().enumerate() {
-                rowval.push(i);
-                nzval.push(self.a[k * n + j] / m);
-            }
-            colptr.push(rowval.len());
-        }
-        let a = CscMatrix::new(r, nc, colptr, rowval, nzval);
-        let b: Vec<f64> = keep.iter().map(|&(k, m)| self.b[k] / m).collect();
-        let p = CscMatrix::zeros((nc, nc));
-        let mut q = vec![0.0; nc];
-        let cones = [SupportedConeT::NonnegativeConeT(r)];
-        let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, lp_settings(LP_TOL))
-            .map_err(solver_error)?;
-        // For coordinate j: the duals and optimal points of min z_j (side 0) and max z_j (side 1).
-        let mut duals: Vec<[Vec<f64>; 2]> = Vec::with_capacity(nc);
-        let mut points: Vec<Vec<f64>> = Vec::with_capacity(2 * nc);
-        let mut reach = vec![Interval::ZERO; n];
-        for (jj, &j) in cols.iter().enumerate() {
-            let mut ends = [0.0; 2];
-            let mut zs: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
-            for (e, sign) in [(0usize, 1.0f64), (1, -1.0)] {
-                q.iter_mut().for_each(|v| *v = 0.0);
-                q[jj] = sign;
-                solver.update_q(&q).map_err(solver_error)?;
-                solver.solve();
-                if !matches!(
-                    solver.solution.status,
-                    SolverStatus::Solved
-                        | SolverStatus::PrimalInfeasible
-                        | SolverStatus::AlmostPrimalInfeasible
-                        | SolverStatus::DualInfeasible
-                        | SolverStatus::AlmostDualInfeasible
-                ) {
-                    solver
-                        .update_settings(lp_settings(LP_TOL_RETRY))
-                        .map_err(solver_error)?;
-                    solver.solve();
-                    solver
-                        .update_settings(lp_settings(LP_TOL))
-                        .map_err(solver_error)?;
-                }
-                match solver.solution.status {
-                    SolverStatus::Solved => {
-                        ends[e] = solver.solution.x[jj];
-                        zs[e] = solver.solution.z.clone();
-                        let mut x = vec![0.0; n];
-                        for (c, &jc) in cols.iter().enumerate() {
-                            x[jc] = solver.solution.x[c];
-                        }
-                        points.push(x);
-                    }
-                    SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                        return Err(PolytopeError::Empty)
-                    }
-                    SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
-                        return Err(PolytopeError::Unbounded { coordinate: j })
-                    }
-                    other => {
-                        return Err(PolytopeError::Solver {
-                            status: format!("{other:?}"),
-                        })
-                    }
-                }
-            }
-            if !(ends[0].is_finite() && ends[1].is_finite()) {
-                return Err(PolytopeError::Solver {
-                    status: "Solved with a non-finite solution".to_string(),
-                });
-            }
-            reach[j] = Interval::new(ends[0].min(ends[1]), ends[0].max(ends[1]));
-            duals.push(zs);
-        }
-        if let Some(j) = free {
-            return Err(PolytopeError::Unbounded { coordinate: j });
-        }
-        // Nonempty within LP_FEAS_TOL: some optimal point satisfies every (normalised) row.
-        if !points
-            .iter()
-            .any(|x| self.rows_hold(x, LP_FEAS_TOL, RowScale::Normalised))
-        {
-            return Err(PolytopeError::Unverified {
-                coordinate: 0,
-                reason: format!(
-                    "no lp optimum satisfies the normalised rows within {LP_FEAS_TOL:e} \
-                     (nonemptiness not shown)"
-                ),
-            });
-        }
-        // Dual certificates (module docs): side 0 (min z_j) has A^T z = -e_j, bounding -z_j; side 1 (max z_j)
-        // has A^T z = e_j, bounding z_j. `u[j][e]` encloses y^T b above, `res[j][e]` the l1 norm of r above.
-        let mut u = vec![[0.0f64; 2]; n];
-        let mut res = vec![[0.0f64; 2]; n];
-        let (mut rho, mut umax) = (0.0f64, 0.0f64);
-        for (jj, &j) in cols.iter().enumerate() {
-            for e in 0..2 {
-                let t = if e == 0 { -1.0 } else { 1.0 };
-                // Multipliers of the original rows; any y >= 0 is a valid certificate, so rounding here is free.
-                let y: Vec<(usize, f64)> = keep
-                    .iter()
-                    .zip(&duals[jj][e])
-                    .map(|(&(k, m), &zk)| (k, zk.max(0.0) / m))
-                    .filter(|&(_, yk)| yk != 0.0)
-                    .collect();
-                let mut l1 = Interval::ZERO;
-                for i in 0..n {
-                    let mut ri = Interval::point(if i == j { -t } else { 0.0 });
-                    for &(k, yk) in &y {
-                        ri = ri + Interval::point(yk) * Interval::point(self.a[k * n + i]);
-                    }
-                    l1 = l1 + Interval::point(ri.mag());
-                }
-                let mut yb = Interval::ZERO;
-                for &(k, yk) in &y {
-                    yb = yb + Interval::point(yk) * Interval::point(self.b[k]);
-                }
-                let (uj, rj) = (yb.hi, l1.hi);
-                if !(uj.is_finite() && rj.is_finite()) {
-                    return Err(PolytopeError::Unverified {
-                        coordinate: j,
-                        reason: "non-finite dual certificate (overflow or NaN)".to_string(),
-                    });
-                }
-                if rj > CERT_RESIDUAL_TOL {
-                    return Err(PolytopeError::Unverified {
-                        coordinate: j,
-                        reason: format!(
-                            "dual certificate residual {rj:.1e} above {CERT_RESIDUAL_TOL:e}"
-                        ),
-                    });
-                }
-                u[j][e] = uj;
-                res[j][e] = rj;
-                rho = rho.max(rj);
-                umax = umax.max(uj);
-            }
-        }
-        // |z|_inf <= U + rho |z|_inf for every point, hence |z|_inf <= U / (1 - rho) (rounded up).
-        let zmax = (Interval::point(umax) / (Interval::ONE - Interval::point(rho))).hi;
-        let mut bounds = vec![Interval::ZERO; n];
-        for j in 0..n {
-            let side = |e: usize| {
-                (Interval::point(u[j][e]) + Interval::point(res[j][e]) * Interval::point(zmax)).hi
-            };
-            let (lo, hi) = (-side(0), side(1));
-            if !(lo.is_finite() && hi.is_finite()) {
-                return Err(PolytopeError::Unverified {
-                    coordinate: j,
-                    reason: "non-finite certified bound".to_string(),
-                });
-            }
-            if lo > hi {
-                // Rigorous: no point satisfies both certified inequalities.
-                return Err(PolytopeError::Empty);
-            }
-            bounds[j] = Interval::new(lo, hi);
-        }
-        let scale = bounds
-            .iter()
-            .fold(0.0f64, |a, iv| a.max(iv.lo.abs()).max(iv.hi.abs()));
-        let pad = (Interval::point(BBOX_PAD) * (Interval::ONE + Interval::point(scale))).hi;
-        for iv in &mut bounds {
-            *iv = Interval::new(
-                (Interval::point(iv.lo) - Interval::point(pad)).lo,
-                (Interval::point(iv.hi) + Interval::point(pad)).hi,
-            );
-        }
-        if bounds.iter().any(|iv| !iv.is_finite()) {
-            return Err(PolytopeError::Unverified {
-                coordinate: 0,
-                reason: "non-finite padded bound".to_string(),
-            });
-        }
-        Ok((bounds, reach))
-    }
-
     /// Dimension of the space.
     pub fn dim(&self) -> usize {
         self.dim
@@ -632,157 +389,6 @@ impl Polytope {
                 .all(|(row, &bk)| row_holds(row, bk, z, tol, scale))
     }
 
-    /// Number of row subsets that [`Polytope::vertices`] examines ($\binom{\mathrm{rows}}{\mathrm{dim}}$,
-    /// saturating; $2^{\mathrm{dim}}$ corners for a box).
-    pub fn vertex_enumeration_cost(&self) -> u64 {
-        if self.is_box {
-            return 1u64.checked_shl(self.dim as u32).unwrap_or(u64::MAX);
-        }
-        let (n, k) = (self.rows() as u64, self.dim as u64);
-        if k > n {
-            return 0;
-        }
-        let k = k.min(n - k);
-        let mut c: u64 = 1;
-        for i in 0..k {
-            // c * (n - i) / (i + 1) stays an integer at every step.
-            c = match c.checked_mul(n - i) {
-                Some(v) => v / (i + 1),
-                None => return u64::MAX,
-            };
-        }
-        c
-    }
-
-    /// The vertices, by brute force: for a box its (deduplicated) corners; otherwise every subset of `dim` rows
-    /// whose square system, normalised to largest entry 1 per row, is nonsingular (Gaussian elimination with
-    /// partial pivoting; pivots below `64 eps` count as singular) gives a candidate. Each candidate is refined
-    /// by two steps of iterative refinement with residuals computed in twice the working precision (FMA), so
-    /// that it is accurate even next to rows of very different scales, and kept when it satisfies every row
-    /// within [`VERTEX_TOL`] ([`Polytope::contains`]); candidates closer than `VERTEX_TOL * (1 + max |z|)` in
-    /// max-norm are merged. Cost: [`Polytope::vertex_enumeration_cost`] systems — fine for `dim <= 6` and a few
-    /// dozen rows.
-    ///
-    /// A posteriori check: every coordinate minimum and maximum of a polytope is attained at a vertex, so the
-    /// list must reach Clarabel's coordinate optima from [`Polytope::new`] within
-    /// `VERTEX_REACH_TOL * (1 + max_j |bbox_j|)` ([`VERTEX_REACH_TOL`]). If it does not (a vertex was lost, e.g.
-    /// to a system too ill-conditioned for `f64`), the corners of [`Polytope::bounding_box`] are returned
-    /// instead: points outside the set, but their hull contains it, so minima over them are conservative. The
-    /// check is necessary, not sufficient: a lost vertex that is not extreme in any coordinate direction is
-    /// not detected.
-    pub fn vertices(&self) -> Vec<Vec<f64>> {
-        if self.is_box {
-            return self.bbox_corners();
-        }
-        let found = self.candidate_vertices();
-        if self.vertices_reach(&found) {
-            found
-        } else {
-            self.bbox_corners()
-        }
-    }
-
-    /// The deduplicated corners of the bounding box.
-    fn bbox_corners(&self) -> Vec<Vec<f64>> {
-        let n = self.dim;
-        let mut out: Vec<Vec<f64>> = Vec::new();
-        for mask in 0u64..(1u64 << n) {
-            let z = (0..n)
-                .map(|j| {
-                    if mask >> j & 1 == 1 {
-                        self.bbox[j].hi
-                    } else {
-                        self.bbox[j].lo
-                    }
-                })
-                .collect();
-            push_vertex(z, &mut out);
-        }
-        out
-    }
-
-    /// Whether `v` reaches every coordinate optimum of the LPs (see [`Polytope::vertices`]).
-    fn vertices_reach(&self, v: &[Vec<f64>]) -> bool {
-        if v.is_empty() {
-            return false;
-        }
-        let scale = 1.0 + self.bbox.iter().fold(0.0f64, |a, iv| a.max(iv.mag()));
-        let tol = VERTEX_REACH_TOL * scale;
-        self.reach.iter().enumerate().all(|(j, r)| {
-            let lo = v.iter().map(|z| z[j]).fold(f64::INFINITY, f64::min);
-            let hi = v.iter().map(|z| z[j]).fold(f64::NEG_INFINITY, f64::max);
-            lo <= r.lo + tol && hi >= r.hi - tol
-        })
-    }
-
-    /// The feasible basic solutions (see [`Polytope::vertices`]), before the a posteriori check.
-    fn candidate_vertices(&self) -> Vec<Vec<f64>> {
-        let n = self.dim;
-        let mut out: Vec<Vec<f64>> = Vec::new();
-        let r = self.rows();
-        if n > r {
-            return out;
-        }
-        // Normalised copies of the rows.
-        let mut an = self.a.clone();
-        let mut bn = self.b.clone();
-        for (row, bk) in an.chunks_exact_mut(n).zip(bn.iter_mut()) {
-            let m = max_abs(row);
-            if m > 0.0 {
-                row.iter_mut().for_each(|v| *v /= m);
-                *bk /= m;
-            }
-        }
-        let mut idx: Vec<usize> = (0..n).collect();
-        let mut sys = vec![0.0; n * n];
-        let mut lu = vec![0.0; n * n];
-        let mut perm = vec![0usize; n];
-        let mut rhs = vec![0.0; n];
-        let mut z = vec![0.0; n];
-        let mut d = vec![0.0; n];
-        loop {
-            for (i, &k) in idx.iter().enumerate() {
-                sys[i * n..(i + 1) * n].copy_from_slice(&an[k * n..(k + 1) * n]);
-                rhs[i] = bn[k];
-            }
-            lu.copy_from_slice(&sys);
-            if lu_factor(n, &mut lu, &mut perm) {
-                lu_solve(n, &lu, &perm, &rhs, &mut z);
-                for _ in 0..2 {
-                    if !z.iter().all(|v| v.is_finite()) {
-                        break;
-                    }
-                    let res: Vec<f64> = (0..n)
-                        .map(|i| residual(&sys[i * n..(i + 1) * n], rhs[i], &z))
-                        .collect();
-                    lu_solve(n, &lu, &perm, &res, &mut d);
-                    if d.iter().all(|v| *v == 0.0) {
-                        break;
-                    }
-                    z.iter_mut().zip(&d).for_each(|(z, d)| *z += d);
-                }
-                if self.contains(&z, VERTEX_TOL) {
-                    push_vertex(z.clone(), &mut out);
-                }
-            }
-            // Next combination in lexicographic order.
-            let mut i = n;
-            loop {
-                if i == 0 {
-                    return out;
-                }
-                i -= 1;
-                if idx[i] < r - n + i {
-                    break;
-                }
-            }
-            idx[i] += 1;
-            for l in i + 1..n {
-                idx[l] = idx[l - 1] + 1;
-            }
-        }
-    }
-
     /// $\min_{z} c^\top z$ over the set: for a box the closed form $\sum_j \min(c_j \underline z_j, c_j
     /// \overline z_j)$ with outward rounding (a rigorous lower bound); otherwise an LP solved by Clarabel (accurate
     /// to Clarabel's tolerance, about `1e-10` relative; not rigorous). Computed with `c` scaled to largest
@@ -792,13 +398,7 @@ impl Polytope {
     /// [`PolytopeError::Solver`] when Clarabel does not report `Solved`.
     pub fn min_linear(&self, c: &[f64]) -> Result<f64, PolytopeError> {
         let n = self.dim;
-        if c.len() != n {
-            return Err(PolytopeError::Dimension {
-                what: "c",
-                expected: n,
-                found: c.len(),
-            });
-        }
+        DimensionError::check("c", n, c.len())?;
         if let Some(k) = c.iter().position(|v| !v.is_finite()) {
             return Err(PolytopeError::NonFinite {
                 what: format!("c[{k}]"),
@@ -899,86 +499,4 @@ fn row_holds(row: &[f64], bk: f64, z: &[f64], tol: f64, scale: RowScale) -> bool
         tol * one + tol * (bn.abs() + mag)
     };
     s - bn <= slack
-}
-
-/// Appends `z` unless a vertex closer than `VERTEX_TOL * (1 + max |z|)` in max-norm is already there.
-fn push_vertex(z: Vec<f64>, out: &mut Vec<Vec<f64>>) {
-    let scale = 1.0 + max_abs(&z);
-    let dup = out.iter().any(|w| {
-        w.iter()
-            .zip(&z)
-            .all(|(a, b)| (a - b).abs() <= VERTEX_TOL * scale)
-    });
-    if !dup {
-        out.push(z);
-    }
-}
-
-/// `b - row . z`, with the products (FMA) and the sums compensated: as if computed in twice the working
-/// precision, for iterative refinement.
-fn residual(row: &[f64], b: f64, z: &[f64]) -> f64 {
-    let (mut s, mut c) = (b, 0.0f64);
-    for (&a, &x) in row.iter().zip(z) {
-        let p = -a * x;
-        let pe = (-a).mul_add(x, -p);
-        let t = s + p;
-        let bb = t - s;
-        let se = (s - (t - bb)) + (p - bb);
-        s = t;
-        c += pe + se;
-    }
-    s + c
-}
-
-/// LU factorisation with partial pivoting of the `n x n` row-major `mat` (overwritten by the unit lower factor's
-/// multipliers and the upper factor); `perm[i]` is the original row in position `i`. Returns `false` when a
-/// pivot is below [`PIVOT_TOL`] (the rows are normalised to largest entry 1; NaN entries are never chosen as
-/// pivots and give a non-finite solution, which the caller rejects).
-fn lu_factor(n: usize, mat: &mut [f64], perm: &mut [usize]) -> bool {
-    for (i, p) in perm.iter_mut().enumerate() {
-        *p = i;
-    }
-    for col in 0..n {
-        let (piv, pval) = (col..n)
-            .map(|i| (i, mat[i * n + col].abs()))
-            .fold((col, -1.0), |a, b| if b.1 > a.1 { b } else { a });
-        if pval < PIVOT_TOL {
-            return false;
-        }
-        if piv != col {
-            for j in 0..n {
-                mat.swap(col * n + j, piv * n + j);
-            }
-            perm.swap(col, piv);
-        }
-        let d = mat[col * n + col];
-        for i in col + 1..n {
-            let f = mat[i * n + col] / d;
-            mat[i * n + col] = f;
-            if f != 0.0 {
-                for j in col + 1..n {
-                    mat[i * n + j] -= f * mat[col * n + j];
-                }
-            }
-        }
-    }
-    true
-}
-
-/// Solves `mat * x = rhs` with the factors of [`lu_factor`].
-fn lu_solve(n: usize, lu: &[f64], perm: &[usize], rhs: &[f64], x: &mut [f64]) {
-    for i in 0..n {
-        let mut s = rhs[perm[i]];
-        for j in 0..i {
-            s -= lu[i * n + j] * x[j];
-        }
-        x[i] = s;
-    }
-    for i in (0..n).rev() {
-        let mut s = x[i];
-        for j in i + 1..n {
-            s -= lu[i * n + j] * x[j];
-        }
-        x[i] = s / lu[i * n + i];
-    }
 }
