@@ -2,6 +2,7 @@
 //! (the input set, the parameter sets as the solvers use them, the input scales), and the scaling of every
 //! solve: the normalisation of the rows, the scale $d_s$ of $\delta$, and the scaled objective.
 
+use crate::linalg::Cholesky;
 use rcbf_interval::Interval;
 
 use super::error::RobustQpError;
@@ -454,8 +455,8 @@ pub(super) struct Objective {
     m: usize,
     /// $\tilde H$ (`m x m`, row-major).
     pub(super) hs: Vec<f64>,
-    /// Work space of the definiteness check.
-    chol: Vec<f64>,
+    /// The factor of the definiteness check (storage allocated once).
+    chol: Cholesky,
     /// $q_u$ (length $m$).
     pub(super) q: Vec<f64>,
 }
@@ -465,7 +466,7 @@ impl Objective {
         Objective {
             m,
             hs: vec![0.0; m * m],
-            chol: vec![0.0; m * m],
+            chol: Cholesky::with_capacity(m),
             q: vec![0.0; m],
         }
     }
@@ -500,9 +501,11 @@ impl Objective {
                 self.hs[i * m + j] = 0.5 * (h[i * m + j] + h[j * m + i]) * s[i] * s[j] / c;
             }
         }
-        if !cholesky(&self.hs, m, &mut self.chol) {
-            return Err(RobustQpError::NotPositiveDefinite);
-        }
+        // A pivot must be above 1e-14 of its own diagonal entry (relative to the entry: an input with a narrow
+        // interval has a tiny scaled diagonal entry, which is no sign of near-singularity).
+        self.chol
+            .factor(&self.hs, m, m, 1e-14)
+            .map_err(|_| RobustQpError::NotPositiveDefinite)?;
         Ok(c)
     }
 
@@ -529,30 +532,4 @@ impl Objective {
         }
         cost
     }
-}
-
-/// The lower Cholesky factor `l` of the symmetric `n x n` matrix `a` (both row-major), or `false` when a pivot
-/// is NaN or not above `1e-14` of its own diagonal entry (relative to the entry: an input with a narrow interval
-/// has a tiny scaled diagonal entry, which is not a sign of near-singularity). Only the definiteness check of
-/// the objective uses it.
-fn cholesky(a: &[f64], n: usize, l: &mut [f64]) -> bool {
-    for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= l[j * n + k] * l[j * n + k];
-        }
-        if d.is_nan() || d <= 1e-14 * a[j * n + j] {
-            return false;
-        }
-        let d = d.sqrt();
-        l[j * n + j] = d;
-        for i in j + 1..n {
-            let mut v = a[i * n + j];
-            for k in 0..j {
-                v -= l[i * n + k] * l[j * n + k];
-            }
-            l[i * n + j] = v / d;
-        }
-    }
-    true
 }
