@@ -2,38 +2,10 @@
 //! both use. Its own module so that the controller (which produces it) and the filter (which forwards it) do not
 //! import each other.
 
+use crate::dimension::DimensionError;
 use crate::polytope::PolytopeError;
 use crate::qp::RobustQpError;
 use rcbf_interval::Interval;
-
-/// A slice, a count or a set of the wrong length or dimension: the one dimension error of the runtime. Every
-/// error enum of the crate that can report a length has a `Dimension(DimensionError)` variant, so that the
-/// message reads the same wherever it comes from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("`{what}` has length {found}, expected {expected}")]
-pub struct DimensionError {
-    /// Which argument (or which part of it).
-    pub what: &'static str,
-    /// The length (or dimension, or capacity) required.
-    pub expected: usize,
-    /// The length given.
-    pub found: usize,
-}
-
-impl DimensionError {
-    /// `Ok(())` when `found == expected`, else the error for `what`.
-    pub fn check(what: &'static str, expected: usize, found: usize) -> Result<(), DimensionError> {
-        if found == expected {
-            Ok(())
-        } else {
-            Err(DimensionError {
-                what,
-                expected,
-                found,
-            })
-        }
-    }
-}
 
 /// Why the filter returned no input.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]

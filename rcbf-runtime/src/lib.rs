@@ -93,6 +93,7 @@
 pub mod bounds;
 pub mod controller;
 pub mod dense;
+mod dimension;
 mod error;
 pub mod filter;
 mod linalg;
@@ -103,7 +104,8 @@ pub mod sim;
 pub use bounds::{BoundForm, EnclosureError};
 pub use controller::{ControlStatus, Cost, Fallback, RobustController};
 pub use dense::{DenseError, DenseQp, DenseStatus};
-pub use error::{DimensionError, FilterError};
+pub use dimension::DimensionError;
+pub use error::FilterError;
 pub use filter::SafetyFilter;
 pub use model::*;
 pub use polytope::{Polytope, PolytopeError};

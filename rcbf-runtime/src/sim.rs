@@ -12,7 +12,7 @@ use std::fmt;
 use std::io::{self, Write};
 use std::path::Path;
 
-use crate::error::DimensionError;
+use crate::dimension::DimensionError;
 use crate::model::Model;
 
 /// Timing of a closed-loop simulation.

@@ -9,7 +9,7 @@
 //! run data across the whole range of `f64`.
 
 use super::{DenseError, DenseQp, DenseStatus, DEP_TOL, FEAS_TOL, FINAL_PASSES, FINAL_TOL};
-use crate::error::DimensionError;
+use crate::dimension::DimensionError;
 use crate::linalg::{solve_upper, solve_upper_transposed};
 
 impl DenseQp {

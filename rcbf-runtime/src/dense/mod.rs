@@ -84,7 +84,7 @@
 
 mod active_set;
 
-use crate::error::DimensionError;
+use crate::dimension::DimensionError;
 use crate::linalg::Cholesky;
 
 /// Relative feasibility tolerance of a row (see the module documentation).

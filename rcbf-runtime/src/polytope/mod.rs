@@ -44,7 +44,7 @@ mod vertices;
 
 use std::fmt;
 
-use crate::error::DimensionError;
+use crate::dimension::DimensionError;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,

@@ -14,7 +14,7 @@ use super::error::RobustQpError;
 use super::layout::{l_norms, mm_norm, DotSet, InputSet, LForm, LSet, SetForm, Structure};
 use super::rows::{check_finite, check_l_barrier, AffineClfRow, AffineRow, RobustRow, Rows};
 use super::{RobustQp, Scales, ROW_MARGIN, TOL, TOL_RETRY};
-use crate::error::DimensionError;
+use crate::dimension::DimensionError;
 use crate::polytope::Polytope;
 
 /// Bound (normalised units) of the auxiliary variables of MM rows: $t_j \ge -$ `MM_T_BOUND`; the tight value

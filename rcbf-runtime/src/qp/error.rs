@@ -3,7 +3,7 @@
 
 use std::fmt;
 
-use crate::error::DimensionError;
+use crate::dimension::DimensionError;
 
 /// The kind of a row, for error and conflict reports.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

@@ -48,7 +48,7 @@ use rcbf_interval::Interval;
 
 use super::rows::RobustRow;
 use super::{ROW_MARGIN, TOL, TOL_RETRY, VERIFY_TOL};
-use crate::error::DimensionError;
+use crate::dimension::DimensionError;
 
 /// Relative regularisation $\varepsilon_P$: $\varepsilon_P w_j$ is added to the diagonal entries of $P$ for
 /// $\tilde u^+_j$ and $\tilde u^-_j$. It makes $P$ positive definite (the split alone leaves $P$ singular along

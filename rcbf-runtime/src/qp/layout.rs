@@ -6,8 +6,11 @@ use crate::linalg::Cholesky;
 use rcbf_interval::Interval;
 
 use super::error::RobustQpError;
-use super::rows::{check_len, AffineClfRow, AffineRow, RobustRow, Rows};
-use crate::error::DimensionError;
+use super::error::RowKind;
+use super::rows::{
+    check_l_barrier, check_l_clf, check_len, check_mm, AffineClfRow, AffineRow, RobustRow, Rows,
+};
+use crate::dimension::DimensionError;
 use crate::polytope::Polytope;
 
 /// Largest dimension of a polytope $\Theta$ or $\Theta_d$ whose vertices are enumerated at construction.
@@ -211,6 +214,29 @@ pub(super) struct Structure {
 }
 
 impl Structure {
+    /// Checks the counts of `rows` against the layout and the lengths and values of every row.
+    pub(super) fn check_rows(&self, rows: &Rows<'_>) -> Result<(), RobustQpError> {
+        let m = self.m;
+        let counts = [
+            ("mm_barriers", rows.mm_barriers.len(), self.n_mm_barriers),
+            ("mm_clfs", rows.mm_clfs.len(), self.n_mm_clfs),
+            ("l_barriers", rows.l_barriers.len(), self.l_barriers.len()),
+            ("l_clfs", rows.l_clfs.len(), self.l_clfs.len()),
+        ];
+        for (what, found, expected) in counts {
+            DimensionError::check(what, expected, found)?;
+        }
+        check_mm(RowKind::MmBarrier, rows.mm_barriers, m)?;
+        check_mm(RowKind::MmClf, rows.mm_clfs, m)?;
+        for (i, (row, set)) in rows.l_barriers.iter().zip(&self.l_barriers).enumerate() {
+            check_l_barrier(i, row, set.theta.p, m)?;
+        }
+        for (i, (row, set)) in rows.l_clfs.iter().zip(&self.l_clfs).enumerate() {
+            check_l_clf(i, row, set.p, m)?;
+        }
+        Ok(())
+    }
+
     /// Validates `layout` (`n_input >= 1`, a finite box with `lo <= hi` or a polytope of dimension `n_input`,
     /// matching dimensions of every `(Theta, Theta_d)`, a finite positive relaxation weight) and enumerates
     /// the vertices of small polytopic $\Theta$ / $\Theta_d$.

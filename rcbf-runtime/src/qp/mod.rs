@@ -456,7 +456,7 @@ impl RobustQp {
                 what: format!("k[{j}]"),
             });
         }
-        rows.check(&self.st)?;
+        self.st.check_rows(&rows)?;
         for ((psi, row), set) in self
             .psi
             .iter_mut()

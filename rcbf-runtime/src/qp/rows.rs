@@ -4,8 +4,7 @@
 //! rebuilt between the assembly and the solver.
 
 use super::error::{RobustQpError, RowKind};
-use super::layout::Structure;
-use crate::error::DimensionError;
+use crate::dimension::DimensionError;
 
 /// A mixed-monotone row: rCBF-MM (5) for a barrier, rCLF-MM (14) for a Lyapunov function. Its box of row
 /// vectors $G \in [g_{lo}, g_{hi}]$ (componentwise) encloses $L_g h$ (or $L_g V$) over the parameter sets.
@@ -120,29 +119,6 @@ impl<'a> Rows<'a> {
             ..self
         }
     }
-
-    /// Checks the counts against the layout and the lengths and values of every row.
-    pub(super) fn check(&self, st: &Structure) -> Result<(), RobustQpError> {
-        let m = st.m;
-        let counts = [
-            ("mm_barriers", self.mm_barriers.len(), st.n_mm_barriers),
-            ("mm_clfs", self.mm_clfs.len(), st.n_mm_clfs),
-            ("l_barriers", self.l_barriers.len(), st.l_barriers.len()),
-            ("l_clfs", self.l_clfs.len(), st.l_clfs.len()),
-        ];
-        for (what, found, expected) in counts {
-            DimensionError::check(what, expected, found)?;
-        }
-        check_mm(RowKind::MmBarrier, self.mm_barriers, m)?;
-        check_mm(RowKind::MmClf, self.mm_clfs, m)?;
-        for (i, (row, set)) in self.l_barriers.iter().zip(&st.l_barriers).enumerate() {
-            check_l_barrier(i, row, set.theta.p, m)?;
-        }
-        for (i, (row, set)) in self.l_clfs.iter().zip(&st.l_clfs).enumerate() {
-            check_l_clf(i, row, set.p, m)?;
-        }
-        Ok(())
-    }
 }
 
 /// The rows a controller owns, contiguous per kind and in the QP's order, filled in place at every state.
@@ -224,7 +200,7 @@ fn check_scalar(what: (&str, &str), i: usize, v: f64) -> Result<(), RobustQpErro
     }
 }
 
-fn check_mm(kind: RowKind, rows: &[RobustRow], m: usize) -> Result<(), RobustQpError> {
+pub(super) fn check_mm(kind: RowKind, rows: &[RobustRow], m: usize) -> Result<(), RobustQpError> {
     let name = match kind {
         RowKind::MmBarrier => "mm_barriers",
         _ => "mm_clfs",
@@ -267,7 +243,12 @@ pub(super) fn check_l_barrier(
     check_scalar(("l_barriers", "sigma"), i, row.sigma)
 }
 
-fn check_l_clf(i: usize, row: &AffineClfRow, p: usize, m: usize) -> Result<(), RobustQpError> {
+pub(super) fn check_l_clf(
+    i: usize,
+    row: &AffineClfRow,
+    p: usize,
+    m: usize,
+) -> Result<(), RobustQpError> {
     check_len("phi of an l clf row", &row.phi, p)?;
     check_len("rho of an l clf row (p * m)", &row.rho, p * m)?;
     check_len("tau of an l clf row", &row.tau, m)?;
