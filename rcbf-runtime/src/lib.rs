@@ -94,6 +94,7 @@ pub mod args;
 pub mod bounds;
 pub mod control;
 pub mod dense;
+mod dimension;
 mod error;
 mod linalg;
 pub mod model;
@@ -107,7 +108,8 @@ pub use control::{
     ControlCore, ControlStatus, Cost, CostFn, Fallback, RobustController, SafetyFilter,
 };
 pub use dense::{DenseError, DenseQp, DenseStatus};
-pub use error::{DimensionError, FilterError};
+pub use dimension::DimensionError;
+pub use error::FilterError;
 pub use model::*;
 /// The nalgebra this crate is built with: its vectors and matrices are accepted by the filter, the controller and
 /// [`Polytope::from_matrix`] (module [`args`]); name them through this path to get exactly this version.

@@ -11,7 +11,8 @@
 //! A setter validates its argument completely before it replaces anything (box checks, dimension, the
 //! polytope's own construction), so a rejected set leaves the old one in place.
 
-use crate::error::{check_box, DimensionError, FilterError};
+use crate::dimension::DimensionError;
+use crate::error::{check_box, FilterError};
 use crate::model::Model;
 use crate::polytope::Polytope;
 use crate::qp::InputSet;

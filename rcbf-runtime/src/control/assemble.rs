@@ -18,7 +18,8 @@
 //! responsible (`unbounded`, on the error path only).
 
 use super::ControlCore;
-use crate::error::{DimensionError, FilterError};
+use crate::dimension::DimensionError;
+use crate::error::FilterError;
 use crate::model::{BarrierMethod, Model, ParamBoxes};
 use rcbf_interval::Interval;
 

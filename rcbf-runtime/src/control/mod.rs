@@ -69,7 +69,8 @@ use std::ops::{Deref, DerefMut};
 use nalgebra::{Dim, Matrix, RawStorage};
 
 use crate::args::{row_major, AsSlice, AsSliceMut};
-use crate::error::{DimensionError, FilterError};
+use crate::dimension::DimensionError;
+use crate::error::FilterError;
 use crate::model::{BarrierMethod, Bounding, Model};
 use crate::polytope::Polytope;
 use crate::qp::{

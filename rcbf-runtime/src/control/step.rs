@@ -8,7 +8,8 @@
 
 use super::{ControlCore, ControlStatus, Cost, Fallback};
 use crate::args::AsSlice;
-use crate::error::{DimensionError, FilterError};
+use crate::dimension::DimensionError;
+use crate::error::FilterError;
 use crate::model::{BarrierMethod, Model};
 use crate::qp::{l_margin, InputSet, RobustQpError, RowKind, RowRef};
 

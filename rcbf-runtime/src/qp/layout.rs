@@ -2,11 +2,15 @@
 //! (the input set, the parameter sets as the solvers use them, the input scales), and the scaling of every
 //! solve: the normalisation of the rows, the scale $d_s$ of $\delta$, and the scaled objective.
 
+use crate::linalg::Cholesky;
 use rcbf_interval::Interval;
 
 use super::error::RobustQpError;
-use super::rows::{check_len, AffineClfRow, AffineRow, RobustRow, Rows};
-use crate::error::DimensionError;
+use super::error::RowKind;
+use super::rows::{
+    check_l_barrier, check_l_clf, check_len, check_mm, AffineClfRow, AffineRow, RobustRow, Rows,
+};
+use crate::dimension::DimensionError;
 use crate::polytope::Polytope;
 
 /// Largest dimension of a polytope $\Theta$ or $\Theta_d$ whose vertices are enumerated at construction.
@@ -210,6 +214,29 @@ pub(super) struct Structure {
 }
 
 impl Structure {
+    /// Checks the counts of `rows` against the layout and the lengths and values of every row.
+    pub(super) fn check_rows(&self, rows: &Rows<'_>) -> Result<(), RobustQpError> {
+        let m = self.m;
+        let counts = [
+            ("mm_barriers", rows.mm_barriers.len(), self.n_mm_barriers),
+            ("mm_clfs", rows.mm_clfs.len(), self.n_mm_clfs),
+            ("l_barriers", rows.l_barriers.len(), self.l_barriers.len()),
+            ("l_clfs", rows.l_clfs.len(), self.l_clfs.len()),
+        ];
+        for (what, found, expected) in counts {
+            DimensionError::check(what, expected, found)?;
+        }
+        check_mm(RowKind::MmBarrier, rows.mm_barriers, m)?;
+        check_mm(RowKind::MmClf, rows.mm_clfs, m)?;
+        for (i, (row, set)) in rows.l_barriers.iter().zip(&self.l_barriers).enumerate() {
+            check_l_barrier(i, row, set.theta.p, m)?;
+        }
+        for (i, (row, set)) in rows.l_clfs.iter().zip(&self.l_clfs).enumerate() {
+            check_l_clf(i, row, set.p, m)?;
+        }
+        Ok(())
+    }
+
     /// Validates `layout` (`n_input >= 1`, a finite box with `lo <= hi` or a polytope of dimension `n_input`,
     /// matching dimensions of every `(Theta, Theta_d)`, a finite positive relaxation weight) and enumerates
     /// the vertices of small polytopic $\Theta$ / $\Theta_d$.
@@ -454,8 +481,8 @@ pub(super) struct Objective {
     m: usize,
     /// $\tilde H$ (`m x m`, row-major).
     pub(super) hs: Vec<f64>,
-    /// Work space of the definiteness check.
-    chol: Vec<f64>,
+    /// The factor of the definiteness check (storage allocated once).
+    chol: Cholesky,
     /// $q_u$ (length $m$).
     pub(super) q: Vec<f64>,
 }
@@ -465,7 +492,7 @@ impl Objective {
         Objective {
             m,
             hs: vec![0.0; m * m],
-            chol: vec![0.0; m * m],
+            chol: Cholesky::with_capacity(m),
             q: vec![0.0; m],
         }
     }
@@ -500,9 +527,11 @@ impl Objective {
                 self.hs[i * m + j] = 0.5 * (h[i * m + j] + h[j * m + i]) * s[i] * s[j] / c;
             }
         }
-        if !cholesky(&self.hs, m, &mut self.chol) {
-            return Err(RobustQpError::NotPositiveDefinite);
-        }
+        // A pivot must be above 1e-14 of its own diagonal entry (relative to the entry: an input with a narrow
+        // interval has a tiny scaled diagonal entry, which is no sign of near-singularity).
+        self.chol
+            .factor(&self.hs, m, m, 1e-14)
+            .map_err(|_| RobustQpError::NotPositiveDefinite)?;
         Ok(c)
     }
 
@@ -529,30 +558,4 @@ impl Objective {
         }
         cost
     }
-}
-
-/// The lower Cholesky factor `l` of the symmetric `n x n` matrix `a` (both row-major), or `false` when a pivot
-/// is NaN or not above `1e-14` of its own diagonal entry (relative to the entry: an input with a narrow interval
-/// has a tiny scaled diagonal entry, which is not a sign of near-singularity). Only the definiteness check of
-/// the objective uses it.
-fn cholesky(a: &[f64], n: usize, l: &mut [f64]) -> bool {
-    for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= l[j * n + k] * l[j * n + k];
-        }
-        if d.is_nan() || d <= 1e-14 * a[j * n + j] {
-            return false;
-        }
-        let d = d.sqrt();
-        l[j * n + j] = d;
-        for i in j + 1..n {
-            let mut v = a[i * n + j];
-            for k in 0..j {
-                v -= l[i * n + k] * l[j * n + k];
-            }
-            l[i * n + j] = v / d;
-        }
-    }
-    true
 }
