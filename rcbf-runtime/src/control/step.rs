@@ -154,10 +154,6 @@ impl<M: Model> ControlCore<M> {
             ));
         }
         let r = self.mm_row(barrier);
-        let mut s = 0.0;
-        for (k, &uk) in u.iter().enumerate() {
-            s += (r.g_lo[k] * uk).min(r.g_hi[k] * uk);
-        }
-        Ok(s - r.rhs)
+        Ok(r.min_gu(u) - r.rhs)
     }
 }

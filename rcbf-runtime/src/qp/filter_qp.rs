@@ -527,12 +527,10 @@ impl FilterQp {
 
         // Independent check of every robust row in plain f64.
         for (i, row) in rows.iter().enumerate() {
-            let mut lhs = 0.0;
+            let lhs = row.min_gu(&self.u[..m]);
             let mut mag = 0.0;
             for j in 0..m {
-                let u = self.u[j];
-                lhs += (row.g_lo[j] * u).min(row.g_hi[j] * u);
-                mag += row.g_lo[j].abs().max(row.g_hi[j].abs()) * u.abs();
+                mag += row.g_lo[j].abs().max(row.g_hi[j].abs()) * self.u[j].abs();
             }
             let tol = VERIFY_TOL * 1.0f64.max(row.rhs.abs()).max(mag);
             if lhs < row.rhs - tol {

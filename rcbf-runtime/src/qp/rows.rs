@@ -24,6 +24,37 @@ pub struct RobustRow {
     pub rhs: f64,
 }
 
+impl RobustRow {
+    /// $\min_{G \in [g_{lo}, g_{hi}]} G u$ in `f64` (the left-hand side of a barrier row), summed over the
+    /// inputs in order; `u` has length $m$.
+    pub fn min_gu(&self, u: &[f64]) -> f64 {
+        let mut s = 0.0;
+        for ((&lo, &hi), &uj) in self.g_lo.iter().zip(&self.g_hi).zip(u) {
+            s += (lo * uj).min(hi * uj);
+        }
+        s
+    }
+
+    /// $\max_{G \in [g_{lo}, g_{hi}]} G u$ in `f64` (the left-hand side of a CLF row).
+    pub fn max_gu(&self, u: &[f64]) -> f64 {
+        let mut s = 0.0;
+        for ((&lo, &hi), &uj) in self.g_lo.iter().zip(&self.g_hi).zip(u) {
+            s += (lo * uj).max(hi * uj);
+        }
+        s
+    }
+
+    /// $\sum_j \max(|g_{lo,j} u_j|, |g_{hi,j} u_j|)$: the magnitude of the terms of $G u$, the scale of the
+    /// relative tolerance with which an answer is checked against the row.
+    pub(crate) fn term_magnitude(&self, u: &[f64]) -> f64 {
+        let mut s = 0.0;
+        for ((&lo, &hi), &uj) in self.g_lo.iter().zip(&self.g_hi).zip(u) {
+            s += (lo * uj).abs().max((hi * uj).abs());
+        }
+        s
+    }
+}
+
 /// The affine split (7) of a barrier at a state: the rCBF-L row
 /// $(\phi + \rho u)^\top \theta + \psi^\top \dot\theta + \sigma + \tau u \ge 0$ for all $\theta \in \Theta$,
 /// $\dot\theta \in \Theta_d$ (paper (7), (8)).

@@ -84,16 +84,12 @@ impl RobustQp {
             (RowKind::MmClf, rows.mm_clfs),
         ] {
             for (i, row) in mm_rows.iter().enumerate() {
-                let (mut lhs, mut mag) = (0.0, 0.0);
-                for j in 0..m {
-                    let (a, b) = (row.g_lo[j] * u[j], row.g_hi[j] * u[j]);
-                    lhs += if kind == RowKind::MmBarrier {
-                        a.min(b)
-                    } else {
-                        a.max(b)
-                    };
-                    mag += a.abs().max(b.abs());
-                }
+                let lhs = if kind == RowKind::MmBarrier {
+                    row.min_gu(u)
+                } else {
+                    row.max_gu(u)
+                };
+                let mag = row.term_magnitude(u);
                 let margin = if kind == RowKind::MmBarrier {
                     lhs - row.rhs
                 } else {
