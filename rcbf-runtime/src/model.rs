@@ -262,6 +262,73 @@ pub trait Model {
         lg_h: &mut [Interval],
     ) -> Interval;
 
+    /// Whether this model implements the state-box methods below ([`Model::f_box`], [`Model::g_box`],
+    /// [`Model::barrier_box`], [`Model::barrier_row_box`], [`Model::barrier_affine_box`]). Every model that
+    /// `rcbf_model!` generates does; a hand-written model that keeps the defaults does not, and then those
+    /// methods return unbounded enclosures (valid, but they prove nothing).
+    fn has_state_box(&self) -> bool {
+        false
+    }
+    /// The region of the state space declared with `region x in [lo, hi], ...;` (one interval per state, in
+    /// declaration order; the declaration must bound every state), or `None` when no region was declared. The verifier (`rcbf::verify`) works over it unless it is given another.
+    fn default_region(&self) -> Option<&'static [Interval]> {
+        None
+    }
+    /// Enclosure of the drift $f$ over the state box `x` (length $n$) and the parameter box `theta`, written to
+    /// `out` (length $n$). Rigorous for every $x \in X$, $\theta \in \Theta$; the same conventions for undefined
+    /// and unbounded results as the other enclosure methods.
+    fn f_box(&self, x: &[Interval], theta: &[Interval], out: &mut [Interval]) {
+        let _ = (x, theta);
+        out.fill(Interval::ENTIRE);
+    }
+    /// Enclosure of the input matrix $g$ over $X \times \Theta$, row-major $n \times m$, written to `out`.
+    fn g_box(&self, x: &[Interval], theta: &[Interval], out: &mut [Interval]) {
+        let _ = (x, theta);
+        out.fill(Interval::ENTIRE);
+    }
+    /// Enclosure of $h_i$ over the state box `x` and the parameter box `theta` (the natural interval extension).
+    fn barrier_box(&self, i: usize, x: &[Interval], theta: &[Interval]) -> Interval {
+        let _ = (i, x, theta);
+        Interval::ENTIRE
+    }
+    /// [`Model::barrier_row`] over a state box: the enclosure of $q$ (returned) and of $L_g h$ (written to
+    /// `lg_h`) for every $x \in X$, $\theta \in \Theta$, $\dot\theta \in \Theta_d$. The Jacobian-based forms are
+    /// applied in $(\theta, \dot\theta)$ with $x$ an interval throughout (the corner, centre and Jacobian
+    /// evaluations all range over $X$), and every singular place is tested over $X \times \Theta$, so every
+    /// form stays valid.
+    fn barrier_row_box(
+        &self,
+        i: usize,
+        x: &[Interval],
+        boxes: ParamBoxes<'_>,
+        bounding: Bounding,
+        lg_h: &mut [Interval],
+    ) -> Interval {
+        let _ = (i, x, boxes, bounding);
+        lg_h.fill(Interval::ENTIRE);
+        Interval::ENTIRE
+    }
+    /// [`Model::barrier_affine`] over a state box: enclosures of φ, ρ, ψ, τ (written) and σ (returned) for every
+    /// $x \in X$; `None` for a barrier not declared with `method = affine`.
+    fn barrier_affine_box(
+        &self,
+        i: usize,
+        x: &[Interval],
+        phi: &mut [Interval],
+        rho: &mut [Interval],
+        psi: &mut [Interval],
+        tau: &mut [Interval],
+    ) -> Option<Interval> {
+        let _ = x;
+        if self.barrier_method(i) != BarrierMethod::Affine {
+            return None;
+        }
+        for s in [phi, rho, psi, tau] {
+            s.fill(Interval::ENTIRE);
+        }
+        Some(Interval::ENTIRE)
+    }
+
     /// $V(x, \theta)$, if a Lyapunov function was declared.
     fn lyapunov(&self, x: &[f64], theta: &[f64]) -> Option<f64>;
     /// Point values for $V$; `lg_v` has length $m$.
