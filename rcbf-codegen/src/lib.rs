@@ -16,6 +16,7 @@ pub mod parse;
 pub mod report;
 
 use proc_macro2::TokenStream;
+use std::fmt;
 
 /// Expand the body of one `rcbf_model!` invocation. Never fails: errors become `compile_error!` tokens,
 /// spanned at the offending part of the declaration, and a panic becomes an "internal error" message.
@@ -159,29 +160,31 @@ pub fn derivation_reports(src: &str, latex: bool) -> Result<Vec<String>, String>
 pub fn find_invocations(file_src: &str) -> Result<Vec<TokenStream>, String> {
     let file = syn::parse_file(file_src).map_err(|e| format!("cannot parse the file: {e}"))?;
     let mut out = Vec::new();
-    fn walk(items: &[syn::Item], out: &mut Vec<TokenStream>) {
-        for item in items {
-            match item {
-                syn::Item::Macro(m)
-                    if m.mac
-                        .path
-                        .segments
-                        .last()
-                        .is_some_and(|s| s.ident == "rcbf_model") =>
-                {
-                    out.push(m.mac.tokens.clone());
-                }
-                syn::Item::Mod(m) => {
-                    if let Some((_, items)) = &m.content {
-                        walk(items, out);
-                    }
-                }
-                _ => {}
+    collect_invocations(&file.items, &mut out);
+    Ok(out)
+}
+
+/// The bodies of the `rcbf_model!` invocations among `items` and in their inline modules, in file order.
+fn collect_invocations(items: &[syn::Item], out: &mut Vec<TokenStream>) {
+    for item in items {
+        match item {
+            syn::Item::Macro(m)
+                if m.mac
+                    .path
+                    .segments
+                    .last()
+                    .is_some_and(|s| s.ident == "rcbf_model") =>
+            {
+                out.push(m.mac.tokens.clone());
             }
+            syn::Item::Mod(m) => {
+                if let Some((_, items)) = &m.content {
+                    collect_invocations(items, out);
+                }
+            }
+            _ => {}
         }
     }
-    walk(&file.items, &mut out);
-    Ok(out)
 }
 
 /// Names of the models declared in an invocation body.
@@ -201,4 +204,142 @@ pub fn analyse(body: TokenStream) -> Result<Vec<(lower::Lowered, rcbf_symbolic::
         out.push((l, d));
     }
     Ok(out)
+}
+
+/// One message of the code generator or of the Rust parser, with where it points in the source text.
+///
+/// `line` is 1-based and `column` is 1-based in characters (as compilers print them), both counted in the text
+/// that was given to [`plan_named`]; `0:0` where the message has no position (an internal error).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Diagnostic {
+    /// The message, as the compiler would print it for `rcbf_model!`.
+    pub message: String,
+    /// Line of the first token the message points at.
+    pub line: usize,
+    /// Column of that token.
+    pub column: usize,
+}
+
+impl Diagnostic {
+    fn of(e: &syn::Error) -> Diagnostic {
+        let at = e.span().start();
+        Diagnostic {
+            message: e.to_string(),
+            line: at.line,
+            column: at.column + 1,
+        }
+    }
+
+    /// Every message of a (combined) error, in order.
+    fn all(e: syn::Error) -> Vec<Diagnostic> {
+        e.into_iter().map(|e| Diagnostic::of(&e)).collect()
+    }
+}
+
+impl fmt::Display for Diagnostic {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}: {}", self.line, self.column, self.message)
+    }
+}
+
+/// The diagnostics one per line.
+struct Lines<'a>(&'a [Diagnostic]);
+
+impl fmt::Display for Lines<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for d in self.0 {
+            write!(f, "\n  {d}")?;
+        }
+        Ok(())
+    }
+}
+
+/// Why [`plan_named`] could not give the plan of a model.
+#[derive(Debug, thiserror::Error)]
+pub enum SourceError {
+    /// The text is not a Rust source file.
+    #[error("the file is not valid Rust: {0}")]
+    File(Diagnostic),
+    /// The file has no `rcbf_model!` invocation that declares the model. `unreadable` holds the parse errors
+    /// of the invocations whose models could not be read (the model may be declared in one of them).
+    #[error(
+        "no model `{name}` in the file (declared: {}){}",
+        if declared.is_empty() { "none".to_string() } else { declared.join(", ") },
+        Lines(unreadable)
+    )]
+    UnknownModel {
+        /// The name asked for.
+        name: String,
+        /// The models the readable invocations declare, in file order.
+        declared: Vec<String>,
+        /// The first error of each invocation that does not parse.
+        unreadable: Vec<Diagnostic>,
+    },
+    /// `rcbf_model!` rejects the declaration: every message the compiler would print, in order.
+    #[error("`{name}` is rejected by rcbf_model!:{}", Lines(diagnostics))]
+    Rejected {
+        /// The model's name.
+        name: String,
+        /// The compiler's messages.
+        diagnostics: Vec<Diagnostic>,
+    },
+    /// The code generator panicked (a bug: the macro reports it as "internal error in rcbf_model!").
+    #[error("internal error in rcbf_model! (please report) while analysing `{name}`: {message}")]
+    Internal {
+        /// The model's name.
+        name: String,
+        /// The panic's message.
+        message: String,
+    },
+}
+
+/// The [`analyse::Plan`] of the model `name` declared in the Rust source text `file_src` (in any
+/// `rcbf_model!` invocation at item level, in any module), exactly as `rcbf_model!` would plan it: what a
+/// tool needs to evaluate a model that was never compiled.
+///
+/// Only the invocation that declares `name` is parsed in full, and only that model is lowered and analysed.
+/// Errors carry the compiler's messages with their line and column in `file_src`.
+pub fn plan_named(file_src: &str, name: &str) -> Result<analyse::Plan, SourceError> {
+    let file = syn::parse_file(file_src).map_err(|e| SourceError::File(Diagnostic::of(&e)))?;
+    let mut bodies = Vec::new();
+    collect_invocations(&file.items, &mut bodies);
+    let (mut declared, mut unreadable) = (Vec::new(), Vec::new());
+    for body in bodies {
+        let models = match parse_models(body) {
+            Ok(m) => m,
+            Err(e) => {
+                unreadable.push(Diagnostic::of(&e));
+                continue;
+            }
+        };
+        for decl in models.0 {
+            if decl.name != name {
+                declared.push(decl.name.to_string());
+                continue;
+            }
+            let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                lower::lower(decl).and_then(analyse::plan)
+            }));
+            return match result {
+                Ok(Ok(plan)) => Ok(plan),
+                Ok(Err(e)) => Err(SourceError::Rejected {
+                    name: name.to_string(),
+                    diagnostics: Diagnostic::all(e),
+                }),
+                Err(payload) => Err(SourceError::Internal {
+                    name: name.to_string(),
+                    message: payload
+                        .downcast_ref::<&str>()
+                        .map(|s| s.to_string())
+                        .or_else(|| payload.downcast_ref::<String>().cloned())
+                        .unwrap_or_else(|| "unknown panic".to_string()),
+                }),
+            };
+        }
+    }
+    Err(SourceError::UnknownModel {
+        name: name.to_string(),
+        declared,
+        unreadable,
+    })
 }
