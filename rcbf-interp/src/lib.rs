@@ -89,6 +89,7 @@ pub struct InterpretedModel {
     param_names: &'static [&'static str],
     barrier_names: &'static [&'static str],
     const_names: &'static [&'static str],
+    bound_names: &'static [&'static str],
     input_box: &'static [Interval],
     param_box: &'static [Interval],
     rate_box: &'static [Interval],
@@ -144,15 +145,12 @@ impl InterpretedModel {
                 BarrierProg::compile(g, bd, bp, (m, p), bounding)
             })
             .collect();
-        let bounds = decl
-            .bounds
+        let bound_names = leak_names(decl.bounds.iter().map(|b| b.name.to_string()));
+        let bounds = bound_names
             .iter()
             .zip(&plan.bounds)
             .zip(&plan.l.bounds)
-            .map(|((b, fs), (_, o))| {
-                let name: &'static str = Box::leak(b.name.to_string().into_boxed_str());
-                BoundProg::compile(g, name, form_named(o.form), fs, p)
-            })
+            .map(|((&name, fs), (_, o))| BoundProg::compile(g, name, form_named(o.form), fs, p))
             .collect();
         let const_defaults: Vec<f64> = decl.consts.iter().map(|c| c.value).collect();
         InterpretedModel {
@@ -162,6 +160,7 @@ impl InterpretedModel {
             param_names: leak_names(decl.params.iter().map(|q| q.name.to_string())),
             barrier_names: leak_names(decl.barriers.iter().map(|b| b.name.to_string())),
             const_names: leak_names(decl.consts.iter().map(|c| c.name.to_string())),
+            bound_names,
             // As generated: parameter and rate boxes rounded outward from their text, input boxes inward.
             input_box: leak_box(decl.inputs.iter().map(|u| {
                 u.bounds
@@ -238,8 +237,8 @@ impl InterpretedModel {
     }
 
     /// The names of the `bound` items, in declaration order.
-    pub fn bound_names(&self) -> Vec<&'static str> {
-        self.bounds.iter().map(|b| b.name).collect()
+    pub fn bound_names(&self) -> &'static [&'static str] {
+        self.bound_names
     }
 
     /// The enclosure form declared for `bound` item `i` (the generated `NAME_FORM`).
