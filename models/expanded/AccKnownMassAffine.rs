@@ -601,6 +601,251 @@ impl ::rcbf::__private::Model for AccKnownMassAffine {
             _ => ::rcbf::__private::Interval::ENTIRE,
         }
     }
+    fn has_state_box(&self) -> bool {
+        true
+    }
+    fn f_box(
+        &self,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        __rcbf_theta: &[::rcbf::__private::Interval],
+        __rcbf_out: &mut [::rcbf::__private::Interval],
+    ) {
+        let f0: ::rcbf::__private::Interval = __rcbf_theta[0];
+        let f1: ::rcbf::__private::Interval = __rcbf_theta[1];
+        let v: ::rcbf::__private::Interval = __rcbf_x[0];
+        let f2: ::rcbf::__private::Interval = __rcbf_theta[2];
+        let m: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(self.m);
+        let vl: ::rcbf::__private::Interval = __rcbf_theta[3];
+        let __rcbf_t3: ::rcbf::__private::Interval = f1 * v;
+        let __rcbf_t4: ::rcbf::__private::Interval = f0 + __rcbf_t3;
+        let __rcbf_t7: ::rcbf::__private::Interval = v.powi(2);
+        let __rcbf_t8: ::rcbf::__private::Interval = f2 * __rcbf_t7;
+        let __rcbf_t9: ::rcbf::__private::Interval = __rcbf_t4 + __rcbf_t8;
+        let __rcbf_t10: ::rcbf::__private::Interval = -__rcbf_t9;
+        let __rcbf_t12: ::rcbf::__private::Interval = __rcbf_t10 / m;
+        let __rcbf_t14: ::rcbf::__private::Interval = vl - v;
+        __rcbf_out[0] = __rcbf_t12;
+        __rcbf_out[1] = __rcbf_t14;
+    }
+    fn g_box(
+        &self,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        __rcbf_theta: &[::rcbf::__private::Interval],
+        __rcbf_out: &mut [::rcbf::__private::Interval],
+    ) {
+        let m: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(self.m);
+        let __rcbf_t16: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            1f64,
+        ) / m;
+        __rcbf_out[0] = __rcbf_t16;
+        __rcbf_out[1] = ::rcbf::__private::Interval::point(0f64);
+    }
+    fn barrier_box(
+        &self,
+        __rcbf_i: usize,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        __rcbf_theta: &[::rcbf::__private::Interval],
+    ) -> ::rcbf::__private::Interval {
+        match __rcbf_i {
+            0 => {
+                let v: ::rcbf::__private::Interval = __rcbf_x[0];
+                let vl: ::rcbf::__private::Interval = __rcbf_theta[3];
+                let d: ::rcbf::__private::Interval = __rcbf_x[1];
+                let tc: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.tc,
+                );
+                let __rcbf_t20: ::rcbf::__private::Interval = v - vl;
+                let __rcbf_t21: ::rcbf::__private::Interval = tc * __rcbf_t20;
+                let __rcbf_t22: ::rcbf::__private::Interval = d - __rcbf_t21;
+                __rcbf_t22
+            }
+            _ => ::rcbf::__private::Interval::ENTIRE,
+        }
+    }
+    fn barrier_row_box(
+        &self,
+        __rcbf_i: usize,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        ::rcbf::__private::ParamBoxes {
+            theta: __rcbf_theta,
+            theta_dot: __rcbf_theta_dot,
+        }: ::rcbf::__private::ParamBoxes<'_>,
+        __rcbf_bounding: ::rcbf::__private::Bounding,
+        __rcbf_lg_h: &mut [::rcbf::__private::Interval],
+    ) -> ::rcbf::__private::Interval {
+        match __rcbf_i {
+            0 => {
+                if __rcbf_bounding.joint {
+                    let f0: ::rcbf::__private::Interval = __rcbf_theta[0];
+                    let f1: ::rcbf::__private::Interval = __rcbf_theta[1];
+                    let v: ::rcbf::__private::Interval = __rcbf_x[0];
+                    let f2: ::rcbf::__private::Interval = __rcbf_theta[2];
+                    let m: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.m,
+                    );
+                    let vl: ::rcbf::__private::Interval = __rcbf_theta[3];
+                    let d: ::rcbf::__private::Interval = __rcbf_x[1];
+                    let tc: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.tc,
+                    );
+                    let gamma: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.gamma,
+                    );
+                    let __rcbf_rate_vl: ::rcbf::__private::Interval = __rcbf_theta_dot[3];
+                    let __rcbf_t7: ::rcbf::__private::Interval = v.powi(2);
+                    let __rcbf_t16: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        1f64,
+                    ) / m;
+                    let __rcbf_t36: ::rcbf::__private::Interval = tc * __rcbf_t16;
+                    let __rcbf_t41: ::rcbf::__private::Interval = tc / m;
+                    let __rcbf_t42: ::rcbf::__private::Interval = -__rcbf_t41;
+                    let __rcbf_t49: ::rcbf::__private::Interval = tc * __rcbf_rate_vl;
+                    let __rcbf_t67: ::rcbf::__private::Interval = tc * v;
+                    let __rcbf_t68: ::rcbf::__private::Interval = d - __rcbf_t67;
+                    let __rcbf_t69: ::rcbf::__private::Interval = gamma * __rcbf_t68;
+                    let __rcbf_t70: ::rcbf::__private::Interval = gamma * tc;
+                    let __rcbf_t71: ::rcbf::__private::Interval = v / m;
+                    let __rcbf_t72: ::rcbf::__private::Interval = __rcbf_t7 / m;
+                    let __rcbf_t73: ::rcbf::__private::Interval = tc * __rcbf_t71;
+                    let __rcbf_t74: ::rcbf::__private::Interval = tc * __rcbf_t72;
+                    let __rcbf_t75: ::rcbf::__private::Interval = __rcbf_t69 - v;
+                    let __rcbf_t76: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        1f64,
+                    ) + __rcbf_t70;
+                    let __rcbf_t85: ::rcbf::__private::Interval = __rcbf_t36 * f0;
+                    let __rcbf_t86: ::rcbf::__private::Interval = __rcbf_t75
+                        + __rcbf_t85;
+                    let __rcbf_t87: ::rcbf::__private::Interval = __rcbf_t73 * f1;
+                    let __rcbf_t88: ::rcbf::__private::Interval = __rcbf_t86
+                        + __rcbf_t87;
+                    let __rcbf_t89: ::rcbf::__private::Interval = __rcbf_t74 * f2;
+                    let __rcbf_t90: ::rcbf::__private::Interval = __rcbf_t88
+                        + __rcbf_t89;
+                    let __rcbf_t91: ::rcbf::__private::Interval = __rcbf_t76 * vl;
+                    let __rcbf_t92: ::rcbf::__private::Interval = __rcbf_t90
+                        + __rcbf_t91;
+                    let __rcbf_t93: ::rcbf::__private::Interval = __rcbf_t92
+                        + __rcbf_t49;
+                    __rcbf_lg_h[0] = __rcbf_t42;
+                    __rcbf_t93
+                } else {
+                    let f0: ::rcbf::__private::Interval = __rcbf_theta[0];
+                    let f1: ::rcbf::__private::Interval = __rcbf_theta[1];
+                    let v: ::rcbf::__private::Interval = __rcbf_x[0];
+                    let f2: ::rcbf::__private::Interval = __rcbf_theta[2];
+                    let m: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.m,
+                    );
+                    let vl: ::rcbf::__private::Interval = __rcbf_theta[3];
+                    let d: ::rcbf::__private::Interval = __rcbf_x[1];
+                    let tc: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.tc,
+                    );
+                    let gamma: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.gamma,
+                    );
+                    let __rcbf_rate_vl: ::rcbf::__private::Interval = __rcbf_theta_dot[3];
+                    let __rcbf_t7: ::rcbf::__private::Interval = v.powi(2);
+                    let __rcbf_t16: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        1f64,
+                    ) / m;
+                    let __rcbf_t36: ::rcbf::__private::Interval = tc * __rcbf_t16;
+                    let __rcbf_t41: ::rcbf::__private::Interval = tc / m;
+                    let __rcbf_t42: ::rcbf::__private::Interval = -__rcbf_t41;
+                    let __rcbf_t49: ::rcbf::__private::Interval = tc * __rcbf_rate_vl;
+                    let __rcbf_t67: ::rcbf::__private::Interval = tc * v;
+                    let __rcbf_t68: ::rcbf::__private::Interval = d - __rcbf_t67;
+                    let __rcbf_t69: ::rcbf::__private::Interval = gamma * __rcbf_t68;
+                    let __rcbf_t70: ::rcbf::__private::Interval = gamma * tc;
+                    let __rcbf_t71: ::rcbf::__private::Interval = v / m;
+                    let __rcbf_t72: ::rcbf::__private::Interval = __rcbf_t7 / m;
+                    let __rcbf_t73: ::rcbf::__private::Interval = tc * __rcbf_t71;
+                    let __rcbf_t74: ::rcbf::__private::Interval = tc * __rcbf_t72;
+                    let __rcbf_t75: ::rcbf::__private::Interval = __rcbf_t69 - v;
+                    let __rcbf_t76: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        1f64,
+                    ) + __rcbf_t70;
+                    let __rcbf_t85: ::rcbf::__private::Interval = __rcbf_t36 * f0;
+                    let __rcbf_t86: ::rcbf::__private::Interval = __rcbf_t75
+                        + __rcbf_t85;
+                    let __rcbf_t87: ::rcbf::__private::Interval = __rcbf_t73 * f1;
+                    let __rcbf_t88: ::rcbf::__private::Interval = __rcbf_t86
+                        + __rcbf_t87;
+                    let __rcbf_t89: ::rcbf::__private::Interval = __rcbf_t74 * f2;
+                    let __rcbf_t90: ::rcbf::__private::Interval = __rcbf_t88
+                        + __rcbf_t89;
+                    let __rcbf_t91: ::rcbf::__private::Interval = __rcbf_t76 * vl;
+                    let __rcbf_t92: ::rcbf::__private::Interval = __rcbf_t90
+                        + __rcbf_t91;
+                    __rcbf_lg_h[0] = __rcbf_t42;
+                    ::rcbf::__private::Interval::new(
+                        (__rcbf_t92.lo + __rcbf_t49.lo).next_down(),
+                        (__rcbf_t92.hi + __rcbf_t49.hi).next_up(),
+                    )
+                }
+            }
+            _ => ::rcbf::__private::Interval::ENTIRE,
+        }
+    }
+    fn barrier_affine_box(
+        &self,
+        __rcbf_i: usize,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        __rcbf_phi: &mut [::rcbf::__private::Interval],
+        __rcbf_rho: &mut [::rcbf::__private::Interval],
+        __rcbf_psi: &mut [::rcbf::__private::Interval],
+        __rcbf_tau: &mut [::rcbf::__private::Interval],
+    ) -> Option<::rcbf::__private::Interval> {
+        match __rcbf_i {
+            0 => {
+                let v: ::rcbf::__private::Interval = __rcbf_x[0];
+                let m: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.m,
+                );
+                let d: ::rcbf::__private::Interval = __rcbf_x[1];
+                let tc: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.tc,
+                );
+                let gamma: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.gamma,
+                );
+                let __rcbf_t7: ::rcbf::__private::Interval = v.powi(2);
+                let __rcbf_t16: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    1f64,
+                ) / m;
+                let __rcbf_t36: ::rcbf::__private::Interval = tc * __rcbf_t16;
+                let __rcbf_t41: ::rcbf::__private::Interval = tc / m;
+                let __rcbf_t42: ::rcbf::__private::Interval = -__rcbf_t41;
+                let __rcbf_t67: ::rcbf::__private::Interval = tc * v;
+                let __rcbf_t68: ::rcbf::__private::Interval = d - __rcbf_t67;
+                let __rcbf_t69: ::rcbf::__private::Interval = gamma * __rcbf_t68;
+                let __rcbf_t70: ::rcbf::__private::Interval = gamma * tc;
+                let __rcbf_t71: ::rcbf::__private::Interval = v / m;
+                let __rcbf_t72: ::rcbf::__private::Interval = __rcbf_t7 / m;
+                let __rcbf_t73: ::rcbf::__private::Interval = tc * __rcbf_t71;
+                let __rcbf_t74: ::rcbf::__private::Interval = tc * __rcbf_t72;
+                let __rcbf_t75: ::rcbf::__private::Interval = __rcbf_t69 - v;
+                let __rcbf_t76: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    1f64,
+                ) + __rcbf_t70;
+                __rcbf_phi[0] = __rcbf_t36;
+                __rcbf_phi[1] = __rcbf_t73;
+                __rcbf_phi[2] = __rcbf_t74;
+                __rcbf_phi[3] = __rcbf_t76;
+                __rcbf_rho[0] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[1] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[2] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[3] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_tau[0] = __rcbf_t42;
+                __rcbf_psi[0] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_psi[1] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_psi[2] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_psi[3] = tc;
+                Some(__rcbf_t75)
+            }
+            _ => None,
+        }
+    }
     fn lyapunov(&self, __rcbf_x: &[f64], __rcbf_theta: &[f64]) -> Option<f64> {
         {
             let v: f64 = __rcbf_x[0];

@@ -564,6 +564,223 @@ impl ::rcbf::__private::Model for AccUnknownMassAffine {
             _ => ::rcbf::__private::Interval::ENTIRE,
         }
     }
+    fn has_state_box(&self) -> bool {
+        true
+    }
+    fn f_box(
+        &self,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        __rcbf_theta: &[::rcbf::__private::Interval],
+        __rcbf_out: &mut [::rcbf::__private::Interval],
+    ) {
+        let f0m: ::rcbf::__private::Interval = __rcbf_theta[0];
+        let f1m: ::rcbf::__private::Interval = __rcbf_theta[1];
+        let v: ::rcbf::__private::Interval = __rcbf_x[0];
+        let f2m: ::rcbf::__private::Interval = __rcbf_theta[2];
+        let vl: ::rcbf::__private::Interval = __rcbf_theta[3];
+        let __rcbf_t1: ::rcbf::__private::Interval = -f0m;
+        let __rcbf_t4: ::rcbf::__private::Interval = f1m * v;
+        let __rcbf_t5: ::rcbf::__private::Interval = __rcbf_t1 - __rcbf_t4;
+        let __rcbf_t8: ::rcbf::__private::Interval = v.powi(2);
+        let __rcbf_t9: ::rcbf::__private::Interval = f2m * __rcbf_t8;
+        let __rcbf_t10: ::rcbf::__private::Interval = __rcbf_t5 - __rcbf_t9;
+        let __rcbf_t12: ::rcbf::__private::Interval = vl - v;
+        __rcbf_out[0] = __rcbf_t10;
+        __rcbf_out[1] = __rcbf_t12;
+    }
+    fn g_box(
+        &self,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        __rcbf_theta: &[::rcbf::__private::Interval],
+        __rcbf_out: &mut [::rcbf::__private::Interval],
+    ) {
+        let minv: ::rcbf::__private::Interval = __rcbf_theta[4];
+        __rcbf_out[0] = minv;
+        __rcbf_out[1] = ::rcbf::__private::Interval::point(0f64);
+    }
+    fn barrier_box(
+        &self,
+        __rcbf_i: usize,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        __rcbf_theta: &[::rcbf::__private::Interval],
+    ) -> ::rcbf::__private::Interval {
+        match __rcbf_i {
+            0 => {
+                let v: ::rcbf::__private::Interval = __rcbf_x[0];
+                let vl: ::rcbf::__private::Interval = __rcbf_theta[3];
+                let d: ::rcbf::__private::Interval = __rcbf_x[1];
+                let tc: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.tc,
+                );
+                let __rcbf_t17: ::rcbf::__private::Interval = v - vl;
+                let __rcbf_t18: ::rcbf::__private::Interval = tc * __rcbf_t17;
+                let __rcbf_t19: ::rcbf::__private::Interval = d - __rcbf_t18;
+                __rcbf_t19
+            }
+            _ => ::rcbf::__private::Interval::ENTIRE,
+        }
+    }
+    fn barrier_row_box(
+        &self,
+        __rcbf_i: usize,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        ::rcbf::__private::ParamBoxes {
+            theta: __rcbf_theta,
+            theta_dot: __rcbf_theta_dot,
+        }: ::rcbf::__private::ParamBoxes<'_>,
+        __rcbf_bounding: ::rcbf::__private::Bounding,
+        __rcbf_lg_h: &mut [::rcbf::__private::Interval],
+    ) -> ::rcbf::__private::Interval {
+        match __rcbf_i {
+            0 => {
+                if __rcbf_bounding.joint {
+                    let f0m: ::rcbf::__private::Interval = __rcbf_theta[0];
+                    let f1m: ::rcbf::__private::Interval = __rcbf_theta[1];
+                    let v: ::rcbf::__private::Interval = __rcbf_x[0];
+                    let f2m: ::rcbf::__private::Interval = __rcbf_theta[2];
+                    let vl: ::rcbf::__private::Interval = __rcbf_theta[3];
+                    let minv: ::rcbf::__private::Interval = __rcbf_theta[4];
+                    let d: ::rcbf::__private::Interval = __rcbf_x[1];
+                    let tc: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.tc,
+                    );
+                    let gamma: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.gamma,
+                    );
+                    let __rcbf_rate_vl: ::rcbf::__private::Interval = __rcbf_theta_dot[3];
+                    let __rcbf_t8: ::rcbf::__private::Interval = v.powi(2);
+                    let __rcbf_t34: ::rcbf::__private::Interval = tc * minv;
+                    let __rcbf_t35: ::rcbf::__private::Interval = -__rcbf_t34;
+                    let __rcbf_t44: ::rcbf::__private::Interval = tc * __rcbf_rate_vl;
+                    let __rcbf_t60: ::rcbf::__private::Interval = tc * v;
+                    let __rcbf_t61: ::rcbf::__private::Interval = d - __rcbf_t60;
+                    let __rcbf_t62: ::rcbf::__private::Interval = gamma * __rcbf_t61;
+                    let __rcbf_t63: ::rcbf::__private::Interval = gamma * tc;
+                    let __rcbf_t64: ::rcbf::__private::Interval = v * tc;
+                    let __rcbf_t66: ::rcbf::__private::Interval = __rcbf_t8 * tc;
+                    let __rcbf_t68: ::rcbf::__private::Interval = __rcbf_t62 - v;
+                    let __rcbf_t69: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        1f64,
+                    ) + __rcbf_t63;
+                    let __rcbf_t78: ::rcbf::__private::Interval = tc * f0m;
+                    let __rcbf_t79: ::rcbf::__private::Interval = __rcbf_t68
+                        + __rcbf_t78;
+                    let __rcbf_t80: ::rcbf::__private::Interval = __rcbf_t64 * f1m;
+                    let __rcbf_t81: ::rcbf::__private::Interval = __rcbf_t79
+                        + __rcbf_t80;
+                    let __rcbf_t82: ::rcbf::__private::Interval = __rcbf_t66 * f2m;
+                    let __rcbf_t83: ::rcbf::__private::Interval = __rcbf_t81
+                        + __rcbf_t82;
+                    let __rcbf_t84: ::rcbf::__private::Interval = __rcbf_t69 * vl;
+                    let __rcbf_t85: ::rcbf::__private::Interval = __rcbf_t83
+                        + __rcbf_t84;
+                    let __rcbf_t86: ::rcbf::__private::Interval = __rcbf_t85
+                        + __rcbf_t44;
+                    __rcbf_lg_h[0] = __rcbf_t35;
+                    __rcbf_t86
+                } else {
+                    let f0m: ::rcbf::__private::Interval = __rcbf_theta[0];
+                    let f1m: ::rcbf::__private::Interval = __rcbf_theta[1];
+                    let v: ::rcbf::__private::Interval = __rcbf_x[0];
+                    let f2m: ::rcbf::__private::Interval = __rcbf_theta[2];
+                    let vl: ::rcbf::__private::Interval = __rcbf_theta[3];
+                    let minv: ::rcbf::__private::Interval = __rcbf_theta[4];
+                    let d: ::rcbf::__private::Interval = __rcbf_x[1];
+                    let tc: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.tc,
+                    );
+                    let gamma: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.gamma,
+                    );
+                    let __rcbf_rate_vl: ::rcbf::__private::Interval = __rcbf_theta_dot[3];
+                    let __rcbf_t8: ::rcbf::__private::Interval = v.powi(2);
+                    let __rcbf_t34: ::rcbf::__private::Interval = tc * minv;
+                    let __rcbf_t35: ::rcbf::__private::Interval = -__rcbf_t34;
+                    let __rcbf_t44: ::rcbf::__private::Interval = tc * __rcbf_rate_vl;
+                    let __rcbf_t60: ::rcbf::__private::Interval = tc * v;
+                    let __rcbf_t61: ::rcbf::__private::Interval = d - __rcbf_t60;
+                    let __rcbf_t62: ::rcbf::__private::Interval = gamma * __rcbf_t61;
+                    let __rcbf_t63: ::rcbf::__private::Interval = gamma * tc;
+                    let __rcbf_t64: ::rcbf::__private::Interval = v * tc;
+                    let __rcbf_t66: ::rcbf::__private::Interval = __rcbf_t8 * tc;
+                    let __rcbf_t68: ::rcbf::__private::Interval = __rcbf_t62 - v;
+                    let __rcbf_t69: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        1f64,
+                    ) + __rcbf_t63;
+                    let __rcbf_t78: ::rcbf::__private::Interval = tc * f0m;
+                    let __rcbf_t79: ::rcbf::__private::Interval = __rcbf_t68
+                        + __rcbf_t78;
+                    let __rcbf_t80: ::rcbf::__private::Interval = __rcbf_t64 * f1m;
+                    let __rcbf_t81: ::rcbf::__private::Interval = __rcbf_t79
+                        + __rcbf_t80;
+                    let __rcbf_t82: ::rcbf::__private::Interval = __rcbf_t66 * f2m;
+                    let __rcbf_t83: ::rcbf::__private::Interval = __rcbf_t81
+                        + __rcbf_t82;
+                    let __rcbf_t84: ::rcbf::__private::Interval = __rcbf_t69 * vl;
+                    let __rcbf_t85: ::rcbf::__private::Interval = __rcbf_t83
+                        + __rcbf_t84;
+                    __rcbf_lg_h[0] = __rcbf_t35;
+                    ::rcbf::__private::Interval::new(
+                        (__rcbf_t85.lo + __rcbf_t44.lo).next_down(),
+                        (__rcbf_t85.hi + __rcbf_t44.hi).next_up(),
+                    )
+                }
+            }
+            _ => ::rcbf::__private::Interval::ENTIRE,
+        }
+    }
+    fn barrier_affine_box(
+        &self,
+        __rcbf_i: usize,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        __rcbf_phi: &mut [::rcbf::__private::Interval],
+        __rcbf_rho: &mut [::rcbf::__private::Interval],
+        __rcbf_psi: &mut [::rcbf::__private::Interval],
+        __rcbf_tau: &mut [::rcbf::__private::Interval],
+    ) -> Option<::rcbf::__private::Interval> {
+        match __rcbf_i {
+            0 => {
+                let v: ::rcbf::__private::Interval = __rcbf_x[0];
+                let d: ::rcbf::__private::Interval = __rcbf_x[1];
+                let tc: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.tc,
+                );
+                let gamma: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.gamma,
+                );
+                let __rcbf_t8: ::rcbf::__private::Interval = v.powi(2);
+                let __rcbf_t30: ::rcbf::__private::Interval = -tc;
+                let __rcbf_t60: ::rcbf::__private::Interval = tc * v;
+                let __rcbf_t61: ::rcbf::__private::Interval = d - __rcbf_t60;
+                let __rcbf_t62: ::rcbf::__private::Interval = gamma * __rcbf_t61;
+                let __rcbf_t63: ::rcbf::__private::Interval = gamma * tc;
+                let __rcbf_t64: ::rcbf::__private::Interval = v * tc;
+                let __rcbf_t66: ::rcbf::__private::Interval = __rcbf_t8 * tc;
+                let __rcbf_t68: ::rcbf::__private::Interval = __rcbf_t62 - v;
+                let __rcbf_t69: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    1f64,
+                ) + __rcbf_t63;
+                __rcbf_phi[0] = tc;
+                __rcbf_phi[1] = __rcbf_t64;
+                __rcbf_phi[2] = __rcbf_t66;
+                __rcbf_phi[3] = __rcbf_t69;
+                __rcbf_phi[4] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[0] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[1] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[2] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[3] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[4] = __rcbf_t30;
+                __rcbf_tau[0] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_psi[0] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_psi[1] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_psi[2] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_psi[3] = tc;
+                __rcbf_psi[4] = ::rcbf::__private::Interval::point(0f64);
+                Some(__rcbf_t68)
+            }
+            _ => None,
+        }
+    }
     fn lyapunov(&self, __rcbf_x: &[f64], __rcbf_theta: &[f64]) -> Option<f64> {
         {
             let v: f64 = __rcbf_x[0];

@@ -86,9 +86,9 @@ lyapunov speed:
 impl AccUnknownMassPacejka {
     #[doc(hidden)]
     #[inline]
-    fn __rcbf_b0_q(
+    fn __rcbf_b0_q<S: ::rcbf::__private::bounds::StateValue>(
         &self,
-        __rcbf_x: &[f64],
+        __rcbf_x: &[S],
         __rcbf_z: &[::rcbf::__private::Interval],
         __rcbf_out: &mut [::rcbf::__private::Interval],
     ) {
@@ -111,13 +111,13 @@ impl AccUnknownMassPacejka {
             self.es,
         );
         let f1m: ::rcbf::__private::Interval = __rcbf_theta[1];
-        let v: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+        let v: ::rcbf::__private::Interval = ::rcbf::__private::bounds::StateValue::interval(
             __rcbf_x[0],
         );
         let f2m: ::rcbf::__private::Interval = __rcbf_theta[2];
         let vl: ::rcbf::__private::Interval = __rcbf_theta[3];
         let minv: ::rcbf::__private::Interval = __rcbf_theta[4];
-        let d: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+        let d: ::rcbf::__private::Interval = ::rcbf::__private::bounds::StateValue::interval(
             __rcbf_x[1],
         );
         let tc: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
@@ -162,9 +162,9 @@ impl AccUnknownMassPacejka {
     }
     #[doc(hidden)]
     #[inline]
-    fn __rcbf_b0_jac(
+    fn __rcbf_b0_jac<S: ::rcbf::__private::bounds::StateValue>(
         &self,
-        __rcbf_x: &[f64],
+        __rcbf_x: &[S],
         __rcbf_z: &[::rcbf::__private::Interval],
         __rcbf_out: &mut [::rcbf::__private::Interval],
     ) {
@@ -186,7 +186,7 @@ impl AccUnknownMassPacejka {
         let es: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
             self.es,
         );
-        let v: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+        let v: ::rcbf::__private::Interval = ::rcbf::__private::bounds::StateValue::interval(
             __rcbf_x[0],
         );
         let tc: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
@@ -272,9 +272,9 @@ impl AccUnknownMassPacejka {
     }
     #[doc(hidden)]
     #[inline]
-    fn __rcbf_b0_jcol(
+    fn __rcbf_b0_jcol<S: ::rcbf::__private::bounds::StateValue>(
         &self,
-        __rcbf_x: &[f64],
+        __rcbf_x: &[S],
         __rcbf_z: &[::rcbf::__private::Interval],
         __rcbf_j: usize,
         __rcbf_out: &mut [::rcbf::__private::Interval],
@@ -334,7 +334,7 @@ impl AccUnknownMassPacejka {
                 __rcbf_out[3] = ::rcbf::__private::Interval::point(0f64);
             }
             1 => {
-                let v: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                let v: ::rcbf::__private::Interval = ::rcbf::__private::bounds::StateValue::interval(
                     __rcbf_x[0],
                 );
                 let tc: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
@@ -347,7 +347,7 @@ impl AccUnknownMassPacejka {
                 __rcbf_out[3] = ::rcbf::__private::Interval::point(0f64);
             }
             2 => {
-                let v: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                let v: ::rcbf::__private::Interval = ::rcbf::__private::bounds::StateValue::interval(
                     __rcbf_x[0],
                 );
                 let tc: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
@@ -996,6 +996,260 @@ impl ::rcbf::__private::Model for AccUnknownMassPacejka {
                 }
             }
             _ => ::rcbf::__private::Interval::ENTIRE,
+        }
+    }
+    fn has_state_box(&self) -> bool {
+        true
+    }
+    fn f_box(
+        &self,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        __rcbf_theta: &[::rcbf::__private::Interval],
+        __rcbf_out: &mut [::rcbf::__private::Interval],
+    ) {
+        let mus: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            self.mus,
+        );
+        let grav: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            self.grav,
+        );
+        let cs: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            self.cs,
+        );
+        let sf: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            self.sf,
+        );
+        let xi: ::rcbf::__private::Interval = __rcbf_theta[0];
+        let es: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            self.es,
+        );
+        let f1m: ::rcbf::__private::Interval = __rcbf_theta[1];
+        let v: ::rcbf::__private::Interval = __rcbf_x[0];
+        let f2m: ::rcbf::__private::Interval = __rcbf_theta[2];
+        let vl: ::rcbf::__private::Interval = __rcbf_theta[3];
+        let __rcbf_t3: ::rcbf::__private::Interval = mus * grav;
+        let __rcbf_t8: ::rcbf::__private::Interval = sf * xi;
+        let __rcbf_t10: ::rcbf::__private::Interval = __rcbf_t8.atan();
+        let __rcbf_t11: ::rcbf::__private::Interval = __rcbf_t8 - __rcbf_t10;
+        let __rcbf_t12: ::rcbf::__private::Interval = es * __rcbf_t11;
+        let __rcbf_t13: ::rcbf::__private::Interval = __rcbf_t8 - __rcbf_t12;
+        let __rcbf_t14: ::rcbf::__private::Interval = __rcbf_t13.atan();
+        let __rcbf_t15: ::rcbf::__private::Interval = cs * __rcbf_t14;
+        let __rcbf_t16: ::rcbf::__private::Interval = __rcbf_t15.sin();
+        let __rcbf_t17: ::rcbf::__private::Interval = __rcbf_t3 * __rcbf_t16;
+        let __rcbf_t18: ::rcbf::__private::Interval = -__rcbf_t17;
+        let __rcbf_t21: ::rcbf::__private::Interval = f1m * v;
+        let __rcbf_t22: ::rcbf::__private::Interval = __rcbf_t18 - __rcbf_t21;
+        let __rcbf_t25: ::rcbf::__private::Interval = v.powi(2);
+        let __rcbf_t26: ::rcbf::__private::Interval = f2m * __rcbf_t25;
+        let __rcbf_t27: ::rcbf::__private::Interval = __rcbf_t22 - __rcbf_t26;
+        let __rcbf_t29: ::rcbf::__private::Interval = vl - v;
+        __rcbf_out[0] = __rcbf_t27;
+        __rcbf_out[1] = __rcbf_t29;
+    }
+    fn g_box(
+        &self,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        __rcbf_theta: &[::rcbf::__private::Interval],
+        __rcbf_out: &mut [::rcbf::__private::Interval],
+    ) {
+        let minv: ::rcbf::__private::Interval = __rcbf_theta[4];
+        __rcbf_out[0] = minv;
+        __rcbf_out[1] = ::rcbf::__private::Interval::point(0f64);
+    }
+    fn barrier_box(
+        &self,
+        __rcbf_i: usize,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        __rcbf_theta: &[::rcbf::__private::Interval],
+    ) -> ::rcbf::__private::Interval {
+        match __rcbf_i {
+            0 => {
+                let v: ::rcbf::__private::Interval = __rcbf_x[0];
+                let vl: ::rcbf::__private::Interval = __rcbf_theta[3];
+                let d: ::rcbf::__private::Interval = __rcbf_x[1];
+                let tc: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.tc,
+                );
+                let __rcbf_t34: ::rcbf::__private::Interval = v - vl;
+                let __rcbf_t35: ::rcbf::__private::Interval = tc * __rcbf_t34;
+                let __rcbf_t36: ::rcbf::__private::Interval = d - __rcbf_t35;
+                __rcbf_t36
+            }
+            _ => ::rcbf::__private::Interval::ENTIRE,
+        }
+    }
+    fn barrier_row_box(
+        &self,
+        __rcbf_i: usize,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        ::rcbf::__private::ParamBoxes {
+            theta: __rcbf_theta,
+            theta_dot: __rcbf_theta_dot,
+        }: ::rcbf::__private::ParamBoxes<'_>,
+        __rcbf_bounding: ::rcbf::__private::Bounding,
+        __rcbf_lg_h: &mut [::rcbf::__private::Interval],
+    ) -> ::rcbf::__private::Interval {
+        match __rcbf_i {
+            0 => {
+                let mus: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.mus,
+                );
+                let grav: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.grav,
+                );
+                let cs: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.cs,
+                );
+                let sf: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.sf,
+                );
+                let xi: ::rcbf::__private::Interval = __rcbf_theta[0];
+                let es: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.es,
+                );
+                let f1m: ::rcbf::__private::Interval = __rcbf_theta[1];
+                let v: ::rcbf::__private::Interval = __rcbf_x[0];
+                let f2m: ::rcbf::__private::Interval = __rcbf_theta[2];
+                let vl: ::rcbf::__private::Interval = __rcbf_theta[3];
+                let minv: ::rcbf::__private::Interval = __rcbf_theta[4];
+                let d: ::rcbf::__private::Interval = __rcbf_x[1];
+                let tc: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.tc,
+                );
+                let gamma: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.gamma,
+                );
+                let __rcbf_rate_vl: ::rcbf::__private::Interval = __rcbf_theta_dot[3];
+                let __rcbf_t3: ::rcbf::__private::Interval = mus * grav;
+                let __rcbf_t8: ::rcbf::__private::Interval = sf * xi;
+                let __rcbf_t10: ::rcbf::__private::Interval = __rcbf_t8.atan();
+                let __rcbf_t11: ::rcbf::__private::Interval = __rcbf_t8 - __rcbf_t10;
+                let __rcbf_t12: ::rcbf::__private::Interval = es * __rcbf_t11;
+                let __rcbf_t13: ::rcbf::__private::Interval = __rcbf_t8 - __rcbf_t12;
+                let __rcbf_t14: ::rcbf::__private::Interval = __rcbf_t13.atan();
+                let __rcbf_t15: ::rcbf::__private::Interval = cs * __rcbf_t14;
+                let __rcbf_t16: ::rcbf::__private::Interval = __rcbf_t15.sin();
+                let __rcbf_t17: ::rcbf::__private::Interval = __rcbf_t3 * __rcbf_t16;
+                let __rcbf_t18: ::rcbf::__private::Interval = -__rcbf_t17;
+                let __rcbf_t21: ::rcbf::__private::Interval = f1m * v;
+                let __rcbf_t22: ::rcbf::__private::Interval = __rcbf_t18 - __rcbf_t21;
+                let __rcbf_t25: ::rcbf::__private::Interval = v.powi(2);
+                let __rcbf_t26: ::rcbf::__private::Interval = f2m * __rcbf_t25;
+                let __rcbf_t27: ::rcbf::__private::Interval = __rcbf_t22 - __rcbf_t26;
+                let __rcbf_t29: ::rcbf::__private::Interval = vl - v;
+                let __rcbf_t34: ::rcbf::__private::Interval = v - vl;
+                let __rcbf_t35: ::rcbf::__private::Interval = tc * __rcbf_t34;
+                let __rcbf_t36: ::rcbf::__private::Interval = d - __rcbf_t35;
+                let __rcbf_t45: ::rcbf::__private::Interval = gamma * __rcbf_t36;
+                let __rcbf_t51: ::rcbf::__private::Interval = tc * minv;
+                let __rcbf_t52: ::rcbf::__private::Interval = -__rcbf_t51;
+                let __rcbf_t53: ::rcbf::__private::Interval = __rcbf_t27 * tc;
+                let __rcbf_t54: ::rcbf::__private::Interval = __rcbf_t29 - __rcbf_t53;
+                let __rcbf_t56: ::rcbf::__private::Interval = __rcbf_t54 + __rcbf_t45;
+                let __rcbf_t61: ::rcbf::__private::Interval = tc * __rcbf_rate_vl;
+                let __rcbf_t68: ::rcbf::__private::Interval = __rcbf_t56 + __rcbf_t61;
+                let __rcbf_nat: [::rcbf::__private::Interval; 4] = [
+                    __rcbf_t68,
+                    __rcbf_t56,
+                    __rcbf_t61,
+                    __rcbf_t52,
+                ];
+                let mut __rcbf_tight: [::rcbf::__private::Interval; 4] = __rcbf_nat;
+                let __rcbf_form = __rcbf_bounding.form;
+                if __rcbf_form != ::rcbf::__private::BoundForm::Natural {
+                    let __rcbf_zb: [::rcbf::__private::Interval; 10] = [
+                        __rcbf_theta[0],
+                        __rcbf_theta[1],
+                        __rcbf_theta[2],
+                        __rcbf_theta[3],
+                        __rcbf_theta[4],
+                        __rcbf_theta_dot[0],
+                        __rcbf_theta_dot[1],
+                        __rcbf_theta_dot[2],
+                        __rcbf_theta_dot[3],
+                        __rcbf_theta_dot[4],
+                    ];
+                    let __rcbf_only: [bool; 4] = [
+                        !__rcbf_bounding.joint || false,
+                        __rcbf_bounding.joint || false,
+                        true,
+                        true,
+                    ];
+                    let mut __rcbf_jacv = [::rcbf::__private::Interval::ZERO; 40];
+                    self.__rcbf_b0_jac(__rcbf_x, &__rcbf_zb, &mut __rcbf_jacv);
+                    let (mut __rcbf_s1, mut __rcbf_s2) = (
+                        [::rcbf::__private::Interval::ZERO; 10],
+                        [::rcbf::__private::Interval::ZERO; 10],
+                    );
+                    let (
+                        mut __rcbf_s3,
+                        mut __rcbf_s4,
+                        mut __rcbf_s5,
+                        mut __rcbf_s6,
+                        mut __rcbf_s7,
+                    ) = (
+                        [::rcbf::__private::Interval::ZERO; 4],
+                        [::rcbf::__private::Interval::ZERO; 4],
+                        [::rcbf::__private::Interval::ZERO; 4],
+                        [::rcbf::__private::Interval::ZERO; 4],
+                        [::rcbf::__private::Interval::ZERO; 4],
+                    );
+                    let _ = ::rcbf::__private::bounds::enclose(
+                        __rcbf_form,
+                        &__rcbf_zb,
+                        ::rcbf::__private::bounds::NaturalPass {
+                            natural: &__rcbf_nat,
+                            natural_only: &__rcbf_only,
+                            jac: &__rcbf_jacv,
+                        },
+                        ::rcbf::__private::bounds::Evaluators {
+                            eval: |
+                                __rcbf_b: &[::rcbf::__private::Interval],
+                                __rcbf_o: &mut [::rcbf::__private::Interval]|
+                            self.__rcbf_b0_q(__rcbf_x, __rcbf_b, __rcbf_o),
+                            jcol: |
+                                __rcbf_b: &[::rcbf::__private::Interval],
+                                __rcbf_j: usize,
+                                __rcbf_o: &mut [::rcbf::__private::Interval]|
+                            self.__rcbf_b0_jcol(__rcbf_x, __rcbf_b, __rcbf_j, __rcbf_o),
+                        },
+                        ::rcbf::__private::bounds::Scratch {
+                            corner: &mut __rcbf_s1,
+                            center: &mut __rcbf_s2,
+                            vals: &mut __rcbf_s3,
+                            vals_lo: &mut __rcbf_s4,
+                            col: &mut __rcbf_s5,
+                            acc: &mut __rcbf_s6,
+                            at_center: &mut __rcbf_s7,
+                        },
+                        &mut __rcbf_tight,
+                    );
+                }
+                __rcbf_lg_h[0] = __rcbf_tight[3];
+                if __rcbf_bounding.joint {
+                    __rcbf_tight[0]
+                } else {
+                    ::rcbf::__private::Interval::new(
+                        (__rcbf_tight[1].lo + __rcbf_tight[2].lo).next_down(),
+                        (__rcbf_tight[1].hi + __rcbf_tight[2].hi).next_up(),
+                    )
+                }
+            }
+            _ => ::rcbf::__private::Interval::ENTIRE,
+        }
+    }
+    fn barrier_affine_box(
+        &self,
+        __rcbf_i: usize,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        __rcbf_phi: &mut [::rcbf::__private::Interval],
+        __rcbf_rho: &mut [::rcbf::__private::Interval],
+        __rcbf_psi: &mut [::rcbf::__private::Interval],
+        __rcbf_tau: &mut [::rcbf::__private::Interval],
+    ) -> Option<::rcbf::__private::Interval> {
+        match __rcbf_i {
+            _ => None,
         }
     }
     fn lyapunov(&self, __rcbf_x: &[f64], __rcbf_theta: &[f64]) -> Option<f64> {

@@ -1439,6 +1439,65 @@ impl ::rcbf::__private::Model for BoundZoo {
             _ => ::rcbf::__private::Interval::ENTIRE,
         }
     }
+    fn has_state_box(&self) -> bool {
+        true
+    }
+    fn f_box(
+        &self,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        __rcbf_theta: &[::rcbf::__private::Interval],
+        __rcbf_out: &mut [::rcbf::__private::Interval],
+    ) {
+        __rcbf_out[0] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[1] = ::rcbf::__private::Interval::point(0f64);
+    }
+    fn g_box(
+        &self,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        __rcbf_theta: &[::rcbf::__private::Interval],
+        __rcbf_out: &mut [::rcbf::__private::Interval],
+    ) {
+        __rcbf_out[0] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[1] = ::rcbf::__private::Interval::point(0f64);
+    }
+    fn barrier_box(
+        &self,
+        __rcbf_i: usize,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        __rcbf_theta: &[::rcbf::__private::Interval],
+    ) -> ::rcbf::__private::Interval {
+        match __rcbf_i {
+            _ => ::rcbf::__private::Interval::ENTIRE,
+        }
+    }
+    fn barrier_row_box(
+        &self,
+        __rcbf_i: usize,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        ::rcbf::__private::ParamBoxes {
+            theta: __rcbf_theta,
+            theta_dot: __rcbf_theta_dot,
+        }: ::rcbf::__private::ParamBoxes<'_>,
+        __rcbf_bounding: ::rcbf::__private::Bounding,
+        __rcbf_lg_h: &mut [::rcbf::__private::Interval],
+    ) -> ::rcbf::__private::Interval {
+        match __rcbf_i {
+            _ => ::rcbf::__private::Interval::ENTIRE,
+        }
+    }
+    fn barrier_affine_box(
+        &self,
+        __rcbf_i: usize,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        __rcbf_phi: &mut [::rcbf::__private::Interval],
+        __rcbf_rho: &mut [::rcbf::__private::Interval],
+        __rcbf_psi: &mut [::rcbf::__private::Interval],
+        __rcbf_tau: &mut [::rcbf::__private::Interval],
+    ) -> Option<::rcbf::__private::Interval> {
+        match __rcbf_i {
+            _ => None,
+        }
+    }
     fn lyapunov(&self, __rcbf_x: &[f64], __rcbf_theta: &[f64]) -> Option<f64> {
         None
     }

@@ -1531,6 +1531,851 @@ impl ::rcbf::__private::Model for ShoulderAffine {
             _ => ::rcbf::__private::Interval::ENTIRE,
         }
     }
+    fn has_state_box(&self) -> bool {
+        true
+    }
+    fn f_box(
+        &self,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        __rcbf_theta: &[::rcbf::__private::Interval],
+        __rcbf_out: &mut [::rcbf::__private::Interval],
+    ) {
+        let w1: ::rcbf::__private::Interval = __rcbf_x[3];
+        let w2: ::rcbf::__private::Interval = __rcbf_x[4];
+        let w3: ::rcbf::__private::Interval = __rcbf_x[5];
+        let k: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(self.k);
+        let inertia: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            self.inertia,
+        );
+        let phi1: ::rcbf::__private::Interval = __rcbf_x[0];
+        let phie: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            self.phie,
+        );
+        let taue: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            self.taue,
+        );
+        let bh1: ::rcbf::__private::Interval = __rcbf_theta[0];
+        let phi2: ::rcbf::__private::Interval = __rcbf_x[1];
+        let bh2: ::rcbf::__private::Interval = __rcbf_theta[1];
+        let phi3: ::rcbf::__private::Interval = __rcbf_x[2];
+        let bh3: ::rcbf::__private::Interval = __rcbf_theta[2];
+        let __rcbf_t9: ::rcbf::__private::Interval = phi1 - phie;
+        let __rcbf_t16: ::rcbf::__private::Interval = w1 * bh1;
+        let __rcbf_t20: ::rcbf::__private::Interval = phi2 - phie;
+        let __rcbf_t25: ::rcbf::__private::Interval = w2 * bh2;
+        let __rcbf_t29: ::rcbf::__private::Interval = phi3 - phie;
+        let __rcbf_t34: ::rcbf::__private::Interval = w3 * bh3;
+        let __rcbf_t79: ::rcbf::__private::Interval = k * __rcbf_t9;
+        let __rcbf_t80: ::rcbf::__private::Interval = taue - __rcbf_t79;
+        let __rcbf_t81: ::rcbf::__private::Interval = __rcbf_t80 - __rcbf_t16;
+        let __rcbf_t82: ::rcbf::__private::Interval = __rcbf_t81 / inertia;
+        let __rcbf_t83: ::rcbf::__private::Interval = k * __rcbf_t20;
+        let __rcbf_t84: ::rcbf::__private::Interval = taue - __rcbf_t83;
+        let __rcbf_t85: ::rcbf::__private::Interval = __rcbf_t84 - __rcbf_t25;
+        let __rcbf_t86: ::rcbf::__private::Interval = __rcbf_t85 / inertia;
+        let __rcbf_t87: ::rcbf::__private::Interval = k * __rcbf_t29;
+        let __rcbf_t88: ::rcbf::__private::Interval = taue - __rcbf_t87;
+        let __rcbf_t89: ::rcbf::__private::Interval = __rcbf_t88 - __rcbf_t34;
+        let __rcbf_t90: ::rcbf::__private::Interval = __rcbf_t89 / inertia;
+        __rcbf_out[0] = w1;
+        __rcbf_out[1] = w2;
+        __rcbf_out[2] = w3;
+        __rcbf_out[3] = __rcbf_t82;
+        __rcbf_out[4] = __rcbf_t86;
+        __rcbf_out[5] = __rcbf_t90;
+    }
+    fn g_box(
+        &self,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        __rcbf_theta: &[::rcbf::__private::Interval],
+        __rcbf_out: &mut [::rcbf::__private::Interval],
+    ) {
+        let w1: ::rcbf::__private::Interval = __rcbf_x[3];
+        let w2: ::rcbf::__private::Interval = __rcbf_x[4];
+        let w3: ::rcbf::__private::Interval = __rcbf_x[5];
+        let inertia: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            self.inertia,
+        );
+        let __rcbf_t38: ::rcbf::__private::Interval = -w1;
+        let __rcbf_t39: ::rcbf::__private::Interval = __rcbf_t38 / inertia;
+        let __rcbf_t40: ::rcbf::__private::Interval = -w2;
+        let __rcbf_t41: ::rcbf::__private::Interval = __rcbf_t40 / inertia;
+        let __rcbf_t42: ::rcbf::__private::Interval = -w3;
+        let __rcbf_t43: ::rcbf::__private::Interval = __rcbf_t42 / inertia;
+        __rcbf_out[0] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[1] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[2] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[3] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[4] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[5] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[6] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[7] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[8] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[9] = __rcbf_t39;
+        __rcbf_out[10] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[11] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[12] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[13] = __rcbf_t41;
+        __rcbf_out[14] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[15] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[16] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[17] = __rcbf_t43;
+    }
+    fn barrier_box(
+        &self,
+        __rcbf_i: usize,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        __rcbf_theta: &[::rcbf::__private::Interval],
+    ) -> ::rcbf::__private::Interval {
+        match __rcbf_i {
+            0 => {
+                let w1: ::rcbf::__private::Interval = __rcbf_x[3];
+                let phi1: ::rcbf::__private::Interval = __rcbf_x[0];
+                let phimax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.phimax,
+                );
+                let accmax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.accmax,
+                );
+                let __rcbf_t45: ::rcbf::__private::Interval = w1.sign();
+                let __rcbf_t46: ::rcbf::__private::Interval = __rcbf_t45 * phi1;
+                let __rcbf_t47: ::rcbf::__private::Interval = phimax - __rcbf_t46;
+                let __rcbf_t49: ::rcbf::__private::Interval = w1.powi(2);
+                let __rcbf_t51: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    2f64,
+                ) * accmax;
+                let __rcbf_t52: ::rcbf::__private::Interval = __rcbf_t49 / __rcbf_t51;
+                let __rcbf_t53: ::rcbf::__private::Interval = __rcbf_t47 - __rcbf_t52;
+                __rcbf_t53
+            }
+            1 => {
+                let w2: ::rcbf::__private::Interval = __rcbf_x[4];
+                let phi2: ::rcbf::__private::Interval = __rcbf_x[1];
+                let phimax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.phimax,
+                );
+                let accmax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.accmax,
+                );
+                let __rcbf_t51: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    2f64,
+                ) * accmax;
+                let __rcbf_t57: ::rcbf::__private::Interval = w2.sign();
+                let __rcbf_t58: ::rcbf::__private::Interval = __rcbf_t57 * phi2;
+                let __rcbf_t59: ::rcbf::__private::Interval = phimax - __rcbf_t58;
+                let __rcbf_t60: ::rcbf::__private::Interval = w2.powi(2);
+                let __rcbf_t61: ::rcbf::__private::Interval = __rcbf_t60 / __rcbf_t51;
+                let __rcbf_t62: ::rcbf::__private::Interval = __rcbf_t59 - __rcbf_t61;
+                __rcbf_t62
+            }
+            2 => {
+                let w3: ::rcbf::__private::Interval = __rcbf_x[5];
+                let phi3: ::rcbf::__private::Interval = __rcbf_x[2];
+                let phimax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.phimax,
+                );
+                let accmax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.accmax,
+                );
+                let __rcbf_t51: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    2f64,
+                ) * accmax;
+                let __rcbf_t63: ::rcbf::__private::Interval = w3.sign();
+                let __rcbf_t64: ::rcbf::__private::Interval = __rcbf_t63 * phi3;
+                let __rcbf_t65: ::rcbf::__private::Interval = phimax - __rcbf_t64;
+                let __rcbf_t66: ::rcbf::__private::Interval = w3.powi(2);
+                let __rcbf_t67: ::rcbf::__private::Interval = __rcbf_t66 / __rcbf_t51;
+                let __rcbf_t68: ::rcbf::__private::Interval = __rcbf_t65 - __rcbf_t67;
+                __rcbf_t68
+            }
+            _ => ::rcbf::__private::Interval::ENTIRE,
+        }
+    }
+    fn barrier_row_box(
+        &self,
+        __rcbf_i: usize,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        ::rcbf::__private::ParamBoxes {
+            theta: __rcbf_theta,
+            theta_dot: __rcbf_theta_dot,
+        }: ::rcbf::__private::ParamBoxes<'_>,
+        __rcbf_bounding: ::rcbf::__private::Bounding,
+        __rcbf_lg_h: &mut [::rcbf::__private::Interval],
+    ) -> ::rcbf::__private::Interval {
+        match __rcbf_i {
+            0 => {
+                if __rcbf_bounding.joint {
+                    let w1: ::rcbf::__private::Interval = __rcbf_x[3];
+                    let k: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.k,
+                    );
+                    let inertia: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.inertia,
+                    );
+                    let phi1: ::rcbf::__private::Interval = __rcbf_x[0];
+                    let phie: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.phie,
+                    );
+                    let taue: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.taue,
+                    );
+                    let bh1: ::rcbf::__private::Interval = __rcbf_theta[0];
+                    let phimax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.phimax,
+                    );
+                    let accmax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.accmax,
+                    );
+                    let gamma: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.gamma,
+                    );
+                    let __rcbf_t9: ::rcbf::__private::Interval = phi1 - phie;
+                    let __rcbf_t16: ::rcbf::__private::Interval = w1 * bh1;
+                    let __rcbf_t45: ::rcbf::__private::Interval = w1.sign();
+                    let __rcbf_t46: ::rcbf::__private::Interval = __rcbf_t45 * phi1;
+                    let __rcbf_t47: ::rcbf::__private::Interval = phimax - __rcbf_t46;
+                    let __rcbf_t49: ::rcbf::__private::Interval = w1.powi(2);
+                    let __rcbf_t51: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        2f64,
+                    ) * accmax;
+                    let __rcbf_t52: ::rcbf::__private::Interval = __rcbf_t49
+                        / __rcbf_t51;
+                    let __rcbf_t53: ::rcbf::__private::Interval = __rcbf_t47
+                        - __rcbf_t52;
+                    let __rcbf_t79: ::rcbf::__private::Interval = k * __rcbf_t9;
+                    let __rcbf_t80: ::rcbf::__private::Interval = taue - __rcbf_t79;
+                    let __rcbf_t81: ::rcbf::__private::Interval = __rcbf_t80
+                        - __rcbf_t16;
+                    let __rcbf_t82: ::rcbf::__private::Interval = __rcbf_t81 / inertia;
+                    let __rcbf_t91: ::rcbf::__private::Interval = gamma * __rcbf_t53;
+                    let __rcbf_t94: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        2f64,
+                    ) * w1;
+                    let __rcbf_t96: ::rcbf::__private::Interval = __rcbf_t94
+                        / __rcbf_t51;
+                    let __rcbf_t98: ::rcbf::__private::Interval = __rcbf_t45 * w1;
+                    let __rcbf_t99: ::rcbf::__private::Interval = -__rcbf_t98;
+                    let __rcbf_t100: ::rcbf::__private::Interval = __rcbf_t96
+                        * __rcbf_t82;
+                    let __rcbf_t102: ::rcbf::__private::Interval = __rcbf_t99
+                        - __rcbf_t100;
+                    let __rcbf_t105: ::rcbf::__private::Interval = w1 / inertia;
+                    let __rcbf_t106: ::rcbf::__private::Interval = w1
+                        * ::rcbf::__private::Interval::point(2f64);
+                    let __rcbf_t107: ::rcbf::__private::Interval = __rcbf_t106
+                        / __rcbf_t51;
+                    let __rcbf_t108: ::rcbf::__private::Interval = __rcbf_t107
+                        * __rcbf_t105;
+                    let __rcbf_t109: ::rcbf::__private::Interval = __rcbf_t102
+                        + __rcbf_t91;
+                    __rcbf_lg_h[0] = __rcbf_t108;
+                    __rcbf_lg_h[1] = ::rcbf::__private::Interval::point(0f64);
+                    __rcbf_lg_h[2] = ::rcbf::__private::Interval::point(0f64);
+                    __rcbf_t109
+                } else {
+                    let w1: ::rcbf::__private::Interval = __rcbf_x[3];
+                    let k: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.k,
+                    );
+                    let inertia: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.inertia,
+                    );
+                    let phi1: ::rcbf::__private::Interval = __rcbf_x[0];
+                    let phie: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.phie,
+                    );
+                    let taue: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.taue,
+                    );
+                    let bh1: ::rcbf::__private::Interval = __rcbf_theta[0];
+                    let phimax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.phimax,
+                    );
+                    let accmax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.accmax,
+                    );
+                    let gamma: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.gamma,
+                    );
+                    let __rcbf_t9: ::rcbf::__private::Interval = phi1 - phie;
+                    let __rcbf_t16: ::rcbf::__private::Interval = w1 * bh1;
+                    let __rcbf_t45: ::rcbf::__private::Interval = w1.sign();
+                    let __rcbf_t46: ::rcbf::__private::Interval = __rcbf_t45 * phi1;
+                    let __rcbf_t47: ::rcbf::__private::Interval = phimax - __rcbf_t46;
+                    let __rcbf_t49: ::rcbf::__private::Interval = w1.powi(2);
+                    let __rcbf_t51: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        2f64,
+                    ) * accmax;
+                    let __rcbf_t52: ::rcbf::__private::Interval = __rcbf_t49
+                        / __rcbf_t51;
+                    let __rcbf_t53: ::rcbf::__private::Interval = __rcbf_t47
+                        - __rcbf_t52;
+                    let __rcbf_t79: ::rcbf::__private::Interval = k * __rcbf_t9;
+                    let __rcbf_t80: ::rcbf::__private::Interval = taue - __rcbf_t79;
+                    let __rcbf_t81: ::rcbf::__private::Interval = __rcbf_t80
+                        - __rcbf_t16;
+                    let __rcbf_t82: ::rcbf::__private::Interval = __rcbf_t81 / inertia;
+                    let __rcbf_t91: ::rcbf::__private::Interval = gamma * __rcbf_t53;
+                    let __rcbf_t94: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        2f64,
+                    ) * w1;
+                    let __rcbf_t96: ::rcbf::__private::Interval = __rcbf_t94
+                        / __rcbf_t51;
+                    let __rcbf_t98: ::rcbf::__private::Interval = __rcbf_t45 * w1;
+                    let __rcbf_t99: ::rcbf::__private::Interval = -__rcbf_t98;
+                    let __rcbf_t100: ::rcbf::__private::Interval = __rcbf_t96
+                        * __rcbf_t82;
+                    let __rcbf_t102: ::rcbf::__private::Interval = __rcbf_t99
+                        - __rcbf_t100;
+                    let __rcbf_t105: ::rcbf::__private::Interval = w1 / inertia;
+                    let __rcbf_t106: ::rcbf::__private::Interval = w1
+                        * ::rcbf::__private::Interval::point(2f64);
+                    let __rcbf_t107: ::rcbf::__private::Interval = __rcbf_t106
+                        / __rcbf_t51;
+                    let __rcbf_t108: ::rcbf::__private::Interval = __rcbf_t107
+                        * __rcbf_t105;
+                    let __rcbf_t109: ::rcbf::__private::Interval = __rcbf_t102
+                        + __rcbf_t91;
+                    __rcbf_lg_h[0] = __rcbf_t108;
+                    __rcbf_lg_h[1] = ::rcbf::__private::Interval::point(0f64);
+                    __rcbf_lg_h[2] = ::rcbf::__private::Interval::point(0f64);
+                    ::rcbf::__private::Interval::new(
+                        (__rcbf_t109.lo + ::rcbf::__private::Interval::point(0f64).lo)
+                            .next_down(),
+                        (__rcbf_t109.hi + ::rcbf::__private::Interval::point(0f64).hi)
+                            .next_up(),
+                    )
+                }
+            }
+            1 => {
+                if __rcbf_bounding.joint {
+                    let w2: ::rcbf::__private::Interval = __rcbf_x[4];
+                    let k: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.k,
+                    );
+                    let inertia: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.inertia,
+                    );
+                    let phie: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.phie,
+                    );
+                    let taue: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.taue,
+                    );
+                    let phi2: ::rcbf::__private::Interval = __rcbf_x[1];
+                    let bh2: ::rcbf::__private::Interval = __rcbf_theta[1];
+                    let phimax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.phimax,
+                    );
+                    let accmax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.accmax,
+                    );
+                    let gamma: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.gamma,
+                    );
+                    let __rcbf_t20: ::rcbf::__private::Interval = phi2 - phie;
+                    let __rcbf_t25: ::rcbf::__private::Interval = w2 * bh2;
+                    let __rcbf_t51: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        2f64,
+                    ) * accmax;
+                    let __rcbf_t57: ::rcbf::__private::Interval = w2.sign();
+                    let __rcbf_t58: ::rcbf::__private::Interval = __rcbf_t57 * phi2;
+                    let __rcbf_t59: ::rcbf::__private::Interval = phimax - __rcbf_t58;
+                    let __rcbf_t60: ::rcbf::__private::Interval = w2.powi(2);
+                    let __rcbf_t61: ::rcbf::__private::Interval = __rcbf_t60
+                        / __rcbf_t51;
+                    let __rcbf_t62: ::rcbf::__private::Interval = __rcbf_t59
+                        - __rcbf_t61;
+                    let __rcbf_t83: ::rcbf::__private::Interval = k * __rcbf_t20;
+                    let __rcbf_t84: ::rcbf::__private::Interval = taue - __rcbf_t83;
+                    let __rcbf_t85: ::rcbf::__private::Interval = __rcbf_t84
+                        - __rcbf_t25;
+                    let __rcbf_t86: ::rcbf::__private::Interval = __rcbf_t85 / inertia;
+                    let __rcbf_t113: ::rcbf::__private::Interval = gamma * __rcbf_t62;
+                    let __rcbf_t114: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        2f64,
+                    ) * w2;
+                    let __rcbf_t116: ::rcbf::__private::Interval = __rcbf_t114
+                        / __rcbf_t51;
+                    let __rcbf_t118: ::rcbf::__private::Interval = __rcbf_t57 * w2;
+                    let __rcbf_t119: ::rcbf::__private::Interval = -__rcbf_t118;
+                    let __rcbf_t120: ::rcbf::__private::Interval = __rcbf_t116
+                        * __rcbf_t86;
+                    let __rcbf_t122: ::rcbf::__private::Interval = __rcbf_t119
+                        - __rcbf_t120;
+                    let __rcbf_t125: ::rcbf::__private::Interval = w2 / inertia;
+                    let __rcbf_t126: ::rcbf::__private::Interval = w2
+                        * ::rcbf::__private::Interval::point(2f64);
+                    let __rcbf_t127: ::rcbf::__private::Interval = __rcbf_t126
+                        / __rcbf_t51;
+                    let __rcbf_t128: ::rcbf::__private::Interval = __rcbf_t127
+                        * __rcbf_t125;
+                    let __rcbf_t129: ::rcbf::__private::Interval = __rcbf_t122
+                        + __rcbf_t113;
+                    __rcbf_lg_h[0] = ::rcbf::__private::Interval::point(0f64);
+                    __rcbf_lg_h[1] = __rcbf_t128;
+                    __rcbf_lg_h[2] = ::rcbf::__private::Interval::point(0f64);
+                    __rcbf_t129
+                } else {
+                    let w2: ::rcbf::__private::Interval = __rcbf_x[4];
+                    let k: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.k,
+                    );
+                    let inertia: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.inertia,
+                    );
+                    let phie: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.phie,
+                    );
+                    let taue: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.taue,
+                    );
+                    let phi2: ::rcbf::__private::Interval = __rcbf_x[1];
+                    let bh2: ::rcbf::__private::Interval = __rcbf_theta[1];
+                    let phimax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.phimax,
+                    );
+                    let accmax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.accmax,
+                    );
+                    let gamma: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.gamma,
+                    );
+                    let __rcbf_t20: ::rcbf::__private::Interval = phi2 - phie;
+                    let __rcbf_t25: ::rcbf::__private::Interval = w2 * bh2;
+                    let __rcbf_t51: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        2f64,
+                    ) * accmax;
+                    let __rcbf_t57: ::rcbf::__private::Interval = w2.sign();
+                    let __rcbf_t58: ::rcbf::__private::Interval = __rcbf_t57 * phi2;
+                    let __rcbf_t59: ::rcbf::__private::Interval = phimax - __rcbf_t58;
+                    let __rcbf_t60: ::rcbf::__private::Interval = w2.powi(2);
+                    let __rcbf_t61: ::rcbf::__private::Interval = __rcbf_t60
+                        / __rcbf_t51;
+                    let __rcbf_t62: ::rcbf::__private::Interval = __rcbf_t59
+                        - __rcbf_t61;
+                    let __rcbf_t83: ::rcbf::__private::Interval = k * __rcbf_t20;
+                    let __rcbf_t84: ::rcbf::__private::Interval = taue - __rcbf_t83;
+                    let __rcbf_t85: ::rcbf::__private::Interval = __rcbf_t84
+                        - __rcbf_t25;
+                    let __rcbf_t86: ::rcbf::__private::Interval = __rcbf_t85 / inertia;
+                    let __rcbf_t113: ::rcbf::__private::Interval = gamma * __rcbf_t62;
+                    let __rcbf_t114: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        2f64,
+                    ) * w2;
+                    let __rcbf_t116: ::rcbf::__private::Interval = __rcbf_t114
+                        / __rcbf_t51;
+                    let __rcbf_t118: ::rcbf::__private::Interval = __rcbf_t57 * w2;
+                    let __rcbf_t119: ::rcbf::__private::Interval = -__rcbf_t118;
+                    let __rcbf_t120: ::rcbf::__private::Interval = __rcbf_t116
+                        * __rcbf_t86;
+                    let __rcbf_t122: ::rcbf::__private::Interval = __rcbf_t119
+                        - __rcbf_t120;
+                    let __rcbf_t125: ::rcbf::__private::Interval = w2 / inertia;
+                    let __rcbf_t126: ::rcbf::__private::Interval = w2
+                        * ::rcbf::__private::Interval::point(2f64);
+                    let __rcbf_t127: ::rcbf::__private::Interval = __rcbf_t126
+                        / __rcbf_t51;
+                    let __rcbf_t128: ::rcbf::__private::Interval = __rcbf_t127
+                        * __rcbf_t125;
+                    let __rcbf_t129: ::rcbf::__private::Interval = __rcbf_t122
+                        + __rcbf_t113;
+                    __rcbf_lg_h[0] = ::rcbf::__private::Interval::point(0f64);
+                    __rcbf_lg_h[1] = __rcbf_t128;
+                    __rcbf_lg_h[2] = ::rcbf::__private::Interval::point(0f64);
+                    ::rcbf::__private::Interval::new(
+                        (__rcbf_t129.lo + ::rcbf::__private::Interval::point(0f64).lo)
+                            .next_down(),
+                        (__rcbf_t129.hi + ::rcbf::__private::Interval::point(0f64).hi)
+                            .next_up(),
+                    )
+                }
+            }
+            2 => {
+                if __rcbf_bounding.joint {
+                    let w3: ::rcbf::__private::Interval = __rcbf_x[5];
+                    let k: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.k,
+                    );
+                    let inertia: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.inertia,
+                    );
+                    let phie: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.phie,
+                    );
+                    let taue: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.taue,
+                    );
+                    let phi3: ::rcbf::__private::Interval = __rcbf_x[2];
+                    let bh3: ::rcbf::__private::Interval = __rcbf_theta[2];
+                    let phimax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.phimax,
+                    );
+                    let accmax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.accmax,
+                    );
+                    let gamma: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.gamma,
+                    );
+                    let __rcbf_t29: ::rcbf::__private::Interval = phi3 - phie;
+                    let __rcbf_t34: ::rcbf::__private::Interval = w3 * bh3;
+                    let __rcbf_t51: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        2f64,
+                    ) * accmax;
+                    let __rcbf_t63: ::rcbf::__private::Interval = w3.sign();
+                    let __rcbf_t64: ::rcbf::__private::Interval = __rcbf_t63 * phi3;
+                    let __rcbf_t65: ::rcbf::__private::Interval = phimax - __rcbf_t64;
+                    let __rcbf_t66: ::rcbf::__private::Interval = w3.powi(2);
+                    let __rcbf_t67: ::rcbf::__private::Interval = __rcbf_t66
+                        / __rcbf_t51;
+                    let __rcbf_t68: ::rcbf::__private::Interval = __rcbf_t65
+                        - __rcbf_t67;
+                    let __rcbf_t87: ::rcbf::__private::Interval = k * __rcbf_t29;
+                    let __rcbf_t88: ::rcbf::__private::Interval = taue - __rcbf_t87;
+                    let __rcbf_t89: ::rcbf::__private::Interval = __rcbf_t88
+                        - __rcbf_t34;
+                    let __rcbf_t90: ::rcbf::__private::Interval = __rcbf_t89 / inertia;
+                    let __rcbf_t130: ::rcbf::__private::Interval = gamma * __rcbf_t68;
+                    let __rcbf_t131: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        2f64,
+                    ) * w3;
+                    let __rcbf_t133: ::rcbf::__private::Interval = __rcbf_t131
+                        / __rcbf_t51;
+                    let __rcbf_t135: ::rcbf::__private::Interval = __rcbf_t63 * w3;
+                    let __rcbf_t136: ::rcbf::__private::Interval = -__rcbf_t135;
+                    let __rcbf_t137: ::rcbf::__private::Interval = __rcbf_t133
+                        * __rcbf_t90;
+                    let __rcbf_t139: ::rcbf::__private::Interval = __rcbf_t136
+                        - __rcbf_t137;
+                    let __rcbf_t142: ::rcbf::__private::Interval = w3 / inertia;
+                    let __rcbf_t143: ::rcbf::__private::Interval = w3
+                        * ::rcbf::__private::Interval::point(2f64);
+                    let __rcbf_t144: ::rcbf::__private::Interval = __rcbf_t143
+                        / __rcbf_t51;
+                    let __rcbf_t145: ::rcbf::__private::Interval = __rcbf_t144
+                        * __rcbf_t142;
+                    let __rcbf_t146: ::rcbf::__private::Interval = __rcbf_t139
+                        + __rcbf_t130;
+                    __rcbf_lg_h[0] = ::rcbf::__private::Interval::point(0f64);
+                    __rcbf_lg_h[1] = ::rcbf::__private::Interval::point(0f64);
+                    __rcbf_lg_h[2] = __rcbf_t145;
+                    __rcbf_t146
+                } else {
+                    let w3: ::rcbf::__private::Interval = __rcbf_x[5];
+                    let k: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.k,
+                    );
+                    let inertia: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.inertia,
+                    );
+                    let phie: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.phie,
+                    );
+                    let taue: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.taue,
+                    );
+                    let phi3: ::rcbf::__private::Interval = __rcbf_x[2];
+                    let bh3: ::rcbf::__private::Interval = __rcbf_theta[2];
+                    let phimax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.phimax,
+                    );
+                    let accmax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.accmax,
+                    );
+                    let gamma: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        self.gamma,
+                    );
+                    let __rcbf_t29: ::rcbf::__private::Interval = phi3 - phie;
+                    let __rcbf_t34: ::rcbf::__private::Interval = w3 * bh3;
+                    let __rcbf_t51: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        2f64,
+                    ) * accmax;
+                    let __rcbf_t63: ::rcbf::__private::Interval = w3.sign();
+                    let __rcbf_t64: ::rcbf::__private::Interval = __rcbf_t63 * phi3;
+                    let __rcbf_t65: ::rcbf::__private::Interval = phimax - __rcbf_t64;
+                    let __rcbf_t66: ::rcbf::__private::Interval = w3.powi(2);
+                    let __rcbf_t67: ::rcbf::__private::Interval = __rcbf_t66
+                        / __rcbf_t51;
+                    let __rcbf_t68: ::rcbf::__private::Interval = __rcbf_t65
+                        - __rcbf_t67;
+                    let __rcbf_t87: ::rcbf::__private::Interval = k * __rcbf_t29;
+                    let __rcbf_t88: ::rcbf::__private::Interval = taue - __rcbf_t87;
+                    let __rcbf_t89: ::rcbf::__private::Interval = __rcbf_t88
+                        - __rcbf_t34;
+                    let __rcbf_t90: ::rcbf::__private::Interval = __rcbf_t89 / inertia;
+                    let __rcbf_t130: ::rcbf::__private::Interval = gamma * __rcbf_t68;
+                    let __rcbf_t131: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                        2f64,
+                    ) * w3;
+                    let __rcbf_t133: ::rcbf::__private::Interval = __rcbf_t131
+                        / __rcbf_t51;
+                    let __rcbf_t135: ::rcbf::__private::Interval = __rcbf_t63 * w3;
+                    let __rcbf_t136: ::rcbf::__private::Interval = -__rcbf_t135;
+                    let __rcbf_t137: ::rcbf::__private::Interval = __rcbf_t133
+                        * __rcbf_t90;
+                    let __rcbf_t139: ::rcbf::__private::Interval = __rcbf_t136
+                        - __rcbf_t137;
+                    let __rcbf_t142: ::rcbf::__private::Interval = w3 / inertia;
+                    let __rcbf_t143: ::rcbf::__private::Interval = w3
+                        * ::rcbf::__private::Interval::point(2f64);
+                    let __rcbf_t144: ::rcbf::__private::Interval = __rcbf_t143
+                        / __rcbf_t51;
+                    let __rcbf_t145: ::rcbf::__private::Interval = __rcbf_t144
+                        * __rcbf_t142;
+                    let __rcbf_t146: ::rcbf::__private::Interval = __rcbf_t139
+                        + __rcbf_t130;
+                    __rcbf_lg_h[0] = ::rcbf::__private::Interval::point(0f64);
+                    __rcbf_lg_h[1] = ::rcbf::__private::Interval::point(0f64);
+                    __rcbf_lg_h[2] = __rcbf_t145;
+                    ::rcbf::__private::Interval::new(
+                        (__rcbf_t146.lo + ::rcbf::__private::Interval::point(0f64).lo)
+                            .next_down(),
+                        (__rcbf_t146.hi + ::rcbf::__private::Interval::point(0f64).hi)
+                            .next_up(),
+                    )
+                }
+            }
+            _ => ::rcbf::__private::Interval::ENTIRE,
+        }
+    }
+    fn barrier_affine_box(
+        &self,
+        __rcbf_i: usize,
+        __rcbf_x: &[::rcbf::__private::Interval],
+        __rcbf_phi: &mut [::rcbf::__private::Interval],
+        __rcbf_rho: &mut [::rcbf::__private::Interval],
+        __rcbf_psi: &mut [::rcbf::__private::Interval],
+        __rcbf_tau: &mut [::rcbf::__private::Interval],
+    ) -> Option<::rcbf::__private::Interval> {
+        match __rcbf_i {
+            0 => {
+                let w1: ::rcbf::__private::Interval = __rcbf_x[3];
+                let k: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.k,
+                );
+                let inertia: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.inertia,
+                );
+                let phi1: ::rcbf::__private::Interval = __rcbf_x[0];
+                let phie: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.phie,
+                );
+                let taue: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.taue,
+                );
+                let phimax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.phimax,
+                );
+                let accmax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.accmax,
+                );
+                let gamma: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.gamma,
+                );
+                let __rcbf_t9: ::rcbf::__private::Interval = phi1 - phie;
+                let __rcbf_t38: ::rcbf::__private::Interval = -w1;
+                let __rcbf_t39: ::rcbf::__private::Interval = __rcbf_t38 / inertia;
+                let __rcbf_t45: ::rcbf::__private::Interval = w1.sign();
+                let __rcbf_t46: ::rcbf::__private::Interval = __rcbf_t45 * phi1;
+                let __rcbf_t47: ::rcbf::__private::Interval = phimax - __rcbf_t46;
+                let __rcbf_t49: ::rcbf::__private::Interval = w1.powi(2);
+                let __rcbf_t51: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    2f64,
+                ) * accmax;
+                let __rcbf_t52: ::rcbf::__private::Interval = __rcbf_t49 / __rcbf_t51;
+                let __rcbf_t53: ::rcbf::__private::Interval = __rcbf_t47 - __rcbf_t52;
+                let __rcbf_t79: ::rcbf::__private::Interval = k * __rcbf_t9;
+                let __rcbf_t80: ::rcbf::__private::Interval = taue - __rcbf_t79;
+                let __rcbf_t91: ::rcbf::__private::Interval = gamma * __rcbf_t53;
+                let __rcbf_t94: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    2f64,
+                ) * w1;
+                let __rcbf_t96: ::rcbf::__private::Interval = __rcbf_t94 / __rcbf_t51;
+                let __rcbf_t98: ::rcbf::__private::Interval = __rcbf_t45 * w1;
+                let __rcbf_t103: ::rcbf::__private::Interval = __rcbf_t96 * __rcbf_t39;
+                let __rcbf_t104: ::rcbf::__private::Interval = -__rcbf_t103;
+                let __rcbf_t105: ::rcbf::__private::Interval = w1 / inertia;
+                let __rcbf_t106: ::rcbf::__private::Interval = w1
+                    * ::rcbf::__private::Interval::point(2f64);
+                let __rcbf_t107: ::rcbf::__private::Interval = __rcbf_t106 / __rcbf_t51;
+                let __rcbf_t108: ::rcbf::__private::Interval = __rcbf_t107 * __rcbf_t105;
+                let __rcbf_t173: ::rcbf::__private::Interval = __rcbf_t80 / inertia;
+                let __rcbf_t174: ::rcbf::__private::Interval = __rcbf_t96 * __rcbf_t173;
+                let __rcbf_t175: ::rcbf::__private::Interval = __rcbf_t98 + __rcbf_t174;
+                let __rcbf_t177: ::rcbf::__private::Interval = __rcbf_t91 - __rcbf_t175;
+                __rcbf_phi[0] = __rcbf_t104;
+                __rcbf_phi[1] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_phi[2] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[0] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[1] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[2] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[3] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[4] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[5] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[6] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[7] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[8] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_tau[0] = __rcbf_t108;
+                __rcbf_tau[1] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_tau[2] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_psi[0] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_psi[1] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_psi[2] = ::rcbf::__private::Interval::point(0f64);
+                Some(__rcbf_t177)
+            }
+            1 => {
+                let w2: ::rcbf::__private::Interval = __rcbf_x[4];
+                let k: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.k,
+                );
+                let inertia: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.inertia,
+                );
+                let phie: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.phie,
+                );
+                let taue: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.taue,
+                );
+                let phi2: ::rcbf::__private::Interval = __rcbf_x[1];
+                let phimax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.phimax,
+                );
+                let accmax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.accmax,
+                );
+                let gamma: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.gamma,
+                );
+                let __rcbf_t20: ::rcbf::__private::Interval = phi2 - phie;
+                let __rcbf_t40: ::rcbf::__private::Interval = -w2;
+                let __rcbf_t41: ::rcbf::__private::Interval = __rcbf_t40 / inertia;
+                let __rcbf_t51: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    2f64,
+                ) * accmax;
+                let __rcbf_t57: ::rcbf::__private::Interval = w2.sign();
+                let __rcbf_t58: ::rcbf::__private::Interval = __rcbf_t57 * phi2;
+                let __rcbf_t59: ::rcbf::__private::Interval = phimax - __rcbf_t58;
+                let __rcbf_t60: ::rcbf::__private::Interval = w2.powi(2);
+                let __rcbf_t61: ::rcbf::__private::Interval = __rcbf_t60 / __rcbf_t51;
+                let __rcbf_t62: ::rcbf::__private::Interval = __rcbf_t59 - __rcbf_t61;
+                let __rcbf_t83: ::rcbf::__private::Interval = k * __rcbf_t20;
+                let __rcbf_t84: ::rcbf::__private::Interval = taue - __rcbf_t83;
+                let __rcbf_t113: ::rcbf::__private::Interval = gamma * __rcbf_t62;
+                let __rcbf_t114: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    2f64,
+                ) * w2;
+                let __rcbf_t116: ::rcbf::__private::Interval = __rcbf_t114 / __rcbf_t51;
+                let __rcbf_t118: ::rcbf::__private::Interval = __rcbf_t57 * w2;
+                let __rcbf_t123: ::rcbf::__private::Interval = __rcbf_t116 * __rcbf_t41;
+                let __rcbf_t124: ::rcbf::__private::Interval = -__rcbf_t123;
+                let __rcbf_t125: ::rcbf::__private::Interval = w2 / inertia;
+                let __rcbf_t126: ::rcbf::__private::Interval = w2
+                    * ::rcbf::__private::Interval::point(2f64);
+                let __rcbf_t127: ::rcbf::__private::Interval = __rcbf_t126 / __rcbf_t51;
+                let __rcbf_t128: ::rcbf::__private::Interval = __rcbf_t127 * __rcbf_t125;
+                let __rcbf_t180: ::rcbf::__private::Interval = __rcbf_t84 / inertia;
+                let __rcbf_t181: ::rcbf::__private::Interval = __rcbf_t116 * __rcbf_t180;
+                let __rcbf_t182: ::rcbf::__private::Interval = __rcbf_t118 + __rcbf_t181;
+                let __rcbf_t184: ::rcbf::__private::Interval = __rcbf_t113 - __rcbf_t182;
+                __rcbf_phi[0] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_phi[1] = __rcbf_t124;
+                __rcbf_phi[2] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[0] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[1] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[2] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[3] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[4] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[5] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[6] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[7] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[8] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_tau[0] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_tau[1] = __rcbf_t128;
+                __rcbf_tau[2] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_psi[0] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_psi[1] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_psi[2] = ::rcbf::__private::Interval::point(0f64);
+                Some(__rcbf_t184)
+            }
+            2 => {
+                let w3: ::rcbf::__private::Interval = __rcbf_x[5];
+                let k: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.k,
+                );
+                let inertia: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.inertia,
+                );
+                let phie: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.phie,
+                );
+                let taue: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.taue,
+                );
+                let phi3: ::rcbf::__private::Interval = __rcbf_x[2];
+                let phimax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.phimax,
+                );
+                let accmax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.accmax,
+                );
+                let gamma: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.gamma,
+                );
+                let __rcbf_t29: ::rcbf::__private::Interval = phi3 - phie;
+                let __rcbf_t42: ::rcbf::__private::Interval = -w3;
+                let __rcbf_t43: ::rcbf::__private::Interval = __rcbf_t42 / inertia;
+                let __rcbf_t51: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    2f64,
+                ) * accmax;
+                let __rcbf_t63: ::rcbf::__private::Interval = w3.sign();
+                let __rcbf_t64: ::rcbf::__private::Interval = __rcbf_t63 * phi3;
+                let __rcbf_t65: ::rcbf::__private::Interval = phimax - __rcbf_t64;
+                let __rcbf_t66: ::rcbf::__private::Interval = w3.powi(2);
+                let __rcbf_t67: ::rcbf::__private::Interval = __rcbf_t66 / __rcbf_t51;
+                let __rcbf_t68: ::rcbf::__private::Interval = __rcbf_t65 - __rcbf_t67;
+                let __rcbf_t87: ::rcbf::__private::Interval = k * __rcbf_t29;
+                let __rcbf_t88: ::rcbf::__private::Interval = taue - __rcbf_t87;
+                let __rcbf_t130: ::rcbf::__private::Interval = gamma * __rcbf_t68;
+                let __rcbf_t131: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    2f64,
+                ) * w3;
+                let __rcbf_t133: ::rcbf::__private::Interval = __rcbf_t131 / __rcbf_t51;
+                let __rcbf_t135: ::rcbf::__private::Interval = __rcbf_t63 * w3;
+                let __rcbf_t140: ::rcbf::__private::Interval = __rcbf_t133 * __rcbf_t43;
+                let __rcbf_t141: ::rcbf::__private::Interval = -__rcbf_t140;
+                let __rcbf_t142: ::rcbf::__private::Interval = w3 / inertia;
+                let __rcbf_t143: ::rcbf::__private::Interval = w3
+                    * ::rcbf::__private::Interval::point(2f64);
+                let __rcbf_t144: ::rcbf::__private::Interval = __rcbf_t143 / __rcbf_t51;
+                let __rcbf_t145: ::rcbf::__private::Interval = __rcbf_t144 * __rcbf_t142;
+                let __rcbf_t187: ::rcbf::__private::Interval = __rcbf_t88 / inertia;
+                let __rcbf_t188: ::rcbf::__private::Interval = __rcbf_t133 * __rcbf_t187;
+                let __rcbf_t189: ::rcbf::__private::Interval = __rcbf_t135 + __rcbf_t188;
+                let __rcbf_t191: ::rcbf::__private::Interval = __rcbf_t130 - __rcbf_t189;
+                __rcbf_phi[0] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_phi[1] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_phi[2] = __rcbf_t141;
+                __rcbf_rho[0] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[1] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[2] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[3] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[4] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[5] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[6] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[7] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_rho[8] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_tau[0] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_tau[1] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_tau[2] = __rcbf_t145;
+                __rcbf_psi[0] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_psi[1] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_psi[2] = ::rcbf::__private::Interval::point(0f64);
+                Some(__rcbf_t191)
+            }
+            _ => None,
+        }
+    }
     fn lyapunov(&self, __rcbf_x: &[f64], __rcbf_theta: &[f64]) -> Option<f64> {
         {
             let w1: f64 = __rcbf_x[3];

@@ -434,7 +434,8 @@ pub fn acc_unknown_epsilon(tc: f64, gamma: f64, period: f64, v_max: f64) -> f64 
 /// [`rcbf::Trajectory::min_h`] and its time is the argmin. After [`Probe::end_clean`] (called by the campaign
 /// at the first control step whose robust rows were not met: a fallback or a failure), values still count for
 /// [`Probe::minimum`] but no longer for [`Probe::clean_minimum`], the minimum over the part of the run that the
-/// guarantee covers. Meant for the simulator only: the trait's provided methods are not forwarded.
+/// guarantee covers. Meant for the simulator only: of the trait's provided methods only the state-box ones
+/// are forwarded (so that a probed model keeps its enclosures over state boxes).
 #[derive(Debug)]
 pub struct Probe<'a, M: Model + ?Sized> {
     inner: &'a M,
@@ -587,6 +588,40 @@ impl<M: Model + ?Sized> Model for Probe<'_, M> {
         lg_h: &mut [Interval],
     ) -> Interval {
         self.inner.barrier_row(i, x, boxes, bounding, lg_h)
+    }
+    fn has_state_box(&self) -> bool {
+        self.inner.has_state_box()
+    }
+    fn f_box(&self, x: &[Interval], theta: &[Interval], out: &mut [Interval]) {
+        self.inner.f_box(x, theta, out)
+    }
+    fn g_box(&self, x: &[Interval], theta: &[Interval], out: &mut [Interval]) {
+        self.inner.g_box(x, theta, out)
+    }
+    /// Forwarded without being recorded: the minima are over the point values of h along the run.
+    fn barrier_box(&self, i: usize, x: &[Interval], theta: &[Interval]) -> Interval {
+        self.inner.barrier_box(i, x, theta)
+    }
+    fn barrier_row_box(
+        &self,
+        i: usize,
+        x: &[Interval],
+        boxes: ParamBoxes<'_>,
+        bounding: Bounding,
+        lg_h: &mut [Interval],
+    ) -> Interval {
+        self.inner.barrier_row_box(i, x, boxes, bounding, lg_h)
+    }
+    fn barrier_affine_box(
+        &self,
+        i: usize,
+        x: &[Interval],
+        phi: &mut [Interval],
+        rho: &mut [Interval],
+        psi: &mut [Interval],
+        tau: &mut [Interval],
+    ) -> Option<Interval> {
+        self.inner.barrier_affine_box(i, x, phi, rho, psi, tau)
     }
     fn lyapunov(&self, x: &[f64], theta: &[f64]) -> Option<f64> {
         self.inner.lyapunov(x, theta)

@@ -156,6 +156,30 @@ pub fn checked(
     }
 }
 
+/// A state coordinate as the generated enclosure-form helpers read it: a measured value (`f64`, read as the
+/// point interval) or a coordinate of a state box (`Interval`, read as it is). The helpers of a barrier are
+/// generic over it, so that the enclosures at a measured state and over a state box run the same code (used by
+/// generated code; not a public API).
+#[doc(hidden)]
+pub trait StateValue: Copy {
+    /// The coordinate as an interval.
+    fn interval(self) -> Interval;
+}
+
+impl StateValue for f64 {
+    #[inline(always)]
+    fn interval(self) -> Interval {
+        Interval::point(self)
+    }
+}
+
+impl StateValue for Interval {
+    #[inline(always)]
+    fn interval(self) -> Interval {
+        self
+    }
+}
+
 /// At most this many mixed-sign coordinates are enumerated by [`BoundForm::Tightest`] (2^8 = 256 patterns per
 /// quantity); further mixed-sign coordinates keep their least-penalty choice.
 pub const MAX_PATTERN_BITS: usize = 8;

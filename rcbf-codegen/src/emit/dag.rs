@@ -2,6 +2,10 @@
 //!
 //! A block computes every internal node that its roots reach, in node order (a topological order), into a
 //! temporary `__rcbf_t{id}`, so every common subexpression is computed once and the output is deterministic.
+//!
+//! In interval mode the state x is read as the emitter's [`StateKind`] says: the measured state as point
+//! intervals (the enclosures over Θ × Θ_d at x), the state box X as it is (the `*_box` methods, enclosures over
+//! X × Θ × Θ_d), or through the hidden `StateValue` trait (the enclosure-form helpers, which serve both).
 
 use crate::ast::ModelDecl;
 use proc_macro2::{Literal, TokenStream};
@@ -15,10 +19,25 @@ pub(super) enum Mode {
     Interval,
 }
 
+/// How interval code reads the state `__rcbf_x`. Point code always reads `f64`s.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub(super) enum StateKind {
+    /// `&[f64]`, the measured state: each coordinate becomes the point interval.
+    Point,
+    /// `&[Interval]`, the state box X: read as it is, so that every enclosure holds for every x ∈ X.
+    Box,
+    /// `&[S]` with `S: bounds::StateValue` (`f64` or `Interval`): the enclosure-form helpers, which the point
+    /// methods and the state-box methods share (monomorphised for each).
+    Generic,
+}
+
 /// Emits code over one model's graph, naming variables as the declaration does.
+#[derive(Clone, Copy)]
 pub(super) struct Emitter<'a> {
     pub(super) g: &'a Graph,
     pub(super) decl: &'a ModelDecl,
+    /// How interval code reads the state.
+    pub(super) state: StateKind,
 }
 
 /// An `f64` literal (infinities and NaN by name, a negative value in parentheses).
@@ -44,6 +63,11 @@ pub(super) fn usize_lit(i: usize) -> Literal {
 }
 
 impl Emitter<'_> {
+    /// The same emitter with the state read as `state` says.
+    pub(super) fn with_state(&self, state: StateKind) -> Self {
+        Emitter { state, ..*self }
+    }
+
     fn var_name(&self, v: Var) -> syn::Ident {
         let i = v.index as usize;
         match v.kind {
@@ -68,11 +92,18 @@ impl Emitter<'_> {
                 quote!(self.#c)
             }
         };
-        let interval_src = matches!(v.kind, VarKind::Param | VarKind::Rate);
+        let interval_src = match v.kind {
+            VarKind::Param | VarKind::Rate => true,
+            VarKind::State => self.state == StateKind::Box,
+            VarKind::Input | VarKind::Const => false,
+        };
         match mode {
             Mode::Point => quote!(let #name: f64 = #src;),
             Mode::Interval if interval_src => {
                 quote!(let #name: ::rcbf::__private::Interval = #src;)
+            }
+            Mode::Interval if v.kind == VarKind::State && self.state == StateKind::Generic => {
+                quote!(let #name: ::rcbf::__private::Interval = ::rcbf::__private::bounds::StateValue::interval(#src);)
             }
             Mode::Interval => {
                 quote!(let #name: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(#src);)

@@ -1,7 +1,7 @@
 //! The code that tightens enclosures: the per-quantity helper methods over a box z and the call of
 //! `bounds::enclose` that combines them with the natural enclosures.
 
-use super::dag::{usize_lit, Emitter, Mode};
+use super::dag::{usize_lit, Emitter, Mode, StateKind};
 use crate::analyse::FormSet;
 use proc_macro2::TokenStream;
 use quote::{format_ident, quote};
@@ -31,7 +31,9 @@ impl Emitter<'_> {
         }
     }
 
-    /// Inherent helper methods `{prefix}_q`, `{prefix}_jac`, `{prefix}_jcol` over a box z.
+    /// Inherent helper methods `{prefix}_q`, `{prefix}_jac`, `{prefix}_jcol` over a box z. With
+    /// [`StateKind::Generic`] they are generic over the state's type (`f64` for the enclosures at a measured
+    /// state, `Interval` for those over a state box), otherwise they take `&[f64]`.
     pub(super) fn form_helpers(&self, prefix: &str, fs: &FormSet) -> TokenStream {
         if fs.all_exact() || fs.zvars.is_empty() {
             return TokenStream::new();
@@ -64,20 +66,28 @@ impl Emitter<'_> {
             let jl = usize_lit(j);
             quote!(#jl => { #st #(#ws)* })
         });
+        let (generics, x_ty) = if self.state == StateKind::Generic {
+            (
+                quote!(<S: ::rcbf::__private::bounds::StateValue>),
+                quote!(S),
+            )
+        } else {
+            (TokenStream::new(), quote!(f64))
+        };
         quote! {
             #[doc(hidden)]
             #[inline]
-            fn #qn(&self, __rcbf_x: &[f64], __rcbf_z: &[::rcbf::__private::Interval], __rcbf_out: &mut [::rcbf::__private::Interval]) {
+            fn #qn #generics(&self, __rcbf_x: &[#x_ty], __rcbf_z: &[::rcbf::__private::Interval], __rcbf_out: &mut [::rcbf::__private::Interval]) {
                 #pre #st #(#w_q)*
             }
             #[doc(hidden)]
             #[inline]
-            fn #jn(&self, __rcbf_x: &[f64], __rcbf_z: &[::rcbf::__private::Interval], __rcbf_out: &mut [::rcbf::__private::Interval]) {
+            fn #jn #generics(&self, __rcbf_x: &[#x_ty], __rcbf_z: &[::rcbf::__private::Interval], __rcbf_out: &mut [::rcbf::__private::Interval]) {
                 #pre #st_j #(#w_j)*
             }
             #[doc(hidden)]
             #[inline]
-            fn #cn(&self, __rcbf_x: &[f64], __rcbf_z: &[::rcbf::__private::Interval], __rcbf_j: usize, __rcbf_out: &mut [::rcbf::__private::Interval]) {
+            fn #cn #generics(&self, __rcbf_x: &[#x_ty], __rcbf_z: &[::rcbf::__private::Interval], __rcbf_j: usize, __rcbf_out: &mut [::rcbf::__private::Interval]) {
                 #pre
                 match __rcbf_j {
                     #(#arms)*

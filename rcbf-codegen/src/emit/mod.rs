@@ -13,10 +13,11 @@
 
 mod dag;
 mod forms;
+mod state_box;
 
 use crate::analyse::{BarrierPlan, FormSet, Plan};
 use crate::ast::{ConstDecl, ModelDecl};
-use dag::{f64_lit, usize_lit, Emitter, Mode};
+use dag::{f64_lit, usize_lit, Emitter, Mode, StateKind};
 pub(crate) use forms::form_tokens;
 use proc_macro2::TokenStream;
 use quote::{format_ident, quote};
@@ -28,6 +29,7 @@ pub fn model(plan: &Plan) -> TokenStream {
     let em = Emitter {
         g: &plan.l.sym.graph,
         decl,
+        state: StateKind::Point,
     };
     let (bound_methods, bound_helpers) = bound_items(plan, &em);
     let derivation = crate::report::derivation_text(&plan.l, &plan.d);
@@ -234,11 +236,14 @@ fn bound_items(plan: &Plan, em: &Emitter<'_>) -> (Vec<TokenStream>, Vec<TokenStr
 /// items' (`__rcbf_q{i}_*`).
 fn helpers_impl(plan: &Plan, em: &Emitter<'_>, bound_helpers: Vec<TokenStream>) -> TokenStream {
     let name = &plan.l.decl.name;
+    // A barrier's helpers serve `barrier_enclosure` and `barrier_row` (x: &[f64]) and `barrier_row_box`
+    // (x: &[Interval]), so they are generic over the state's type; the `bound` items' take `&[f64]`.
+    let generic = em.with_state(StateKind::Generic);
     let helpers = plan
         .barriers
         .iter()
         .enumerate()
-        .map(|(i, bp)| em.form_helpers(&format!("__rcbf_b{i}"), &bp.forms))
+        .map(|(i, bp)| generic.form_helpers(&format!("__rcbf_b{i}"), &bp.forms))
         .chain(bound_helpers);
     quote! {
         #[automatically_derived]
@@ -262,6 +267,7 @@ fn model_impl(plan: &Plan, em: &Emitter<'_>) -> TokenStream {
     let barrier_enclosure = barrier_enclosure_fn(plan, em);
     let barrier_row = barrier_row_fn(plan, em);
     let lyapunov = lyapunov_fns(plan, em);
+    let state_box = state_box::methods(plan, &em.with_state(StateKind::Box));
     quote! {
         #[automatically_derived]
         #[allow(unused_variables, unused_parens, clippy::all, clippy::pedantic, clippy::nursery)]
@@ -275,6 +281,7 @@ fn model_impl(plan: &Plan, em: &Emitter<'_>) -> TokenStream {
             #barrier_bounding
             #barrier_enclosure
             #barrier_row
+            #state_box
             #lyapunov
         }
     }
@@ -450,8 +457,9 @@ fn barrier_method_fn(plan: &Plan) -> TokenStream {
     }
 }
 
-/// The body that writes an affine split's φ, ρ, τ (and ψ for a barrier) and returns `Some(σ)`.
-fn split_code(em: &Emitter<'_>, sp: &AffineSplit, with_psi: bool) -> TokenStream {
+/// The body that writes an affine split's φ, ρ, τ (and ψ for a barrier) and returns `Some(σ)`, in `f64` or (for
+/// the state-box method) in intervals.
+fn split_code(em: &Emitter<'_>, sp: &AffineSplit, with_psi: bool, mode: Mode) -> TokenStream {
     let mut roots = vec![sp.sigma];
     roots.extend(&sp.phi);
     roots.extend(&sp.rho);
@@ -459,7 +467,7 @@ fn split_code(em: &Emitter<'_>, sp: &AffineSplit, with_psi: bool) -> TokenStream
     if with_psi {
         roots.extend(&sp.psi);
     }
-    let (st, outs) = em.block(&roots, Mode::Point);
+    let (st, outs) = em.block(&roots, mode);
     let (pp, mm) = (sp.phi.len(), sp.tau.len());
     let sigma = &outs[0];
     let w_phi = writes(&outs[1..1 + pp], quote!(__rcbf_phi));
@@ -485,12 +493,12 @@ fn affine_fns(plan: &Plan, em: &Emitter<'_>) -> TokenStream {
         .filter_map(|(i, bp)| {
             let sp = bp.affine.as_ref()?;
             let il = usize_lit(i);
-            let body = split_code(em, sp, true);
+            let body = split_code(em, sp, true, Mode::Point);
             Some(quote!(#il => #body,))
         })
         .collect();
     let lyap_body = match &plan.lyapunov_affine {
-        Some(sp) => split_code(em, sp, false),
+        Some(sp) => split_code(em, sp, false, Mode::Point),
         None => quote!(None),
     };
     quote! {
