@@ -1,7 +1,6 @@
 //! The interpreted model against the compiled one, method by method: point values and enclosures equal to the
-//! bit at random states, parameters and boxes; the state-box methods containing every sampled point value, and
-//! at a degenerate box equal to the point-state methods (and, where the compiled model has them, equal to the
-//! compiled state-box methods to the bit).
+//! bit at random states, parameters and boxes; the state-box methods equal to the compiled ones to the bit,
+//! containing every sampled point value, and at a degenerate box equal to the point-state methods.
 
 use crate::common::*;
 use rcbf::{BoundForm, Bounding, Interval, Model, ParamBoxes};
@@ -182,8 +181,8 @@ fn compare_enclosures(
     }
 }
 
-/// Every state-box enclosure of `a` over X × (Θ, Θ_d) for a barrier and a bounding, and the compiled one where
-/// the compiled model has state-box methods.
+/// Every state-box enclosure of a model over X × (Θ, Θ_d): f, g, each h, each barrier's row for every
+/// bounding, and each affine split.
 struct BoxEnclosures {
     f: Vec<Interval>,
     g: Vec<Interval>,
@@ -262,8 +261,8 @@ fn assert_same_boxes(what: &str, a: &BoxEnclosures, b: &BoxEnclosures) {
     }
 }
 
-/// The state-box methods over X: every sampled point value inside; at a degenerate X, the point-state
-/// enclosures; the compiled state-box methods, where the compiled model has them.
+/// The state-box methods over X: the compiled ones to the bit; every sampled point value inside; at a
+/// degenerate X, the point-state enclosures.
 fn check_boxes(
     rng: &mut Rng,
     a: &InterpretedModel,
@@ -275,10 +274,9 @@ fn check_boxes(
     let (n, m, p) = (b.n_state(), b.n_input(), b.n_param());
     let what = format!("X = {xb:?}, {boxes:?}");
     let ea = box_enclosures(a, xb, boxes);
-    if b.has_state_box() {
-        assert_same_boxes(&what, &ea, &box_enclosures(b, xb, boxes));
-        counts.compiled_box += 1;
-    }
+    assert!(b.has_state_box(), "rcbf_model! generates the state-box methods");
+    assert_same_boxes(&what, &ea, &box_enclosures(b, xb, boxes));
+    counts.compiled_box += 1;
     let thetas = points_in(rng, boxes.theta, 3);
     let mut thd = vec![0.0; p];
     for x in points_in(rng, xb, 6) {
