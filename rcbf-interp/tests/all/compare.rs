@@ -274,7 +274,10 @@ fn check_boxes(
     let (n, m, p) = (b.n_state(), b.n_input(), b.n_param());
     let what = format!("X = {xb:?}, {boxes:?}");
     let ea = box_enclosures(a, xb, boxes);
-    assert!(b.has_state_box(), "rcbf_model! generates the state-box methods");
+    assert!(
+        b.has_state_box(),
+        "rcbf_model! generates the state-box methods"
+    );
     assert_same_boxes(&what, &ea, &box_enclosures(b, xb, boxes));
     counts.compiled_box += 1;
     let thetas = points_in(rng, boxes.theta, 3);
