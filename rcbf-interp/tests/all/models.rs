@@ -46,6 +46,14 @@ fn report(name: &str, c: &Counts) {
 
 #[test]
 fn acc_known_mass() {
+    assert_eq!(
+        interp(ACC, "AccKnownMass").derivation(),
+        AccKnownMass::DERIVATION
+    );
+    assert_eq!(
+        interp(SHOULDER, "Shoulder").derivation(),
+        Shoulder::DERIVATION
+    );
     let c = compare(
         &interp(ACC, "AccKnownMass"),
         &AccKnownMass::default(),
