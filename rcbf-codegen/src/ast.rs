@@ -259,6 +259,27 @@ pub struct ConstDecl {
     pub span: SpanRange,
 }
 
+/// One state's interval in a `region` item: `v in [0, 35]`.
+#[derive(Clone, Debug)]
+pub struct RegionEntry {
+    /// The state it bounds (checked in lowering: it must be a state).
+    pub name: Ident,
+    /// The interval, rounded outward into the region's box like a parameter box ([`Bounds::outer`]).
+    pub bounds: Bounds,
+    /// Whether lo and hi are the same decimal (`[1, 1.0]`): an interval of zero width, which lowering rejects
+    /// (a region must have volume). Decided on the decimals, since distinct decimals may share their `f64`s.
+    pub degenerate: bool,
+}
+
+/// `region v in [lo, hi], d in [lo, hi];`: the box of the state space over which a barrier is verified.
+#[derive(Clone, Debug)]
+pub struct RegionDecl {
+    /// The `region` keyword (where errors about the item as a whole are reported).
+    pub keyword: SpanRange,
+    /// The intervals, as written.
+    pub entries: Vec<RegionEntry>,
+}
+
 /// An option after a barrier: `bound = tightest`, `rate = separate`.
 #[derive(Clone, Debug)]
 pub struct OptionDecl {
@@ -326,4 +347,7 @@ pub struct ModelDecl {
     pub bounds: Vec<BoundDecl>,
     /// `cost = [[...], ...]`: the cost matrix H(x) of the CLF-CBF QP (17), m rows of m entries.
     pub cost: Option<(SpanRange, Vec<Row>)>,
+    /// `region ...;` items (at most one is allowed; more are reported by lowering, which then guarantees one
+    /// entry per state).
+    pub regions: Vec<RegionDecl>,
 }

@@ -1,7 +1,7 @@
 //! Validation of a parsed declaration and lowering into the symbolic engine.
 //!
 //! Every mistake found here is a `syn::Error` spanned at the offending tokens; all of them are collected and
-//! reported together.
+//! reported together. The `region` item is checked here too (`check_region`), though nothing of it is lowered.
 //!
 //! # The exponent of `^`
 //!
@@ -332,6 +332,63 @@ fn check_input_box(b: &Bounds, what: &str, errs: &mut Errors) {
     }
 }
 
+/// The `region` item: at most one, naming every state exactly once, each with a finite interval of positive
+/// width (the verifier bisects the region's box, and a box without volume has no band to measure). Nothing of
+/// it enters the symbolic model: emission reads the declaration, in state order, once this has passed.
+fn check_region(decl: &ModelDecl, errs: &mut Errors) {
+    for extra in decl.regions.iter().skip(1) {
+        errs.push(
+            extra.keyword.error(
+                "a model has at most one `region`: give every state its interval in one item",
+            ),
+        );
+    }
+    let Some(region) = decl.regions.first() else {
+        return;
+    };
+    let states: Vec<String> = decl.states.iter().map(|s| s.to_string()).collect();
+    let listed = if states.is_empty() {
+        "the model declares none".to_string()
+    } else {
+        format!("the states are {}", states.join(", "))
+    };
+    let mut seen = vec![false; states.len()];
+    for e in &region.entries {
+        let s = e.name.to_string();
+        match states.iter().position(|t| *t == s) {
+            None => errs.push(syn::Error::new(
+                e.name.span(),
+                format!("`{s}` is not a state; {listed}"),
+            )),
+            Some(i) if seen[i] => errs.push(syn::Error::new(
+                e.name.span(),
+                format!("the state `{s}` is bounded twice in the region"),
+            )),
+            Some(i) => seen[i] = true,
+        }
+        let what = format!("interval of state `{s}` in the region");
+        check_bounds(&e.bounds, &what, errs);
+        if e.degenerate {
+            errs.push(e.bounds.span.error(format!(
+                "the {what} is a single point: a region must have volume, write it with lo < hi"
+            )));
+        }
+    }
+    let missing: Vec<&str> = states
+        .iter()
+        .zip(&seen)
+        .filter(|(_, &seen)| !seen)
+        .map(|(s, _)| s.as_str())
+        .collect();
+    if !missing.is_empty() {
+        errs.push(region.keyword.error(format!(
+            "the region does not bound the state{} {}: a region gives every state its interval",
+            if missing.len() == 1 { "" } else { "s" },
+            missing.join(", ")
+        )));
+    }
+}
+
 /// Validate and lower one model.
 pub fn lower(decl: ModelDecl) -> Result<Lowered, syn::Error> {
     let mut errs = Errors::default();
@@ -413,6 +470,7 @@ pub fn lower(decl: ModelDecl) -> Result<Lowered, syn::Error> {
             errs.push(c.span.error("a constant must be finite"));
         }
     }
+    check_region(&decl, &mut errs);
     let model_span = SpanRange::single(decl.name.span());
     if decl.states.is_empty() {
         errs.push(model_span.error("the model declares no state: add `state x1, x2;`"));

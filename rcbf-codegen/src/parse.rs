@@ -18,6 +18,7 @@ mod kw {
     syn::custom_keyword!(g);
     syn::custom_keyword!(bound);
     syn::custom_keyword!(cost);
+    syn::custom_keyword!(region);
 }
 
 /// All models of one macro invocation.
@@ -104,6 +105,11 @@ fn parse_signed(input: ParseStream<'_>) -> syn::Result<(Number, SpanRange)> {
 }
 
 fn parse_bounds(input: ParseStream<'_>) -> syn::Result<Bounds> {
+    parse_interval(input).map(|(b, _)| b)
+}
+
+/// `[lo, hi]`, and whether lo and hi are the same decimal.
+fn parse_interval(input: ParseStream<'_>) -> syn::Result<(Bounds, bool)> {
     let content;
     let br = bracketed!(content in input);
     let (lo, _) = parse_signed(&content)?;
@@ -115,9 +121,12 @@ fn parse_bounds(input: ParseStream<'_>) -> syn::Result<Bounds> {
     let s = br.span.join();
     // Bounds whose nearest f64s coincide may still be inverted (`[0.10000000000000001, 0.1]`); lowering
     // compares the f64s, this compares the decimals.
-    if lo.value.nearest == hi.value.nearest
-        && rcbf_interval::decimal::compare(&lo.text, &hi.text) == Ok(std::cmp::Ordering::Greater)
-    {
+    let order = if lo.value.nearest == hi.value.nearest {
+        rcbf_interval::decimal::compare(&lo.text, &hi.text).ok()
+    } else {
+        None
+    };
+    if order == Some(std::cmp::Ordering::Greater) {
         return Err(syn::Error::new(
             s,
             format!(
@@ -126,11 +135,12 @@ fn parse_bounds(input: ParseStream<'_>) -> syn::Result<Bounds> {
             ),
         ));
     }
-    Ok(Bounds {
+    let bounds = Bounds {
         lo: lo.value,
         hi: hi.value,
         span: SpanRange::single(s),
-    })
+    };
+    Ok((bounds, order == Some(std::cmp::Ordering::Equal)))
 }
 
 impl Parse for ModelDecl {
@@ -157,6 +167,7 @@ impl Parse for ModelDecl {
             lyapunov: vec![],
             cost: None,
             bounds: vec![],
+            regions: vec![],
         };
         while !body.is_empty() {
             parse_item(&body, &mut m)?;
@@ -240,6 +251,30 @@ fn parse_item(input: ParseStream<'_>, m: &mut ModelDecl) -> syn::Result<()> {
             }
             input.parse::<Token![,]>()?;
         }
+    } else if la.peek(kw::region) {
+        let keyword = span_of(input);
+        input.parse::<kw::region>()?;
+        let mut entries = Vec::new();
+        loop {
+            let name: Ident = input.parse()?;
+            input.parse::<Token![in]>().map_err(|e| {
+                syn::Error::new(
+                    e.span(),
+                    "expected `in [lo, hi]`: a region gives every state its interval",
+                )
+            })?;
+            let (bounds, degenerate) = parse_interval(input)?;
+            entries.push(RegionEntry {
+                name,
+                bounds,
+                degenerate,
+            });
+            if input.peek(Token![;]) {
+                break;
+            }
+            input.parse::<Token![,]>()?;
+        }
+        m.regions.push(RegionDecl { keyword, entries });
     } else if la.peek(Token![const]) {
         input.parse::<Token![const]>()?;
         loop {

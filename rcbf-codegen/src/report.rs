@@ -24,6 +24,26 @@ fn printable(g: &Graph, id: Id, print: impl FnOnce(Id) -> String) -> String {
     }
 }
 
+/// The declared region as the box the generated `default_region` returns (the outward-rounded `f64` bounds,
+/// in state order): `region v in [0, 35], d in [0, 100]`, or in LaTeX the comment
+/// `% region v \in [0, 35], ...`. `None` without a region. `name` writes a state's name.
+fn region_line(decl: &ModelDecl, name: impl Fn(usize) -> String, latex: bool) -> Option<String> {
+    let r = decl.regions.first()?;
+    let entries: Vec<String> = decl
+        .states
+        .iter()
+        .enumerate()
+        .filter_map(|(j, s)| {
+            let e = r.entries.iter().find(|e| e.name == *s)?;
+            let (lo, hi) = e.bounds.outer();
+            let op = if latex { "\\in" } else { "in" };
+            Some(format!("{} {op} [{lo}, {hi}]", name(j)))
+        })
+        .collect();
+    let prefix = if latex { "% " } else { "" };
+    Some(format!("{prefix}region {}", entries.join(", ")))
+}
+
 /// A human-readable account of what was derived, kept on the generated type as `DERIVATION`.
 pub fn derivation_text(l: &Lowered, d: &Derived) -> String {
     let decl = &l.decl;
@@ -42,6 +62,9 @@ pub fn derivation_text(l: &Lowered, d: &Derived) -> String {
     let mut s = String::new();
     use std::fmt::Write;
     let _ = writeln!(s, "model {}", decl.name);
+    if let Some(r) = region_line(decl, |j| decl.states[j].to_string(), false) {
+        let _ = writeln!(s, "{r}");
+    }
     for (j, &e) in d.f.iter().enumerate() {
         let _ = writeln!(s, "f[{}] = {}", decl.states[j], show(e));
     }
@@ -303,6 +326,9 @@ pub fn derivation_report(l: &mut Lowered, d: &Derived, latex: bool) -> Result<St
         let _ = writeln!(s, "\\begin{{align*}}");
     } else {
         let _ = writeln!(s, "model {}", decl.name);
+    }
+    if let Some(r) = region_line(decl, state, latex) {
+        let _ = writeln!(s, "{r}");
     }
     for (j, &e) in d.f.iter().enumerate() {
         let lab = if latex {

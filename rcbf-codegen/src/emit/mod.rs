@@ -303,6 +303,16 @@ fn describe_methods(plan: &Plan) -> TokenStream {
             .iter()
             .map(|q| q.rate.map(|b| b.outer()).unwrap_or((0.0, 0.0))),
     );
+    // The declared region, in state order (lowering checked one finite interval per state), rounded outward.
+    let region = decl.regions.first().map(|r| {
+        let n_lit = usize_lit(decl.states.len());
+        let b = box_array(decl.states.iter().map(|s| {
+            let e = r.entries.iter().find(|e| e.name == *s);
+            e.map_or((f64::NEG_INFINITY, f64::INFINITY), |e| e.bounds.outer())
+        }));
+        quote!(const B: [::rcbf::__private::Interval; #n_lit] = #b; ::core::option::Option::Some(&B))
+    });
+    let region = region.unwrap_or_else(|| quote!(::core::option::Option::None));
     quote! {
         fn name(&self) -> &'static str { #name_str }
         fn state_names(&self) -> &'static [&'static str] { #state_names }
@@ -321,6 +331,9 @@ fn describe_methods(plan: &Plan) -> TokenStream {
         fn default_rate_box(&self) -> &'static [::rcbf::__private::Interval] {
             const B: [::rcbf::__private::Interval; #p_lit] = #rate_box;
             &B
+        }
+        fn default_region(&self) -> ::core::option::Option<&'static [::rcbf::__private::Interval]> {
+            #region
         }
     }
 }

@@ -10,3 +10,4 @@ mod occurrences;
 mod panics;
 mod parse;
 mod pathological;
+mod region;
