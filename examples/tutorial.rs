@@ -2,7 +2,7 @@
 //!
 //! A robot in the plane drives to a goal past a circular obstacle whose centre is not known exactly: it lies
 //! somewhere in a box and drifts inside it at a bounded speed. We declare the model with `rcbf_model!` (the
-//! declaration below is the whole model: 16 lines), wrap a naive go-to-goal controller with [`SafetyFilter`], simulate the
+//! declaration below is the whole model: 17 lines), wrap a naive go-to-goal controller with [`SafetyFilter`], simulate the
 //! closed loop with [`simulate`] while the true centre θ*(t) moves, and check that the robot never entered
 //! the true obstacle.
 //!
@@ -41,6 +41,10 @@
 //! - `param ox in [-0.3, 0.3], rate in [-0.06, 0.06];` an uncertain parameter θ_i: the true value θ*_i(t) lies
 //!   in the first interval at every time (the box Θ) and its time derivative in the second (the box Θ_d). The
 //!   filter is robust to every θ ∈ Θ, θ̇ ∈ Θ_d at once;
+//! - `region px in [-5, 5], py in [-3, 3];` optional: the box of states over which the barrier is meant to
+//!   work, which `rcbf verify` checks by default. The safe set, the outside of the disc, is unbounded; this
+//!   box holds the start, the goal and the path between them, and the band 0 ≤ h ≤ ε next to the obstacle's
+//!   edge for every centre in Θ and every ε ≤ 6 m² (there |px|, |py| ≤ 0.3 + √(r² + ε) ≤ 2.95 m);
 //! - `const r = 1.0;` a known constant: a public `f64` field of the generated struct, adjustable at run time;
 //! - `f = [...]; g = [[...], ...];` the control-affine dynamics ẋ = f(x, θ) + g(x, θ) u (f one entry per
 //!   state, g one row per state and one column per input);
@@ -63,6 +67,7 @@ rcbf::rcbf_model! {
     /// A point robot in the plane avoiding a disc whose centre is uncertain and drifting.
     pub model Tutorial {
         state px, py;                                   // position (m)
+        region px in [-5, 5], py in [-3, 3];            // where the barrier is to be verified (see below)
         input vx in [-1.0, 1.0], vy in [-1.0, 1.0];     // velocity commands (m/s), the box U
         param ox in [-0.3, 0.3], rate in [-0.06, 0.06]; // obstacle centre (m) in Θ, its drift (m/s) in Θ_d
         param oy in [-0.3, 0.3], rate in [-0.06, 0.06];

@@ -39,6 +39,7 @@ impl AccKnownMass {
     pub const N_BARRIER: usize = 1;
     ///What `rcbf_model!` derived for this model, in readable form.
     pub const DERIVATION: &'static str = r"model AccKnownMass
+region v in [0, 35], d in [0, 100]
 f[v] = -(f0 + f1*v + f2*v^2)/m
 f[d] = vl - v
 g[v, u] = 1/m
@@ -120,6 +121,15 @@ impl ::rcbf::__private::Model for AccKnownMass {
             ::rcbf::__private::Interval::new((-0.5f64), 0.5f64),
         ];
         &B
+    }
+    fn default_region(
+        &self,
+    ) -> ::core::option::Option<&'static [::rcbf::__private::Interval]> {
+        const B: [::rcbf::__private::Interval; 2] = [
+            ::rcbf::__private::Interval::new(0f64, 35f64),
+            ::rcbf::__private::Interval::new(0f64, 100f64),
+        ];
+        ::core::option::Option::Some(&B)
     }
     fn f(&self, __rcbf_x: &[f64], __rcbf_theta: &[f64], __rcbf_out: &mut [f64]) {
         let f0: f64 = __rcbf_theta[0];

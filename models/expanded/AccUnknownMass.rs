@@ -52,6 +52,7 @@ impl AccUnknownMass {
     pub const N_BARRIER: usize = 1;
     ///What `rcbf_model!` derived for this model, in readable form.
     pub const DERIVATION: &'static str = r"model AccUnknownMass
+region v in [0, 35], d in [0, 100]
 f[v] = -(mus*grav*sin(cs*atan(sf*xi) - es*(sf*xi - atan(sf*xi)))) - f1m*v - f2m*v^2
 f[d] = vl - v
 g[v, u] = minv
@@ -462,6 +463,15 @@ impl ::rcbf::__private::Model for AccUnknownMass {
             ::rcbf::__private::Interval::new(0f64, 0f64),
         ];
         &B
+    }
+    fn default_region(
+        &self,
+    ) -> ::core::option::Option<&'static [::rcbf::__private::Interval]> {
+        const B: [::rcbf::__private::Interval; 2] = [
+            ::rcbf::__private::Interval::new(0f64, 35f64),
+            ::rcbf::__private::Interval::new(0f64, 100f64),
+        ];
+        ::core::option::Option::Some(&B)
     }
     fn f(&self, __rcbf_x: &[f64], __rcbf_theta: &[f64], __rcbf_out: &mut [f64]) {
         let mus: f64 = self.mus;

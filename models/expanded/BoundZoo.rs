@@ -1332,6 +1332,11 @@ impl ::rcbf::__private::Model for BoundZoo {
         ];
         &B
     }
+    fn default_region(
+        &self,
+    ) -> ::core::option::Option<&'static [::rcbf::__private::Interval]> {
+        ::core::option::Option::None
+    }
     fn f(&self, __rcbf_x: &[f64], __rcbf_theta: &[f64], __rcbf_out: &mut [f64]) {
         __rcbf_out[0] = 0f64;
         __rcbf_out[1] = 0f64;

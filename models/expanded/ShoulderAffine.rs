@@ -53,6 +53,7 @@ impl ShoulderAffine {
     pub const N_BARRIER: usize = 3;
     ///What `rcbf_model!` derived for this model, in readable form.
     pub const DERIVATION: &'static str = r"model ShoulderAffine
+region phi1 in [-1.1, 1.1], phi2 in [-1.1, 1.1], phi3 in [-1.1, 1.1], w1 in [-6.5, 6.5], w2 in [-6.5, 6.5], w3 in [-6.5, 6.5]
 f[phi1] = w1
 f[phi2] = w2
 f[phi3] = w3
@@ -173,6 +174,19 @@ impl ::rcbf::__private::Model for ShoulderAffine {
             ::rcbf::__private::Interval::new((-1f64), 1f64),
         ];
         &B
+    }
+    fn default_region(
+        &self,
+    ) -> ::core::option::Option<&'static [::rcbf::__private::Interval]> {
+        const B: [::rcbf::__private::Interval; 6] = [
+            ::rcbf::__private::Interval::new((-1.1f64), 1.1f64),
+            ::rcbf::__private::Interval::new((-1.1f64), 1.1f64),
+            ::rcbf::__private::Interval::new((-1.1f64), 1.1f64),
+            ::rcbf::__private::Interval::new((-6.5f64), 6.5f64),
+            ::rcbf::__private::Interval::new((-6.5f64), 6.5f64),
+            ::rcbf::__private::Interval::new((-6.5f64), 6.5f64),
+        ];
+        ::core::option::Option::Some(&B)
     }
     fn f(&self, __rcbf_x: &[f64], __rcbf_theta: &[f64], __rcbf_out: &mut [f64]) {
         let w1: f64 = __rcbf_x[3];

@@ -26,11 +26,20 @@
 //! v − 10 ≤ T_c (u_max + F_r,min(v))/m − 0.5 T_c + γ h_rob ≈ 4.5 m/s + γ h_rob. So the TTC barrier is an
 //! rCBF-MM (Definition 5) only on this part of the robust safe set; a start at h_rob ≈ 0 must have v ≲ 14.5 m/s.
 //! The examples and tests start inside it (v0 ≤ 14 m/s).
+//!
+//! The declared region, v ∈ [0, 35] m/s and d ∈ [0, 100] m (the box a verifier works over unless given
+//! another): speeds from standstill to 35 m/s (126 km/h), above both the desired 24 m/s and the fastest lead
+//! (16 m/s), and distances from contact to 100 m. Negative speeds and distances are left out: the friction law
+//! is that of forward motion, and d < 0 is a collision. The region contains every start of the examples, the
+//! paper's scenarios and the campaign (v0 ≤ 17.5 m/s, d0 ≤ 16.5 m), and at every speed in it the whole band
+//! 0 ≤ h(x, θ) ≤ ε for some θ ∈ Θ with d ≥ 0, for every ε ≤ 55 m: a state of that band has
+//! T_c (v − 16) ≤ d ≤ T_c (v − 10) + ε ≤ 45 m + ε.
 
 rcbf::rcbf_model! {
     /// Adaptive cruise control with a time-to-collision barrier and known mass.
     pub model AccKnownMass {
         state v, d;
+        region v in [0, 35], d in [0, 100]; // see the module documentation
         input u in [-4855.95, 4855.95];
         param f0 in [0.05, 0.15];
         param f1 in [4.0, 6.0];
@@ -95,6 +104,7 @@ rcbf::rcbf_model! {
     /// exact (necessary and sufficient) and Θ, Θ_d may be polytopes.
     pub model AccKnownMassAffine {
         state v, d;
+        region v in [0, 35], d in [0, 100]; // see the module documentation
         input u in [-4855.95, 4855.95];
         param f0 in [0.05, 0.15];
         param f1 in [4.0, 6.0];

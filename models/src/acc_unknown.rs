@@ -50,12 +50,17 @@
 //! the unknown mass costs 0.72 m/s of admissible closing speed. Examples should start at v0 ≤ 13.5 m/s when
 //! close to the boundary. [`crate::acc::CruiseController::control_with`] with the nominal m = 1650 serves as the
 //! nominal controller (it does not know the mass; the filter does not need it to).
+//!
+//! The declared region is that of [`crate::acc`], v ∈ [0, 35] m/s and d ∈ [0, 100] m, for the same reasons: the
+//! barrier and the lead's box are the same, so it contains the same band, and the mass does not change where
+//! the car can be.
 
 rcbf::rcbf_model! {
     /// Adaptive cruise control with a time-to-collision barrier, unknown mass and magic-formula friction
     /// (the paper's form), rCBF-MM.
     pub model AccUnknownMass {
         state v, d;
+        region v in [0, 35], d in [0, 100]; // that of `crate::acc`, see the module documentation
         input u in [-4855.95, 4855.95];
         param xi in [-3.1416e-6, 3.1416e-6];
         param f1m in [0.0021, 0.0043];
@@ -87,6 +92,7 @@ rcbf::rcbf_model! {
     /// of the paper's form; everything else is the same.
     pub model AccUnknownMassPacejka {
         state v, d;
+        region v in [0, 35], d in [0, 100]; // that of `crate::acc`, see the module documentation
         input u in [-4855.95, 4855.95];
         param xi in [-3.1416e-6, 3.1416e-6];
         param f1m in [0.0021, 0.0043];
@@ -119,6 +125,7 @@ rcbf::rcbf_model! {
     /// in θ = (f0m, f1m, f2m, vl, minv). The other data are those of [`AccUnknownMass`].
     pub model AccUnknownMassAffine {
         state v, d;
+        region v in [0, 35], d in [0, 100]; // that of `crate::acc`, see the module documentation
         input u in [-4855.95, 4855.95];
         param f0m in [-0.000715, 0.000715];
         param f1m in [0.0021, 0.0043];

@@ -37,6 +37,15 @@
 //!   true rCLF for this system: L_g V = −2 w_i²/I vanishes at w = 0, where V̇ = 0 > −cV whenever φ ≠ φ_e, so the
 //!   CLF row needs its relaxation δ at rest.
 //! - Initial state of the examples: [`X0`], all joints at rest at φ = 0 (h_i = φ_max = 1, V = 3).
+//! - Region (the box a verifier works over unless given another): φ_i ∈ [−1.1, 1.1] rad, w_i ∈ [−6.5, 6.5]
+//!   rad/s. The joint range |φ_i| ≤ φ_max = 1 with 0.1 rad to spare, so that the rest points 0.9978
+//!   (τ_e = −0.11) and 1.0022 (the literal data) and the states just past φ_max where the filter fails are
+//!   inside; the speeds are the largest the safe set allows there: with |φ_i| ≤ 1.1, h_i ≥ 0 gives
+//!   w_i² ≤ 2 φ̈_max (φ_max + 1.1) = 42, |w_i| ≤ 6.49, so the region holds the whole safe set of the joint range
+//!   (the safe set itself is unbounded: for w_i > 0 it contains every φ_i ≤ φ_max − w_i²/(2 φ̈_max)). It holds
+//!   [`X0`], every campaign start (|φ_i| ≤ 1, |w_i| ≤ 3) and the paper's filtered runs: they keep
+//!   h_i ≥ −0.0022 (docs/paper_table.md), and φ_i grows only while w_i > 0, where that gives φ_i ≤ 1.0022 (and
+//!   symmetrically φ_i ≥ −1.0022), hence |w_i| ≤ 6.33.
 //!
 //! Known caveats (docs/method.md, "Corrections to the paper", items 11 and 12), kept as the paper states the model:
 //! - sign(w_i) makes h_i discontinuous at w_i = 0 (unless φ_i = 0): the limits are φ_max − φ_i from w_i > 0 and
@@ -68,6 +77,9 @@ rcbf::rcbf_model! {
     /// stopping-distance barrier per joint (rCBF-MM).
     pub model Shoulder {
         state phi1, phi2, phi3, w1, w2, w3;
+        // The joint range with a margin and the speeds its safe set allows (see the module documentation).
+        region phi1 in [-1.1, 1.1], phi2 in [-1.1, 1.1], phi3 in [-1.1, 1.1],
+            w1 in [-6.5, 6.5], w2 in [-6.5, 6.5], w3 in [-6.5, 6.5];
         input br1 in [-20.0, 20.0], br2 in [-20.0, 20.0], br3 in [-20.0, 20.0];
         param bh1 in [2.0, 4.0], rate in [-1.0, 1.0];
         param bh2 in [2.0, 4.0], rate in [-1.0, 1.0];
@@ -112,6 +124,9 @@ rcbf::rcbf_model! {
     /// V̇ + cV are affine in θ = (bh1, bh2, bh3), and g does not depend on θ.
     pub model ShoulderAffine {
         state phi1, phi2, phi3, w1, w2, w3;
+        // The joint range with a margin and the speeds its safe set allows (see the module documentation).
+        region phi1 in [-1.1, 1.1], phi2 in [-1.1, 1.1], phi3 in [-1.1, 1.1],
+            w1 in [-6.5, 6.5], w2 in [-6.5, 6.5], w3 in [-6.5, 6.5];
         input br1 in [-20.0, 20.0], br2 in [-20.0, 20.0], br3 in [-20.0, 20.0];
         param bh1 in [2.0, 4.0], rate in [-1.0, 1.0];
         param bh2 in [2.0, 4.0], rate in [-1.0, 1.0];
