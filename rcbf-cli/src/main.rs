@@ -1,4 +1,4 @@
-//! `rcbf`: show what `rcbf_model!` generates, without installing anything.
+//! `rcbf`: show what `rcbf_model!` generates, without installing anything; `rcbf --help` for the commands.
 //!
 //! ```text
 //! rcbf expand FILE [--model NAME]            the generated Rust, pretty-printed
@@ -6,71 +6,79 @@
 //!                                            L_f h, L_g h, dh/dtheta, q = L_f h + alpha(h) + dh/dtheta.thetadot
 //!                                            and its Jacobian in (theta, thetadot), the affine split for
 //!                                            `method = affine`; the same for the Lyapunov function
+//! rcbf verify FILE --model NAME [...]        where a barrier is a robust CBF (arguments read; not built yet)
+//! rcbf help [COMMAND], --help, --version
 //! ```
+//!
+//! `args` reads the command line into plain values, `help` holds the texts, and each subcommand is one
+//! function here. Exit status: 0 done, 1 the command failed, 2 the command line is wrong (message and usage on
+//! stderr); `verify` exits with 3 until it is built.
 
+mod args;
+mod help;
+
+use args::{Command, ShowArgs, Sub, VerifyArgs};
 use std::process::ExitCode;
 
-const USAGE: &str =
-    "usage: rcbf expand FILE [--model NAME]\n       rcbf derive FILE [--model NAME] [--latex]";
-
-fn usage(why: &str) -> ExitCode {
-    eprintln!("error: {why}\n{USAGE}");
-    ExitCode::from(2)
-}
-
 fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let (cmd, file) = match (args.first(), args.get(1)) {
-        (Some(c), Some(f)) if c == "expand" || c == "derive" => (c.as_str(), f.as_str()),
-        (Some(c), _) if c != "expand" && c != "derive" => {
-            return usage(&format!("unknown command `{c}`"))
+    let argv: Vec<String> = std::env::args().skip(1).collect();
+    match args::parse(&argv) {
+        Ok(Command::Help(sub)) => {
+            print!("{}", help::text(sub));
+            ExitCode::SUCCESS
         }
-        _ => return usage("expected a command and a file"),
-    };
-    let mut model = None;
-    let mut latex = false;
-    let mut rest = args[2..].iter();
-    while let Some(a) = rest.next() {
-        match a.as_str() {
-            "--model" => match rest.next() {
-                Some(m) => model = Some(m.clone()),
-                None => return usage("`--model` needs a name"),
-            },
-            "--latex" if cmd == "derive" => latex = true,
-            other => return usage(&format!("unexpected argument `{other}`")),
+        Ok(Command::Version) => {
+            println!("rcbf {}", env!("CARGO_PKG_VERSION"));
+            ExitCode::SUCCESS
+        }
+        Ok(Command::Expand(a)) => show(Sub::Expand, &a),
+        Ok(Command::Derive(a)) => show(Sub::Derive, &a),
+        Ok(Command::Verify(a)) => verify(&a),
+        Err(e) => {
+            eprintln!(
+                "error: {e}\n{}\n(`rcbf help COMMAND` describes one command)",
+                help::USAGE
+            );
+            ExitCode::from(2)
         }
     }
-    let src = match std::fs::read_to_string(file) {
+}
+
+/// A failed command: the message on stderr, exit status 1.
+fn failure(msg: impl std::fmt::Display) -> ExitCode {
+    eprintln!("error: {msg}");
+    ExitCode::FAILURE
+}
+
+/// `expand` and `derive`: each invocation of the file that declares the model asked for (or every one), its
+/// expansion or its derivation report on stdout.
+fn show(sub: Sub, a: &ShowArgs) -> ExitCode {
+    let file = a.file.display();
+    let src = match std::fs::read_to_string(&a.file) {
         Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: cannot read {file}: {e}");
-            return ExitCode::FAILURE;
-        }
+        Err(e) => return failure(format!("cannot read {file}: {e}")),
     };
     let bodies = match rcbf_codegen::find_invocations(&src) {
         Ok(b) => b,
-        Err(e) => {
-            eprintln!("error: {file}: {e}");
-            return ExitCode::FAILURE;
-        }
+        Err(e) => return failure(format!("{file}: {e}")),
     };
     let mut found = false;
     for body in bodies {
         let names = rcbf_codegen::model_names(&body).unwrap_or_default();
-        if let Some(m) = &model {
+        if let Some(m) = &a.model {
             if !names.contains(m) {
                 continue;
             }
         }
         found = true;
         let text = body.to_string();
-        let result = match cmd {
-            "expand" => rcbf_codegen::expand_to_string(&text),
-            _ => rcbf_codegen::derivation_reports(&text, latex).map(|v| {
+        let result = match sub {
+            Sub::Expand => rcbf_codegen::expand_to_string(&text),
+            _ => rcbf_codegen::derivation_reports(&text, a.latex).map(|v| {
                 // With --model, only that model of the invocation.
                 v.into_iter()
                     .zip(&names)
-                    .filter(|(_, n)| model.as_ref().is_none_or(|m| m == *n))
+                    .filter(|(_, n)| a.model.as_ref().is_none_or(|m| m == *n))
                     .map(|(r, _)| r)
                     .collect::<Vec<_>>()
                     .join("\n")
@@ -78,18 +86,26 @@ fn main() -> ExitCode {
         };
         match result {
             Ok(s) => print!("{s}"),
-            Err(e) => {
-                eprintln!("error: {file}: {e}");
-                return ExitCode::FAILURE;
-            }
+            Err(e) => return failure(format!("{file}: {e}")),
         }
     }
     if !found {
-        eprintln!(
-            "error: no rcbf_model! declaration{} in {file}",
-            model.map(|m| format!(" of `{m}`")).unwrap_or_default()
-        );
-        return ExitCode::FAILURE;
+        let of = a
+            .model
+            .as_ref()
+            .map(|m| format!(" of `{m}`"))
+            .unwrap_or_default();
+        return failure(format!("no rcbf_model! declaration{of} in {file}"));
     }
     ExitCode::SUCCESS
+}
+
+/// `verify`: its arguments were read and checked; the verifier that runs them is not built yet.
+fn verify(a: &VerifyArgs) -> ExitCode {
+    eprintln!(
+        "rcbf verify: not built yet (the arguments for model `{}` in {} are valid)",
+        a.model,
+        a.file.display()
+    );
+    ExitCode::from(3)
 }

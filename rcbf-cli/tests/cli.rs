@@ -1,6 +1,7 @@
 //! The `rcbf` command on the paper's ACC models (`models/src/acc.rs`): `expand` and `derive` (text and LaTeX)
 //! succeed and print what is expected; a missing file, a file without a declaration and bad arguments are
-//! errors with a message and a failing exit code.
+//! errors with a message and a failing exit code; help, version and the command line of `verify` (which is not
+//! built yet); and the binary on a copy of a model outside the repository.
 
 use std::process::{Command, Output};
 
@@ -219,5 +220,170 @@ fn a_declaration_with_a_mistake_reports_the_macro_error() {
         err.contains("the exponent of `^` must be a number"),
         "{err}"
     );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A run's exit code, stdout and stderr.
+fn run(args: &[&str]) -> (i32, String, String) {
+    let out = rcbf(args);
+    (
+        out.status.code().expect("exit code"),
+        String::from_utf8(out.stdout).expect("utf-8"),
+        String::from_utf8(out.stderr).expect("utf-8"),
+    )
+}
+
+#[test]
+fn help_in_every_spelling_prints_the_commands_and_succeeds() {
+    for args in [&["--help"][..], &["-h"][..], &["help"][..]] {
+        let (code, out, err) = run(args);
+        assert_eq!(code, 0, "{args:?}: {err}");
+        assert!(err.is_empty(), "{args:?}: {err}");
+        assert!(out.contains("usage: rcbf expand FILE"), "{args:?}: {out}");
+        for cmd in ["expand", "derive", "verify", "help"] {
+            assert!(out.contains(&format!("\n  {cmd} ")), "{cmd} in {out}");
+        }
+    }
+}
+
+#[test]
+fn version_is_the_crate_version() {
+    for flag in ["--version", "-V"] {
+        let (code, out, _) = run(&[flag]);
+        assert_eq!(code, 0);
+        assert_eq!(out, format!("rcbf {}\n", env!("CARGO_PKG_VERSION")));
+    }
+}
+
+#[test]
+fn help_of_one_command() {
+    for args in [
+        &["help", "verify"][..],
+        &["verify", "--help"][..],
+        &["verify", ACC, "-h"][..],
+    ] {
+        let (code, out, err) = run(args);
+        assert_eq!(code, 0, "{args:?}: {err}");
+        assert!(
+            out.contains("usage: rcbf verify FILE --model NAME"),
+            "{out}"
+        );
+        for opt in [
+            "--region NAME=LO:HI",
+            "--band EPS",
+            "--safe-set",
+            "--depth N",
+            "--time-limit S",
+            "--json PATH",
+            "--png DIR",
+            "--quiet",
+        ] {
+            assert!(out.contains(opt), "{opt} in {out}");
+        }
+        assert!(!out.contains("rcbf expand FILE"), "{out}");
+    }
+    let (code, out, _) = run(&["derive", "--help"]);
+    assert_eq!(code, 0);
+    assert!(
+        out.contains("usage: rcbf derive FILE [--model NAME] [--latex]"),
+        "{out}"
+    );
+    let (code, out, _) = run(&["help", "expand"]);
+    assert_eq!(code, 0);
+    assert!(
+        out.contains("usage: rcbf expand FILE [--model NAME]"),
+        "{out}"
+    );
+}
+
+#[test]
+fn a_bad_command_line_prints_the_message_and_the_usage_and_exits_with_2() {
+    for (args, message) in [
+        (
+            &["verify", ACC, "--model", "AccKnownMass", "--bogus"][..],
+            "unexpected argument `--bogus` for `verify`",
+        ),
+        (&["verify", ACC][..], "`verify` needs `--model NAME`"),
+        (
+            &[
+                "verify",
+                ACC,
+                "--model",
+                "AccKnownMass",
+                "--region",
+                "v=35:0",
+            ][..],
+            "LO < HI",
+        ),
+        (
+            &["verify", ACC, "--model", "AccKnownMass", "--band", "0"][..],
+            "above 0",
+        ),
+        (&["help", "nope"][..], "no help for `nope`"),
+        (&["--bogus"][..], "unknown command `--bogus`"),
+    ] {
+        let (code, err) = fails(args);
+        assert_eq!(code, 2, "{args:?}");
+        assert!(
+            err.lines()
+                .next()
+                .is_some_and(|l| l.starts_with("error: ") && l.contains(message)),
+            "{args:?}: {err}"
+        );
+        assert!(err.contains("usage: rcbf expand FILE"), "{args:?}: {err}");
+        assert!(
+            err.contains("rcbf verify FILE --model NAME"),
+            "{args:?}: {err}"
+        );
+    }
+}
+
+#[test]
+fn verify_reads_its_arguments_and_says_it_is_not_built_yet() {
+    let (code, err) = fails(&[
+        "verify",
+        ACC,
+        "--model",
+        "AccKnownMass",
+        "--region",
+        "v=0:35",
+        "d=0:100",
+        "--band",
+        "0.5",
+        "--depth",
+        "20",
+        "--time-limit",
+        "60",
+        "--quiet",
+    ]);
+    assert_eq!(code, 3);
+    assert!(err.contains("not built yet"), "{err}");
+}
+
+#[test]
+fn the_binary_works_on_a_file_outside_the_repository() {
+    let dir = std::env::temp_dir().join(format!("rcbf-cli-outside-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("model.rs");
+    std::fs::copy(ACC, &file).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_rcbf"))
+        .args(["derive", "model.rs", "--model", "AccKnownMass"])
+        .current_dir(&dir)
+        .output()
+        .expect("runs");
+    let text = String::from_utf8(out.stdout).expect("utf-8");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.starts_with("model AccKnownMass\n"), "{text}");
+    // The declared region of the ACC model, and the derivation.
+    assert_lines(
+        &text,
+        &["region v in [0, 35], d in [0, 100]", "  L_g h[u] = -(tc/m)"],
+    );
+    let rust = ok(&["expand", file.to_str().unwrap()]);
+    assert!(rust.contains("fn default_region("), "{rust}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
