@@ -42,7 +42,6 @@ impl AccKnownMassAffine {
     pub const N_BARRIER: usize = 1;
     ///What `rcbf_model!` derived for this model, in readable form.
     pub const DERIVATION: &'static str = r"model AccKnownMassAffine
-region v in [0, 35], d in [0, 100]
 f[v] = -(f0 + f1*v + f2*v^2)/m
 f[d] = vl - v
 g[v, u] = 1/m

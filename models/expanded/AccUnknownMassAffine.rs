@@ -38,7 +38,6 @@ impl AccUnknownMassAffine {
     pub const N_BARRIER: usize = 1;
     ///What `rcbf_model!` derived for this model, in readable form.
     pub const DERIVATION: &'static str = r"model AccUnknownMassAffine
-region v in [0, 35], d in [0, 100]
 f[v] = -f0m - f1m*v - f2m*v^2
 f[d] = vl - v
 g[v, u] = minv

@@ -52,7 +52,6 @@ impl AccUnknownMassPacejka {
     pub const N_BARRIER: usize = 1;
     ///What `rcbf_model!` derived for this model, in readable form.
     pub const DERIVATION: &'static str = r"model AccUnknownMassPacejka
-region v in [0, 35], d in [0, 100]
 f[v] = -(mus*grav*sin(cs*atan(sf*xi - es*(sf*xi - atan(sf*xi))))) - f1m*v - f2m*v^2
 f[d] = vl - v
 g[v, u] = minv

@@ -53,7 +53,6 @@ impl ShoulderAffine {
     pub const N_BARRIER: usize = 3;
     ///What `rcbf_model!` derived for this model, in readable form.
     pub const DERIVATION: &'static str = r"model ShoulderAffine
-region phi1 in [-1.1, 1.1], phi2 in [-1.1, 1.1], phi3 in [-1.1, 1.1], w1 in [-6.5, 6.5], w2 in [-6.5, 6.5], w3 in [-6.5, 6.5]
 f[phi1] = w1
 f[phi2] = w2
 f[phi3] = w3

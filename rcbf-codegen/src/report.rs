@@ -25,7 +25,7 @@ fn printable(g: &Graph, id: Id, print: impl FnOnce(Id) -> String) -> String {
 }
 
 /// The declared region as the box the generated `default_region` returns (the outward-rounded `f64` bounds,
-/// in state order): `region v in [0, 35], d in [0, 100]`, or in LaTeX the comment
+/// in state order), for the `rcbf derive` report: `region v in [0, 35], d in [0, 100]`, or in LaTeX the comment
 /// `% region v \in [0, 35], ...`. `None` without a region. `name` writes a state's name.
 fn region_line(decl: &ModelDecl, name: impl Fn(usize) -> String, latex: bool) -> Option<String> {
     let r = decl.regions.first()?;
@@ -61,10 +61,9 @@ pub fn derivation_text(l: &Lowered, d: &Derived) -> String {
     let show = |id: Id| printable(g, id, |id| g.display(id, &names).to_string());
     let mut s = String::new();
     use std::fmt::Write;
+    // The region is declared, not derived: the `rcbf derive` report shows it, `DERIVATION` does not (so that
+    // two declarations that differ only in their region have the same `DERIVATION`).
     let _ = writeln!(s, "model {}", decl.name);
-    if let Some(r) = region_line(decl, |j| decl.states[j].to_string(), false) {
-        let _ = writeln!(s, "{r}");
-    }
     for (j, &e) in d.f.iter().enumerate() {
         let _ = writeln!(s, "f[{}] = {}", decl.states[j], show(e));
     }

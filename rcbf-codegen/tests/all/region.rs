@@ -113,21 +113,14 @@ fn without_a_region_default_region_is_none() {
 }
 
 #[test]
-fn the_derivation_texts_show_the_region() {
+fn the_derive_report_shows_the_region_and_derivation_does_not() {
     let src = acc_with_region("region v in [0, 35], d in [0, 100];");
-    let text = rcbf_codegen::derivations(&src).expect("derives").join("");
-    let mut lines = text.lines();
-    assert_eq!(lines.next(), Some("model AccKnownMass"));
-    assert_eq!(lines.next(), Some("region v in [0, 35], d in [0, 100]"));
     let report = rcbf_codegen::derivation_reports(&src, false)
         .expect("derives")
         .join("");
-    assert!(
-        report
-            .lines()
-            .any(|l| l == "region v in [0, 35], d in [0, 100]"),
-        "{report}"
-    );
+    let mut lines = report.lines();
+    assert_eq!(lines.next(), Some("model AccKnownMass"));
+    assert_eq!(lines.next(), Some("region v in [0, 35], d in [0, 100]"));
     let tex = rcbf_codegen::derivation_reports(&src, true)
         .expect("derives")
         .join("");
@@ -136,9 +129,15 @@ fn the_derivation_texts_show_the_region() {
             .any(|l| l == "% region v \\in [0, 35], d \\in [0, 100]"),
         "{tex}"
     );
-    // Without a region, no such line.
-    let plain = rcbf_codegen::derivations(ACC).expect("derives").join("");
+    // Without a region, no such line; `DERIVATION` never has one.
+    let plain = rcbf_codegen::derivation_reports(ACC, false)
+        .expect("derives")
+        .join("");
     assert!(!plain.contains("region"), "{plain}");
+    assert_eq!(
+        rcbf_codegen::derivations(&src).expect("derives"),
+        rcbf_codegen::derivations(ACC).expect("derives")
+    );
 }
 
 #[test]
