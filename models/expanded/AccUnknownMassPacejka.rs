@@ -476,6 +476,15 @@ impl ::rcbf::__private::Model for AccUnknownMassPacejka {
         ];
         &B
     }
+    fn default_region(
+        &self,
+    ) -> ::core::option::Option<&'static [::rcbf::__private::Interval]> {
+        const B: [::rcbf::__private::Interval; 2] = [
+            ::rcbf::__private::Interval::new(0f64, 35f64),
+            ::rcbf::__private::Interval::new(0f64, 100f64),
+        ];
+        ::core::option::Option::Some(&B)
+    }
     fn f(&self, __rcbf_x: &[f64], __rcbf_theta: &[f64], __rcbf_out: &mut [f64]) {
         let mus: f64 = self.mus;
         let grav: f64 = self.grav;
