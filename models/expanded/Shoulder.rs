@@ -173,6 +173,19 @@ impl ::rcbf::__private::Model for Shoulder {
         ];
         &B
     }
+    fn default_region(
+        &self,
+    ) -> ::core::option::Option<&'static [::rcbf::__private::Interval]> {
+        const B: [::rcbf::__private::Interval; 6] = [
+            ::rcbf::__private::Interval::new((-1.1f64), 1.1f64),
+            ::rcbf::__private::Interval::new((-1.1f64), 1.1f64),
+            ::rcbf::__private::Interval::new((-1.1f64), 1.1f64),
+            ::rcbf::__private::Interval::new((-6.5f64), 6.5f64),
+            ::rcbf::__private::Interval::new((-6.5f64), 6.5f64),
+            ::rcbf::__private::Interval::new((-6.5f64), 6.5f64),
+        ];
+        ::core::option::Option::Some(&B)
+    }
     fn f(&self, __rcbf_x: &[f64], __rcbf_theta: &[f64], __rcbf_out: &mut [f64]) {
         let w1: f64 = __rcbf_x[3];
         let w2: f64 = __rcbf_x[4];
