@@ -173,8 +173,16 @@ impl InterpretedModel {
                     .iter()
                     .map(|q| q.rate.map(|b| b.outer()).unwrap_or((0.0, 0.0))),
             ),
-            // The `region` declaration is not part of the language on this branch yet: no region.
-            region: None,
+            // As generated: the declared region in state order, rounded outward (lowering checked one finite
+            // interval per state).
+            region: decl.regions.first().map(|r| {
+                leak_box(decl.states.iter().map(|s| {
+                    r.entries
+                        .iter()
+                        .find(|e| e.name == *s)
+                        .map_or((f64::NEG_INFINITY, f64::INFINITY), |e| e.bounds.outer())
+                }))
+            }),
             consts: const_defaults.clone(),
             const_defaults,
             derivation: rcbf_codegen::report::derivation_text(&plan.l, &plan.d),

@@ -54,6 +54,11 @@ fn acc_known_mass() {
         interp(SHOULDER, "Shoulder").derivation(),
         Shoulder::DERIVATION
     );
+    // The declared regions (compared with the compiled ones to the bit in `compare`).
+    for (src, name) in [(ACC, "AccKnownMass"), (SHOULDER, "Shoulder")] {
+        assert!(interp(src, name).default_region().is_some(), "{name}");
+    }
+    assert!(interp(ZOO, "BoundZoo").default_region().is_none());
     let c = compare(
         &interp(ACC, "AccKnownMass"),
         &AccKnownMass::default(),
