@@ -42,6 +42,20 @@
 //!
 //! A quantity whose natural enclosure is then unbounded stays unbounded: the safety filter reports it as an
 //! unbounded enclosure, naming the parameter responsible, and never bounds it by a form.
+//!
+//! # Over a state box
+//!
+//! The generated state-box row (`Model::barrier_row_box`) calls [`enclose`] with the same z = (θ, θ̇) and the
+//! same box of z, but with evaluators (and a natural pass) whose state x is an interval box X instead of a
+//! point. The forms stay valid for every x ∈ X at once: for a fixed x, q(x, ·) is the function the point-state
+//! row bounds; the singular places are tested over X × Z, which contains {x} × Z, so q(x, ·) is continuous on
+//! Z with a bounded derivative wherever a form is used; the Jacobian over X × Z contains ∂q/∂z(x, ·), and an
+//! evaluation at a corner, the centre or a partially relaxed box contains q(x, ·) there. Each form's bound for
+//! q(x, ·) is therefore inside the one computed from these enclosures (for the remainder form
+//! q(x, z) ≤ q(x, c_up) + Σ pen_j(x) w_j ≤ sup q(X, c_up) + Σ pen_j w_j), and so is their intersection.
+//! docs/method.md, "Over a state box", gives the argument in full. An evaluation at a corner of z is then an
+//! interval over X rather than the rounding of one value; the forms already take its upper end for upper
+//! bounds and its lower end for lower bounds, so nothing here assumes that x is a point.
 
 use rcbf_interval::Interval;
 

@@ -293,9 +293,16 @@ pub trait Model {
     }
     /// [`Model::barrier_row`] over a state box: the enclosure of $q$ (returned) and of $L_g h$ (written to
     /// `lg_h`) for every $x \in X$, $\theta \in \Theta$, $\dot\theta \in \Theta_d$. The Jacobian-based forms are
-    /// applied in $(\theta, \dot\theta)$ with $x$ an interval throughout (the corner, centre and Jacobian
-    /// evaluations all range over $X$), and every singular place is tested over $X \times \Theta$, so every
-    /// form stays valid.
+    /// applied in $(\theta, \dot\theta)$ with $x$ an interval throughout: for each fixed $x \in X$ they are the
+    /// point-state forms, and the corner, centre and Jacobian evaluations are enclosures over all $x \in X$ at
+    /// once, so each bound holds for every $x$; every singular place is tested over
+    /// $X \times \Theta \times \Theta_d$, so every form stays valid (the argument in full:
+    /// [`crate::bounds`], "Over a state box").
+    ///
+    /// At a degenerate box $X = [x, x]$ the result equals [`Model::barrier_row`] at $x$ bit for bit. The natural
+    /// form is monotone in $X$; the others need not be (the remainder form's least-penalty sign pattern may
+    /// change on a sub-box), so a caller that subdivides $X$ may intersect a cell's enclosure with its
+    /// parent's.
     fn barrier_row_box(
         &self,
         i: usize,

@@ -18,4 +18,5 @@ mod many_barriers;
 mod nalgebra_args;
 mod singular;
 mod soundness;
+mod state_box;
 mod synthetic;

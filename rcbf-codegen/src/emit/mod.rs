@@ -3,11 +3,14 @@
 //! Nothing here fails or changes the expression graph: every decision and every node was made by
 //! [`mod@crate::analyse`]. Each generated function is straight-line code over the nodes of the shared DAG
 //! that its outputs reach (the private module `dag`); point functions use `f64`, enclosures use `Interval`
-//! with outward rounding. Generated code names runtime items only through `::rcbf::__private`.
+//! with outward rounding, at a measured state x (read as point intervals) or, in the state-box methods of the
+//! private module `state_box`, over an interval box X of states. Generated code names runtime items only
+//! through `::rcbf::__private`.
 //!
 //! The items, in the order they are emitted: the struct ([`struct_item`]) with its `Default` impl
 //! ([`default_impl`]), the inherent impl with the dimensions, `DERIVATION` and the `bound` items
-//! ([`inherent_impl`]), the hidden helper methods of the enclosure forms, and the `impl Model`. The first
+//! ([`inherent_impl`]), the hidden helper methods of the enclosure forms (a barrier's are generic over the
+//! state's type, so that its rows at x and over X share them), and the `impl Model`. The first
 //! three read only an [`Outline`] of the declaration, so that [`crate::fallback`] can emit them for a model
 //! that was rejected.
 
