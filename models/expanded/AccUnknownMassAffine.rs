@@ -123,6 +123,15 @@ impl ::rcbf::__private::Model for AccUnknownMassAffine {
         ];
         &B
     }
+    fn default_region(
+        &self,
+    ) -> ::core::option::Option<&'static [::rcbf::__private::Interval]> {
+        const B: [::rcbf::__private::Interval; 2] = [
+            ::rcbf::__private::Interval::new(0f64, 35f64),
+            ::rcbf::__private::Interval::new(0f64, 100f64),
+        ];
+        ::core::option::Option::Some(&B)
+    }
     fn f(&self, __rcbf_x: &[f64], __rcbf_theta: &[f64], __rcbf_out: &mut [f64]) {
         let f0m: f64 = __rcbf_theta[0];
         let f1m: f64 = __rcbf_theta[1];
