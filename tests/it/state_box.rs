@@ -1,6 +1,7 @@
 //! The state-box methods (`f_box`, `g_box`, `barrier_box`, `barrier_row_box`, `barrier_affine_box`) against
-//! sampling, with no tolerance: for random state boxes X (widths from 1e−12 of the model's range to all of it),
-//! the declared or a random sub-box of Θ × Θ_d, and every `Bounding` (every form, joint and separate rates),
+//! sampling, with no tolerance: for random state boxes X inside the model's declared region (or a range chosen
+//! here for a model without one), with widths from 1e−12 of the range to all of it, the declared or a random
+//! sub-box of Θ × Θ_d, and every `Bounding` (every form, joint and separate rates),
 //! every point value at x ∈ X, θ ∈ Θ, θ̇ ∈ Θ_d lies inside the enclosure to the bit.
 //!
 //! Points per box: the centre, the corners (all of them up to 2^8, otherwise 256 random ones), random points
@@ -397,10 +398,17 @@ fn param_boxes(model: &dyn Model, rng: &mut Rng, declared: bool) -> (Vec<Interva
     (sub_box_around(rng, tb, &th), sub_box_around(rng, rb, &thd))
 }
 
-/// Sample `boxes` state boxes of `range` (with alternately the declared and random parameter boxes) and check
-/// every state-box method; `regular` models must have only finite enclosures there.
-fn check_model(model: &dyn Model, range: &[Interval], boxes: usize, seed: u64, regular: bool) {
+/// The states sampled: the model's declared region, or `fallback` for a model without one.
+fn region(model: &dyn Model, fallback: &[Interval]) -> Vec<Interval> {
+    model.default_region().unwrap_or(fallback).to_vec()
+}
+
+/// Sample `boxes` state boxes of the model's region (`fallback` without one), with alternately the declared
+/// and random parameter boxes, and check every state-box method; `regular` models must have only finite
+/// enclosures there.
+fn check_model(model: &dyn Model, fallback: &[Interval], boxes: usize, seed: u64, regular: bool) {
     assert!(model.has_state_box(), "{}", model.name());
+    let range = &region(model, fallback)[..];
     let mut rng = Rng::new(seed);
     let mut c = Counts::default();
     for draw in 0..boxes {
@@ -447,6 +455,7 @@ fn check_model(model: &dyn Model, range: &[Interval], boxes: usize, seed: u64, r
     }
 }
 
+/// The state ranges of `tests/it/soundness.rs`, used where a model declares no region.
 fn acc_range() -> Vec<Interval> {
     vec![Interval::new(0.0, 30.0), Interval::new(0.0, 120.0)]
 }
@@ -548,7 +557,7 @@ fn singular_state_box_enclosures_contain_every_sample() {
 /// Every model of the tests above, with its state range.
 fn every_model() -> Vec<(Box<dyn Model>, Vec<Interval>)> {
     let square = vec![Interval::new(-2.0, 2.0); 2];
-    vec![
+    let models: Vec<(Box<dyn Model>, Vec<Interval>)> = vec![
         (Box::new(AccKnownMass::default()), acc_range()),
         (Box::new(AccKnownMassAffine::default()), acc_range()),
         (Box::new(AccUnknownMass::default()), acc_range()),
@@ -563,7 +572,14 @@ fn every_model() -> Vec<(Box<dyn Model>, Vec<Interval>)> {
         ),
         (Box::new(BoxSingular::default()), square.clone()),
         (Box::new(BoxSingularAffine::default()), square),
-    ]
+    ];
+    models
+        .into_iter()
+        .map(|(m, fallback)| {
+            let r = region(m.as_ref(), &fallback);
+            (m, r)
+        })
+        .collect()
 }
 
 /// Every output of the state-box methods as one list: per barrier the row (q, then L_g h) for each bounding and
