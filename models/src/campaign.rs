@@ -434,8 +434,8 @@ pub fn acc_unknown_epsilon(tc: f64, gamma: f64, period: f64, v_max: f64) -> f64 
 /// [`rcbf::Trajectory::min_h`] and its time is the argmin. After [`Probe::end_clean`] (called by the campaign
 /// at the first control step whose robust rows were not met: a fallback or a failure), values still count for
 /// [`Probe::minimum`] but no longer for [`Probe::clean_minimum`], the minimum over the part of the run that the
-/// guarantee covers. Meant for the simulator only: of the trait's provided methods only the state-box ones
-/// are forwarded (so that a probed model keeps its enclosures over state boxes).
+/// guarantee covers. Meant for the simulator only: of the trait's provided methods only the region and the
+/// state-box ones are forwarded (so that a probed model keeps its region and its enclosures over state boxes).
 #[derive(Debug)]
 pub struct Probe<'a, M: Model + ?Sized> {
     inner: &'a M,
@@ -591,6 +591,9 @@ impl<M: Model + ?Sized> Model for Probe<'_, M> {
     }
     fn has_state_box(&self) -> bool {
         self.inner.has_state_box()
+    }
+    fn default_region(&self) -> Option<&'static [Interval]> {
+        self.inner.default_region()
     }
     fn f_box(&self, x: &[Interval], theta: &[Interval], out: &mut [Interval]) {
         self.inner.f_box(x, theta, out)
