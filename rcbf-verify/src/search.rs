@@ -1,0 +1,506 @@
+//! The branch and bound: [`verify`], the evaluation of one cell (band tests, proofs, joint proof,
+//! counterexamples) and the levels of cells evaluated in parallel.
+//!
+//! **Determinism.** A cell's classification depends only on the cell (its endpoints fix its sample points),
+//! the model and the configuration. The cells of one depth are evaluated in parallel in fixed chunks, and the
+//! results are collected in the order of the cells (rayon's indexed collect), so the leaves, their classes and
+//! the counterexamples are the same for every thread count; the worst counterexamples are chosen by a total
+//! order (margin, then the state's coordinates). The cell budget cuts in that same order. Only a time limit,
+//! when it is reached, makes the result depend on the machine.
+
+use std::collections::HashMap;
+use std::time::{Duration, Instant};
+
+use rayon::prelude::*;
+use rcbf_runtime::{InputSet, Model, RobustQp, RobustQpLayout};
+
+use crate::cell::{JointStatus, Leaf, Status};
+use crate::config::{Config, Setup};
+use crate::error::VerifyError;
+use crate::prove::{input_corners, joint_candidate, prove_with, CellRow};
+use crate::refute::{joint_margin, point_in_band, worst_parameter, PointMargin, PointRow};
+use crate::report::{BarrierReport, Counterexample, JointReport, Progress, Report, Stop};
+
+/// Cells per parallel chunk: the progress callback, the time limit and the cell budget are looked at between
+/// chunks.
+const CHUNK: usize = 2048;
+
+/// Per-thread state: the QPs of the max-margin LPs, one per number of MM and L rows, built on first use.
+#[derive(Default)]
+pub(crate) struct Workspace {
+    qps: HashMap<(usize, usize), Option<RobustQp>>,
+}
+
+impl Workspace {
+    /// The QP with `mm` MM barrier rows and `l` L barrier rows (over the boxes $\Theta$, $\Theta_d$) and the
+    /// box $\mathcal U$; `None` when it cannot be built.
+    pub(crate) fn qp(&mut self, setup: &Setup, mm: usize, l: usize) -> Option<&mut RobustQp> {
+        self.qps
+            .entry((mm, l))
+            .or_insert_with(|| {
+                RobustQp::new(RobustQpLayout {
+                    n_input: setup.m,
+                    input_set: InputSet::Box(setup.input.clone()),
+                    mm_barriers: mm,
+                    mm_clfs: 0,
+                    l_barriers: vec![(setup.theta_set.clone(), setup.theta_dot_set.clone()); l],
+                    l_clfs: Vec::new(),
+                    relax: None,
+                })
+                .ok()
+            })
+            .as_mut()
+    }
+}
+
+/// A counterexample as found, before its worst parameter is computed (only for those reported).
+#[derive(Clone, Debug)]
+struct Found {
+    /// The barrier, or `None` for a joint counterexample.
+    barrier: Option<usize>,
+    barriers: Vec<usize>,
+    x: Vec<f64>,
+    margin: f64,
+    u: Vec<f64>,
+    depth: u32,
+}
+
+/// The evaluation of one cell.
+struct Outcome {
+    leaf: Leaf,
+    /// The coordinate to bisect, when the cell is split.
+    split: Option<usize>,
+    found: Vec<Found>,
+}
+
+/// The band test: barrier `i` is excluded from `cell` when the enclosure of $h$ over it and $\Theta$ lies
+/// above ε (band only) or below 0.
+fn excluded<M: Model + ?Sized>(model: &M, setup: &Setup, i: usize, leaf: &Leaf) -> bool {
+    let h = model.barrier_box(i, &leaf.cell, &setup.theta);
+    (!setup.safe_set && h.lo > setup.eps[i]) || h.hi < 0.0
+}
+
+/// Applies the band tests to `leaf`; returns the barriers whose band meets it.
+fn band_tests<M: Model + ?Sized>(model: &M, setup: &Setup, leaf: &mut Leaf) -> Vec<usize> {
+    for i in 0..setup.nb {
+        if leaf.status[i] != Status::Excluded && excluded(model, setup, i, leaf) {
+            leaf.status[i] = Status::Excluded;
+            leaf.certificate[i] = None;
+        }
+    }
+    let band: Vec<usize> = (0..setup.nb)
+        .filter(|&i| leaf.status[i] != Status::Excluded)
+        .collect();
+    if band.len() < 2 {
+        leaf.joint = JointStatus::NotApplicable;
+        leaf.joint_certificate = None;
+    }
+    band
+}
+
+/// Whether `u` meets every row of `rows` rigorously on the cell.
+fn meets_all(rows: &[&CellRow], setup: &Setup, u: &[f64]) -> bool {
+    rows.iter().all(|r| r.lower(setup, u) >= 0.0)
+}
+
+/// Marks the joint property (and with it every band's barrier) proven by `u`.
+fn joint_proven(leaf: &mut Leaf, band: &[usize], u: &[f64]) {
+    leaf.joint = JointStatus::Proven;
+    leaf.joint_certificate = Some(u.to_vec());
+    for &i in band {
+        if leaf.status[i] != Status::Proven {
+            leaf.status[i] = Status::Proven;
+            leaf.certificate[i] = Some(u.to_vec());
+        }
+    }
+}
+
+/// Evaluates one cell: band tests, the proof of every open barrier, the joint proof, then counterexamples at
+/// the centre and the sample points; decides whether to split it.
+fn evaluate<M: Model + ?Sized>(
+    model: &M,
+    setup: &Setup,
+    ws: &mut Workspace,
+    mut leaf: Leaf,
+) -> Outcome {
+    leaf.evaluated = true;
+    let band = band_tests(model, setup, &mut leaf);
+    let mut rows: Vec<Option<Option<CellRow>>> = vec![None; setup.nb];
+    let row = |i: usize, rows: &mut Vec<Option<Option<CellRow>>>| {
+        if rows[i].is_none() {
+            rows[i] = Some(CellRow::compute(model, setup, i, &leaf.cell));
+        }
+    };
+    // Proofs per barrier.
+    let corners = input_corners(setup);
+    for &i in &band {
+        if leaf.status[i] == Status::Proven {
+            continue;
+        }
+        row(i, &mut rows);
+        if let Some(Some(r)) = &rows[i] {
+            let mut cands = vec![r.best_u(setup)];
+            if matches!(r, CellRow::Affine { .. }) {
+                cands.extend(corners.iter().cloned());
+            }
+            if let Some(u) = prove_with(r, setup, &cands) {
+                leaf.status[i] = Status::Proven;
+                leaf.certificate[i] = Some(u);
+            }
+        }
+    }
+    // The joint proof: the inputs that proved single barriers, then the max-margin LP's.
+    let joint_needed = band.len() >= 2 && leaf.joint != JointStatus::Proven;
+    let mut joint_rows_ok = false;
+    if joint_needed {
+        for &i in &band {
+            row(i, &mut rows);
+        }
+        let rs: Vec<&CellRow> = band
+            .iter()
+            .filter_map(|&i| rows[i].as_ref().and_then(|r| r.as_ref()))
+            .collect();
+        joint_rows_ok = rs.len() == band.len();
+        if joint_rows_ok {
+            let mut cands: Vec<Vec<f64>> = band
+                .iter()
+                .filter_map(|&i| leaf.certificate[i].clone())
+                .collect();
+            if !cands.iter().any(|u| meets_all(&rs, setup, u)) {
+                cands.clear();
+                cands.extend(joint_candidate(ws, setup, &rs));
+            }
+            if let Some(u) = cands.iter().find(|u| meets_all(&rs, setup, u)) {
+                let u = u.clone();
+                joint_proven(&mut leaf, &band, &u);
+            }
+        }
+    }
+    let mut found = Vec::new();
+    let open = |leaf: &Leaf| {
+        band.iter().any(|&i| leaf.status[i] == Status::Undecided)
+            || (band.len() >= 2 && leaf.joint == JointStatus::Undecided)
+    };
+    // Counterexamples at the centre and the sample points.
+    for j in 0..=setup.samples {
+        if !open(&leaf) {
+            break;
+        }
+        let x = leaf.sample(j);
+        let mut point: Vec<Option<(PointRow, PointMargin)>> = vec![None; setup.nb];
+        let mut in_band = vec![false; setup.nb];
+        for &i in &band {
+            in_band[i] = point_in_band(model, setup, i, &x);
+            if in_band[i] {
+                if let Some(r) = PointRow::at(model, setup, i, &x) {
+                    let pm = r.margin(ws, setup);
+                    point[i] = Some((r, pm));
+                }
+            }
+        }
+        for &i in &band {
+            let Some((_, pm)) = &point[i] else { continue };
+            match leaf.status[i] {
+                Status::Undecided if pm.refuted => {
+                    leaf.status[i] = Status::Refuted;
+                    found.push(Found {
+                        barrier: Some(i),
+                        barriers: vec![i],
+                        x: x.clone(),
+                        margin: pm.margin,
+                        u: pm.u.clone(),
+                        depth: leaf.depth,
+                    });
+                }
+                Status::Undecided if j == 0 => {
+                    // The point optimum at the centre as a candidate for the cell (an L row's best input
+                    // need not be its MM relaxation's).
+                    if let Some(Some(r)) = &rows[i] {
+                        if r.lower(setup, &pm.u) >= 0.0 {
+                            leaf.status[i] = Status::Proven;
+                            leaf.certificate[i] = Some(pm.u.clone());
+                        }
+                    }
+                }
+                _ => {}
+            }
+        }
+        if band.len() >= 2 && leaf.joint == JointStatus::Undecided {
+            let at: Vec<usize> = band
+                .iter()
+                .copied()
+                .filter(|&i| point[i].is_some())
+                .collect();
+            if at.len() >= 2 {
+                let prs: Vec<&PointRow> = at
+                    .iter()
+                    .filter_map(|&i| point[i].as_ref().map(|(r, _)| r))
+                    .collect();
+                if let Some(jm) = joint_margin(ws, setup, &prs) {
+                    if jm.refuted {
+                        leaf.joint = JointStatus::Refuted;
+                        let alone = at
+                            .iter()
+                            .all(|&i| point[i].as_ref().is_some_and(|(_, pm)| !pm.refuted));
+                        if alone {
+                            found.push(Found {
+                                barrier: None,
+                                barriers: at.clone(),
+                                x: x.clone(),
+                                margin: jm.margin,
+                                u: jm.u.clone(),
+                                depth: leaf.depth,
+                            });
+                        }
+                    } else if j == 0 && joint_rows_ok {
+                        let rs: Vec<&CellRow> = band
+                            .iter()
+                            .filter_map(|&i| rows[i].as_ref().and_then(|r| r.as_ref()))
+                            .collect();
+                        if meets_all(&rs, setup, &jm.u) {
+                            joint_proven(&mut leaf, &band, &jm.u);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let done = band.iter().all(|&i| leaf.status[i] == Status::Proven)
+        && (band.len() < 2 || leaf.joint == JointStatus::Proven);
+    let split = if done || leaf.depth >= setup.max_depth {
+        None
+    } else {
+        let joint_open = band.len() >= 2 && leaf.joint != JointStatus::Proven;
+        let wanted: Vec<bool> = (0..setup.nb)
+            .map(|i| {
+                leaf.status[i] != Status::Excluded
+                    && (leaf.status[i] != Status::Proven || joint_open)
+            })
+            .collect();
+        leaf.split_coordinate(setup, &wanted)
+    };
+    Outcome { leaf, split, found }
+}
+
+/// The `k` best counterexamples, by a total order: margin, then the state, then the depth.
+#[derive(Debug, Default)]
+struct Best {
+    k: usize,
+    count: u64,
+    list: Vec<Found>,
+}
+
+impl Best {
+    fn new(k: usize) -> Best {
+        Best {
+            k,
+            count: 0,
+            list: Vec::new(),
+        }
+    }
+
+    fn push(&mut self, f: Found) {
+        self.count += 1;
+        if self.k == 0 {
+            return;
+        }
+        self.list.push(f);
+        if self.list.len() >= 2 * self.k + 16 {
+            self.trim();
+        }
+    }
+
+    fn trim(&mut self) {
+        self.list.sort_by(|a, b| {
+            a.margin
+                .total_cmp(&b.margin)
+                .then_with(|| {
+                    a.x.iter()
+                        .zip(&b.x)
+                        .map(|(p, q)| p.total_cmp(q))
+                        .find(|o| o.is_ne())
+                        .unwrap_or(std::cmp::Ordering::Equal)
+                })
+                .then(a.depth.cmp(&b.depth))
+        });
+        self.list.truncate(self.k);
+    }
+}
+
+/// The counterexample with its worst parameter.
+fn finish<M: Model + ?Sized>(model: &M, setup: &Setup, f: Found) -> Counterexample {
+    let (worst_barrier, worst_theta, worst_theta_dot, worst_value) =
+        worst_parameter(model, setup, &f.barriers, &f.x, &f.u);
+    Counterexample {
+        x: f.x,
+        barriers: f.barriers,
+        margin: f.margin,
+        u: f.u,
+        worst_barrier,
+        worst_theta,
+        worst_theta_dot,
+        worst_value,
+        depth: f.depth,
+    }
+}
+
+/// Verifies `model` over the configured region: per barrier on its band (or safe set), and jointly where
+/// bands meet. See the crate documentation for the method and for what a proof implies.
+///
+/// Errors only for a configuration that cannot be run ([`VerifyError`]); whatever happens on a cell
+/// (undefined or unbounded enclosures, a failing LP) leaves that cell unproven.
+pub fn verify<M: Model + Sync + ?Sized>(
+    model: &M,
+    config: &Config<'_>,
+) -> Result<Report, VerifyError> {
+    let setup = config.resolve(model)?;
+    let threads = config.threads.unwrap_or(0);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| VerifyError::ThreadPool {
+            threads,
+            reason: e.to_string(),
+        })?;
+    let progress = config.progress.as_deref();
+    let start = Instant::now();
+    let mut report = pool.install(|| run(model, &setup, progress, start));
+    report.threads = pool.current_num_threads();
+    report.elapsed = start.elapsed();
+    Ok(report)
+}
+
+fn run<M: Model + Sync + ?Sized>(
+    model: &M,
+    setup: &Setup,
+    progress: Option<&(dyn Fn(&Progress) + Sync + '_)>,
+    start: Instant,
+) -> Report {
+    let mut level = vec![Leaf::root(setup)];
+    let mut leaves = Vec::new();
+    let mut best: Vec<Best> = (0..setup.nb).map(|_| Best::new(setup.worst)).collect();
+    let mut joint_best = Best::new(setup.worst);
+    let mut evaluated = 0u64;
+    let mut stopped = None;
+    let mut depth = 0u32;
+    let cut = |mut leaf: Leaf| {
+        band_tests(model, setup, &mut leaf);
+        leaf
+    };
+    while !level.is_empty() {
+        let level_len = level.len();
+        let mut next = Vec::new();
+        let mut cells = level.into_iter();
+        let mut done = 0usize;
+        while done < level_len {
+            let time_up = setup.time_limit.is_some_and(|t| start.elapsed() >= t);
+            let left = setup.max_cells.saturating_sub(evaluated);
+            if stopped.is_none() && (time_up || left == 0) {
+                stopped = Some(if time_up {
+                    Stop::TimeLimit
+                } else {
+                    Stop::CellLimit
+                });
+            }
+            if stopped.is_some() {
+                leaves.extend(cells.by_ref().map(cut));
+                break;
+            }
+            let take = CHUNK.min(left.min(usize::MAX as u64) as usize);
+            let chunk: Vec<Leaf> = cells.by_ref().take(take).collect();
+            done += chunk.len();
+            evaluated += chunk.len() as u64;
+            let outcomes: Vec<Outcome> = chunk
+                .into_par_iter()
+                .map_init(Workspace::default, |ws, leaf| {
+                    evaluate(model, setup, ws, leaf)
+                })
+                .collect();
+            for o in outcomes {
+                for f in o.found {
+                    match f.barrier {
+                        Some(i) => best[i].push(f),
+                        None => joint_best.push(f),
+                    }
+                }
+                match o.split {
+                    Some(k) => next.extend(o.leaf.halves(k)),
+                    None => leaves.push(o.leaf),
+                }
+            }
+            if let Some(cb) = progress {
+                cb(&Progress {
+                    depth,
+                    max_depth: setup.max_depth,
+                    cells_evaluated: evaluated,
+                    max_cells: setup.max_cells,
+                    level_done: done,
+                    level_len,
+                    counterexamples: best.iter().map(|b| b.count).sum::<u64>() + joint_best.count,
+                    elapsed: start.elapsed(),
+                });
+            }
+        }
+        if stopped.is_some() {
+            leaves.extend(next.into_iter().map(cut));
+            break;
+        }
+        level = next;
+        depth += 1;
+    }
+    let finish_all = |mut b: Best| {
+        b.trim();
+        let worst: Vec<Counterexample> = b
+            .list
+            .into_iter()
+            .map(|f| finish(model, setup, f))
+            .collect();
+        (b.count, worst)
+    };
+    let barriers = best
+        .into_iter()
+        .enumerate()
+        .map(|(i, b)| {
+            let (counterexamples, worst) = finish_all(b);
+            BarrierReport {
+                name: model.barrier_names()[i].to_string(),
+                method: setup.methods[i],
+                eps: setup.eps[i],
+                fractions: Default::default(),
+                counterexamples,
+                worst,
+            }
+        })
+        .collect();
+    let joint = (setup.nb >= 2).then(|| {
+        let (counterexamples, worst) = finish_all(joint_best);
+        JointReport {
+            fractions: Default::default(),
+            counterexamples,
+            worst,
+        }
+    });
+    let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let mut report = Report {
+        model: model.name().to_string(),
+        states: names(model.state_names()),
+        inputs: names(model.input_names()),
+        params: names(model.param_names()),
+        region: setup.region.clone(),
+        theta: setup.theta.clone(),
+        theta_dot: setup.theta_dot.clone(),
+        input: setup.input.clone(),
+        safe_set: setup.safe_set,
+        max_depth: setup.max_depth,
+        barriers,
+        joint,
+        deepest: leaves.iter().map(|l| l.depth).max().unwrap_or(0),
+        leaves,
+        cells_evaluated: evaluated,
+        elapsed: Duration::ZERO,
+        threads: 0,
+        stopped,
+    };
+    report.tally();
+    report
+}
