@@ -54,6 +54,13 @@ pub mod solver {
     };
 }
 
+/// Verification before deployment (the crate `rcbf-verify`, behind the default feature `verify`): where a
+/// declared barrier is a robust CBF under the input bounds, by branch and bound over a region, with
+/// counterexamples where it is not. See [`verify::verify`] and the module's documentation for what a proof
+/// implies. A controller-only user can drop it (and rayon) with `default-features = false`.
+#[cfg(feature = "verify")]
+pub use rcbf_verify as verify;
+
 /// Items that generated code names by absolute path (`::rcbf::__private::...`). Not a public API.
 #[doc(hidden)]
 pub mod __private {

@@ -6,6 +6,7 @@ pub mod acc;
 pub mod acc_unknown;
 pub mod baselines;
 pub mod campaign;
+pub mod funnel;
 pub mod paper;
 pub mod rng;
 pub mod scenario;
@@ -15,4 +16,5 @@ pub mod zoo;
 
 pub use acc::{AccKnownMass, AccKnownMassAffine, CruiseController};
 pub use acc_unknown::{AccUnknownMass, AccUnknownMassAffine, AccUnknownMassPacejka};
+pub use funnel::Funnel;
 pub use shoulder::{Shoulder, ShoulderAffine};

@@ -75,8 +75,8 @@ pub struct Leaf {
     pub certificate: Vec<Option<Vec<f64>>>,
     /// For a proven joint property, the input that meets every band's row on the whole cell.
     pub joint_certificate: Option<Vec<f64>>,
-    /// Whether the cell itself was evaluated (false: cut by the cell budget or the time limit; its open
-    /// statuses are then [`Status::Undecided`]).
+    /// Whether the cell itself was evaluated (false only for the region itself when the budget or the time
+    /// limit allowed no evaluation at all; its open statuses are then [`Status::Undecided`]).
     pub evaluated: bool,
 }
 

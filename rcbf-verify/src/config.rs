@@ -194,15 +194,18 @@ impl<'a> Config<'a> {
         self
     }
 
-    /// The budget of evaluated cells; the cells beyond it stay undecided. The cut is made in the fixed order of
-    /// the cells, so the result does not depend on the thread count.
+    /// The budget of evaluated cells. When it is used up, the search stops: the cells evaluated at the last
+    /// depth stay leaves with their classification, and the halves not evaluated are replaced by the cell
+    /// they were split from (so a refuted cell stays refuted). The cut is made in the fixed order of the cells
+    /// and never between two halves of a cell (the budget may be exceeded by one cell), so the result does not
+    /// depend on the thread count.
     pub fn max_cells(mut self, cells: u64) -> Self {
         self.max_cells = cells;
         self
     }
 
-    /// A time limit: when it passes, the cells not yet evaluated stay undecided. Unlike the depth and cell
-    /// limits it makes the result depend on the machine.
+    /// A time limit: when it passes, the search stops as at the cell budget ([`Config::max_cells`]). Unlike the
+    /// depth and cell limits it makes the result depend on the machine.
     pub fn time_limit(mut self, limit: Duration) -> Self {
         self.time_limit = Some(limit);
         self

@@ -376,76 +376,94 @@ fn run<M: Model + Sync + ?Sized>(
     progress: Option<&(dyn Fn(&Progress) + Sync + '_)>,
     start: Instant,
 ) -> Report {
+    // `parents[k]` is the cell that was split into `level[2 k]` and `level[2 k + 1]` (the halves of a cell are
+    // always adjacent), kept with its classification in case the search stops before its halves are decided.
     let mut level = vec![Leaf::root(setup)];
+    let mut parents: Vec<Leaf> = Vec::new();
     let mut leaves = Vec::new();
     let mut best: Vec<Best> = (0..setup.nb).map(|_| Best::new(setup.worst)).collect();
     let mut joint_best = Best::new(setup.worst);
     let mut evaluated = 0u64;
     let mut stopped = None;
     let mut depth = 0u32;
-    let cut = |mut leaf: Leaf| {
-        band_tests(model, setup, &mut leaf);
-        leaf
-    };
     while !level.is_empty() {
         let level_len = level.len();
-        let mut next = Vec::new();
+        let mut outcomes: Vec<Outcome> = Vec::with_capacity(level_len);
+        let found_before = best.iter().map(|b| b.count).sum::<u64>() + joint_best.count;
+        let mut found_here = 0u64;
         let mut cells = level.into_iter();
-        let mut done = 0usize;
-        while done < level_len {
+        while outcomes.len() < level_len {
             let time_up = setup.time_limit.is_some_and(|t| start.elapsed() >= t);
             let left = setup.max_cells.saturating_sub(evaluated);
-            if stopped.is_none() && (time_up || left == 0) {
+            if time_up || left == 0 {
                 stopped = Some(if time_up {
                     Stop::TimeLimit
                 } else {
                     Stop::CellLimit
                 });
-            }
-            if stopped.is_some() {
-                leaves.extend(cells.by_ref().map(cut));
                 break;
             }
-            let take = CHUNK.min(left.min(usize::MAX as u64) as usize);
+            // An even number of cells (unless the level is the root), so that the two halves of a cell are
+            // evaluated both or neither: the budget may be exceeded by one cell.
+            let mut take = CHUNK.min(left.min(usize::MAX as u64) as usize);
+            take += take % 2;
             let chunk: Vec<Leaf> = cells.by_ref().take(take).collect();
-            done += chunk.len();
             evaluated += chunk.len() as u64;
-            let outcomes: Vec<Outcome> = chunk
+            let done: Vec<Outcome> = chunk
                 .into_par_iter()
                 .map_init(Workspace::default, |ws, leaf| {
                     evaluate(model, setup, ws, leaf)
                 })
                 .collect();
-            for o in outcomes {
-                for f in o.found {
-                    match f.barrier {
-                        Some(i) => best[i].push(f),
-                        None => joint_best.push(f),
-                    }
-                }
-                match o.split {
-                    Some(k) => next.extend(o.leaf.halves(k)),
-                    None => leaves.push(o.leaf),
-                }
-            }
+            found_here += done.iter().map(|o| o.found.len() as u64).sum::<u64>();
+            outcomes.extend(done);
             if let Some(cb) = progress {
                 cb(&Progress {
                     depth,
                     max_depth: setup.max_depth,
                     cells_evaluated: evaluated,
                     max_cells: setup.max_cells,
-                    level_done: done,
+                    level_done: outcomes.len(),
                     level_len,
-                    counterexamples: best.iter().map(|b| b.count).sum::<u64>() + joint_best.count,
+                    counterexamples: found_before + found_here,
                     elapsed: start.elapsed(),
                 });
             }
         }
+        let evaluated_here = outcomes.len();
+        let mut next = Vec::new();
+        let mut next_parents = Vec::new();
+        for mut o in outcomes {
+            for f in o.found.drain(..) {
+                match f.barrier {
+                    Some(i) => best[i].push(f),
+                    None => joint_best.push(f),
+                }
+            }
+            match o.split {
+                // When the search stops, a cell evaluated at this depth is a leaf even if it was to be split.
+                Some(k) if stopped.is_none() => {
+                    next.extend(o.leaf.halves(k));
+                    next_parents.push(o.leaf);
+                }
+                _ => leaves.push(o.leaf),
+            }
+        }
         if stopped.is_some() {
-            leaves.extend(next.into_iter().map(cut));
+            // The cells not evaluated are replaced by the cells they were split from (decided as far as they
+            // got: a refuted parent stays refuted); the root, if it was not evaluated, stays as it is.
+            if parents.is_empty() {
+                leaves.extend(cells.map(|mut leaf| {
+                    band_tests(model, setup, &mut leaf);
+                    leaf
+                }));
+            } else {
+                leaves.extend(parents.drain(evaluated_here / 2..));
+            }
             break;
         }
         level = next;
+        parents = next_parents;
         depth += 1;
     }
     let finish_all = |mut b: Best| {

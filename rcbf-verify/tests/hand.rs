@@ -57,6 +57,9 @@ fn run(model: &Linear, config: &Config<'_>) -> Report {
     println!("{report}");
     json_ok(&report.to_json())
         .unwrap_or_else(|e| panic!("invalid JSON ({e}):\n{}", report.to_json()));
+    // The leaves tile the region (depths below 53: the sum of their volumes is exact).
+    let total: f64 = report.leaves.iter().map(|l| l.volume()).sum();
+    assert_eq!(total, 1.0);
     report
 }
 
@@ -210,10 +213,18 @@ fn the_cell_budget_stops_the_search_and_progress_is_reported() {
     let report = verify(&model, &config).unwrap();
     drop(config);
     assert_eq!(report.stopped, Some(Stop::CellLimit));
-    assert_eq!(report.cells_evaluated, 300);
+    assert!((300..=301).contains(&report.cells_evaluated));
     assert!(calls.load(Ordering::Relaxed) > 0);
-    assert_eq!(last.load(Ordering::Relaxed), 300);
-    assert!(report.leaves.iter().any(|l| !l.evaluated));
+    assert_eq!(last.load(Ordering::Relaxed), report.cells_evaluated);
+    assert!(report.leaves.iter().all(|l| l.evaluated));
+    // The leaves still tile the region: their volumes sum to 1.
+    let total: f64 = report.leaves.iter().map(|l| l.volume()).sum();
+    assert_eq!(total, 1.0);
+    // A budget of nothing leaves the region itself, unevaluated.
+    let none = verify(&model, &Config::new().max_cells(0)).unwrap();
+    assert_eq!(none.leaves.len(), 1);
+    assert!(!none.leaves[0].evaluated);
+    assert_eq!(none.exit_code(), 2);
     assert!(report.to_string().contains("stopped at the cell budget"));
     assert!(report.to_json().contains("\"stopped\": \"cell_limit\""));
 }

@@ -727,24 +727,24 @@ pub fn check_counterexamples(model: &dyn Model, report: &Report) -> usize {
                 worst < 0.0,
                 "joint counterexample {c:?}: its input meets every row ({worst})"
             );
-            // No input of a grid of U meets every row at once (m <= 2 here), each row alone can be met.
+            // No input of a grid of U meets every row at once, while each row alone can be met.
             let m = model.n_input();
-            assert!(m <= 2, "the grid re-check is for one or two inputs");
-            let steps = 100;
-            let mut grid = Vec::new();
-            for a in 0..=steps {
-                for b2 in 0..=(if m == 2 { steps } else { 0 }) {
-                    let mut u = vec![
-                        report.input[0].lo + report.input[0].width() * a as f64 / steps as f64,
-                    ];
-                    if m == 2 {
-                        u.push(
-                            report.input[1].lo + report.input[1].width() * b2 as f64 / steps as f64,
-                        );
-                    }
-                    grid.push(u);
-                }
-            }
+            assert!(m <= 3, "the grid re-check is for at most three inputs");
+            let steps: usize = if m == 3 { 20 } else { 100 };
+            let grid: Vec<Vec<f64>> = (0..(steps + 1).pow(m as u32))
+                .map(|idx| {
+                    let mut k = idx;
+                    report
+                        .input
+                        .iter()
+                        .map(|iv| {
+                            let t = (k % (steps + 1)) as f64 / steps as f64;
+                            k /= steps + 1;
+                            iv.lo + t * (iv.hi - iv.lo)
+                        })
+                        .collect()
+                })
+                .collect();
             for u in &grid {
                 let all = c
                     .barriers

@@ -1,0 +1,223 @@
+//! The verifier (`rcbf::verify`) applied to every model of `models/` with a barrier, to the tutorial's model
+//! and to the two-wall funnel: a table of results (docs/verify.md) and, with the feature `plot`, a picture of a
+//! 2-D slice of each result in `docs/verify/`.
+//!
+//! ```text
+//! cargo run --release --example verify_models                      # the table
+//! cargo run --release --example verify_models --features plot      # and the pictures
+//! cargo run --release --example verify_models -- AccKnownMass      # only the models whose name contains this
+//! ```
+//!
+//! Every model is verified on its band with the default ε (1 % of the spread of h over the region) and the
+//! depth and cell budget listed below; the regions are the ones each model's documentation discusses. The
+//! budgets keep the whole table within a few minutes on two cores.
+
+use std::time::Instant;
+
+use rcbf::verify::{verify, Config, Report};
+use rcbf::{Interval, Model};
+use rcbf_models::synthetic::{SyntheticP1, SyntheticP16, SyntheticP4, SyntheticP64};
+use rcbf_models::{
+    AccKnownMass, AccKnownMassAffine, AccUnknownMass, AccUnknownMassAffine, AccUnknownMassPacejka,
+    Funnel, Shoulder, ShoulderAffine,
+};
+
+// The tutorial's model (examples/tutorial.rs), declared again here: an example cannot import another.
+rcbf::rcbf_model! {
+    /// A point robot in the plane avoiding a disc whose centre is uncertain and drifting.
+    pub model Tutorial {
+        state px, py;
+        input vx in [-1.0, 1.0], vy in [-1.0, 1.0];
+        param ox in [-0.3, 0.3], rate in [-0.06, 0.06];
+        param oy in [-0.3, 0.3], rate in [-0.06, 0.06];
+        const r = 1.0;
+        const gamma = 1.0;
+
+        f = [0, 0];
+        g = [[1, 0], [0, 1]];
+
+        barrier clearance = (px - ox)^2 + (py - oy)^2 - r^2, alpha(h) = gamma*h;
+    }
+}
+
+/// One row of the table: a model, its region, the budget and the slice to draw.
+struct Case {
+    model: Box<dyn Model + Sync>,
+    region: Vec<Interval>,
+    depth: u32,
+    cells: u64,
+    /// The band thickness (None: the default, 1 % of the spread of h).
+    band: Option<f64>,
+    /// The two coordinates of the picture, and the values of the others (None: the region's centre).
+    dims: (usize, usize),
+    at: Option<Vec<f64>>,
+}
+
+fn iv(lo: f64, hi: f64) -> Interval {
+    Interval::new(lo, hi)
+}
+
+fn cases() -> Vec<Case> {
+    let acc = || vec![iv(0.0, 35.0), iv(0.0, 100.0)];
+    let case = |model: Box<dyn Model + Sync>, region: Vec<Interval>, depth: u32| Case {
+        model,
+        region,
+        depth,
+        cells: 2_000_000,
+        band: None,
+        dims: (0, 1),
+        at: None,
+    };
+    // The shoulder: each joint's barrier depends on (phi_i, w_i) only; the slice shows joint 1 with the other
+    // joints at rest at 0.
+    let shoulder_region = || {
+        let mut r = vec![iv(-1.2, 1.2); 3];
+        r.extend(vec![iv(-2.0, 2.0); 3]);
+        r
+    };
+    let shoulder = |model: Box<dyn Model + Sync>| Case {
+        model,
+        region: shoulder_region(),
+        depth: 36,
+        cells: 1_500_000,
+        band: None,
+        dims: (0, 3),
+        at: Some(vec![0.0; 6]),
+    };
+    let synthetic = || vec![iv(-3.0, 3.0), iv(-3.0, 3.0)];
+    vec![
+        case(Box::new(AccKnownMass::default()), acc(), 20),
+        case(Box::new(AccKnownMassAffine::default()), acc(), 20),
+        case(Box::new(AccUnknownMass::default()), acc(), 20),
+        case(Box::new(AccUnknownMassPacejka::default()), acc(), 20),
+        case(Box::new(AccUnknownMassAffine::default()), acc(), 20),
+        shoulder(Box::new(Shoulder::default())),
+        shoulder(Box::new(ShoulderAffine::default())),
+        case(Box::new(SyntheticP1::default()), synthetic(), 20),
+        case(Box::new(SyntheticP4::default()), synthetic(), 20),
+        case(Box::new(SyntheticP16::default()), synthetic(), 20),
+        case(Box::new(SyntheticP64::default()), synthetic(), 18),
+        case(Box::new(Tutorial::default()), vec![iv(-4.0, 4.0); 2], 20),
+        // A thicker band than the default for the funnel, so that its bands meet beyond y = 0.3 too, where one
+        // input serves both walls: the picture then shows both sides of the joint condition.
+        Case {
+            band: Some(0.3),
+            ..case(
+                Box::new(Funnel::default()),
+                vec![iv(-2.0, 2.0), iv(0.0, 4.0)],
+                20,
+            )
+        },
+    ]
+}
+
+fn pct(v: f64) -> String {
+    format!("{:.2}", 100.0 * v)
+}
+
+/// The table rows of one report: one per barrier, and one for the joint property.
+fn rows(report: &Report, depth: u32) -> Vec<String> {
+    let mut out = Vec::new();
+    let worst = |w: &[rcbf::verify::Counterexample]| match w.first() {
+        Some(c) => format!(
+            "{:.3e} at ({})",
+            c.margin,
+            c.x.iter()
+                .map(|v| format!("{v:.3}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        None => "–".to_string(),
+    };
+    for b in &report.barriers {
+        let f = &b.fractions;
+        out.push(format!(
+            "| {} | {} ({}) | {:.4} | {} | {} | {} | {} | {} | {} |",
+            report.model,
+            b.name,
+            match b.method {
+                rcbf::BarrierMethod::MixedMonotone => "mm",
+                rcbf::BarrierMethod::Affine => "affine",
+            },
+            b.eps,
+            pct(f.band_volume),
+            pct(f.proven),
+            pct(f.refuted),
+            pct(f.undecided),
+            b.counterexamples,
+            worst(&b.worst),
+        ));
+    }
+    if let Some(j) = &report.joint {
+        let f = &j.fractions;
+        out.push(format!(
+            "| {} | joint | | {} | {} | {} | {} | {} | {} |",
+            report.model,
+            pct(f.band_volume),
+            pct(f.proven),
+            pct(f.refuted),
+            pct(f.undecided),
+            j.counterexamples,
+            worst(&j.worst),
+        ));
+    }
+    let _ = depth;
+    out
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let filter = std::env::args().nth(1);
+    let mut table = vec![
+        "| model | barrier | ε | band (% of region) | proven % | refuted % | undecided % | counterexamples | worst margin at |".to_string(),
+        "|---|---|---|---|---|---|---|---|---|".to_string(),
+    ];
+    let mut cost = vec![
+        "| model | depth | cells evaluated | leaves | time (s) | cells/s | exit |".to_string(),
+        "|---|---|---|---|---|---|---|".to_string(),
+    ];
+    let started = Instant::now();
+    for case in cases() {
+        let model = case.model.as_ref();
+        if filter.as_deref().is_some_and(|f| !model.name().contains(f)) {
+            continue;
+        }
+        let mut config = Config::new()
+            .region(&case.region)
+            .max_depth(case.depth)
+            .max_cells(case.cells);
+        if let Some(eps) = case.band {
+            config = config.band(eps);
+        }
+        let report = verify(model, &config)?;
+        println!("{report}\n");
+        table.extend(rows(&report, case.depth));
+        cost.push(format!(
+            "| {} | {} | {} | {} | {:.2} | {:.0} | {} |",
+            report.model,
+            case.depth,
+            report.cells_evaluated,
+            report.leaves.len(),
+            report.elapsed.as_secs_f64(),
+            report.cells_per_second(),
+            report.exit_code()
+        ));
+        #[cfg(feature = "plot")]
+        {
+            let dir = std::path::Path::new("docs/verify");
+            std::fs::create_dir_all(dir)?;
+            let path = dir.join(format!("{}.png", report.model));
+            let options = rcbf::verify::SliceOptions {
+                at: case.at.clone(),
+                ..Default::default()
+            };
+            report.plot_slice(model, &path, case.dims, &options)?;
+            println!("wrote {}", path.display());
+        }
+        #[cfg(not(feature = "plot"))]
+        let _ = (&case.dims, &case.at);
+    }
+    println!("{}\n", table.join("\n"));
+    println!("{}\n", cost.join("\n"));
+    println!("total {:.1} s", started.elapsed().as_secs_f64());
+    Ok(())
+}
