@@ -51,6 +51,8 @@ struct Case {
     /// The two coordinates of the picture, and the values of the others (None: the region's centre).
     dims: (usize, usize),
     at: Option<Vec<f64>>,
+    /// A second, zoomed picture of this window of the slice.
+    zoom: Option<((f64, f64), (f64, f64))>,
 }
 
 fn iv(lo: f64, hi: f64) -> Interval {
@@ -67,6 +69,7 @@ fn cases() -> Vec<Case> {
         band: None,
         dims: (0, 1),
         at: None,
+        zoom: None,
     };
     // The shoulder: each joint's barrier depends on (phi_i, w_i) only; the slice shows joint 1 with the other
     // joints at rest at 0.
@@ -83,27 +86,29 @@ fn cases() -> Vec<Case> {
         band: None,
         dims: (0, 3),
         at: Some(vec![0.0; 6]),
+        // Where joint 1's row fails: next to φ_max = 1 at small positive w.
+        zoom: Some(((0.9, 1.1), (-0.1, 0.4))),
     };
     let synthetic = || vec![iv(-3.0, 3.0), iv(-3.0, 3.0)];
     vec![
-        case(Box::new(AccKnownMass::default()), acc(), 20),
-        case(Box::new(AccKnownMassAffine::default()), acc(), 20),
-        case(Box::new(AccUnknownMass::default()), acc(), 20),
-        case(Box::new(AccUnknownMassPacejka::default()), acc(), 20),
-        case(Box::new(AccUnknownMassAffine::default()), acc(), 20),
-        shoulder(Box::new(Shoulder::default())),
-        shoulder(Box::new(ShoulderAffine::default())),
-        case(Box::new(SyntheticP1::default()), synthetic(), 20),
-        case(Box::new(SyntheticP4::default()), synthetic(), 20),
-        case(Box::new(SyntheticP16::default()), synthetic(), 20),
-        case(Box::new(SyntheticP64::default()), synthetic(), 18),
-        case(Box::new(Tutorial::default()), vec![iv(-4.0, 4.0); 2], 20),
+        case(Box::<AccKnownMass>::default(), acc(), 20),
+        case(Box::<AccKnownMassAffine>::default(), acc(), 20),
+        case(Box::<AccUnknownMass>::default(), acc(), 20),
+        case(Box::<AccUnknownMassPacejka>::default(), acc(), 20),
+        case(Box::<AccUnknownMassAffine>::default(), acc(), 20),
+        shoulder(Box::<Shoulder>::default()),
+        shoulder(Box::<ShoulderAffine>::default()),
+        case(Box::<SyntheticP1>::default(), synthetic(), 20),
+        case(Box::<SyntheticP4>::default(), synthetic(), 20),
+        case(Box::<SyntheticP16>::default(), synthetic(), 20),
+        case(Box::<SyntheticP64>::default(), synthetic(), 18),
+        case(Box::<Tutorial>::default(), vec![iv(-4.0, 4.0); 2], 20),
         // A thicker band than the default for the funnel, so that its bands meet beyond y = 0.3 too, where one
         // input serves both walls: the picture then shows both sides of the joint condition.
         Case {
             band: Some(0.3),
             ..case(
-                Box::new(Funnel::default()),
+                Box::<Funnel>::default(),
                 vec![iv(-2.0, 2.0), iv(0.0, 4.0)],
                 20,
             )
@@ -212,9 +217,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             };
             report.plot_slice(model, &path, case.dims, &options)?;
             println!("wrote {}", path.display());
+            if let Some(window) = case.zoom {
+                let path = dir.join(format!("{}-zoom.png", report.model));
+                let options = rcbf::verify::SliceOptions {
+                    window: Some(window),
+                    ..options
+                };
+                report.plot_slice(model, &path, case.dims, &options)?;
+                println!("wrote {}", path.display());
+            }
         }
         #[cfg(not(feature = "plot"))]
-        let _ = (&case.dims, &case.at);
+        let _ = (&case.dims, &case.at, &case.zoom);
     }
     println!("{}\n", table.join("\n"));
     println!("{}\n", cost.join("\n"));

@@ -173,10 +173,9 @@ impl Leaf {
             }
         }
         let mut best: Option<(usize, f64)> = None;
-        for k in 0..setup.n {
-            let iv = self.cell[k];
+        for (k, (&iv, &want)) in self.cell.iter().zip(&wanted).enumerate() {
             let mid = iv.mid();
-            if !wanted[k] || !(iv.lo < mid && mid < iv.hi) {
+            if !(want && iv.lo < mid && mid < iv.hi) {
                 continue;
             }
             let rel = iv.width() / setup.region[k].width();

@@ -462,7 +462,7 @@ fn default_band<M: Model + ?Sized>(
             }
         }
         None => {
-            let mut rng = crate::cell::SplitMix(0x5eed_0f_ba4d);
+            let mut rng = crate::cell::SplitMix(0x005e_ed0f_ba4d);
             for _ in 0..1024 {
                 for (j, iv) in region.iter().enumerate() {
                     x[j] = crate::cell::lerp(*iv, rng.unit());

@@ -26,12 +26,12 @@
 //! cell cover it exactly, and a cell at depth $d$ has volume $2^{-d}$ of the region's. For each cell $X$ and
 //! each barrier $i$:
 //!
-//! 1. **Band test.** With $[H] \ni h_i(x, \theta)$ over $X \times \Theta$ ([`Model::barrier_box`]): if
+//! 1. **Band test.** With $\[H\] \ni h_i(x, \theta)$ over $X \times \Theta$ ([`Model::barrier_box`]): if
 //!    $\underline H > \varepsilon_i$ (not for the safe set) or $\overline H < 0$, no state of $X$ is in the band
 //!    $B_i = \{x : 0 \le h_i(x, \theta) \le \varepsilon_i \text{ for some } \theta \in \Theta\}$, and the cell is
 //!    *excluded* for barrier $i$.
 //! 2. **Proof.** Some fixed $u \in \mathcal U$ such that a rigorous lower bound of $\dot h_i + \alpha(h_i) = q +
-//!    L_g h\,u$ over $X \times \Theta \times \Theta_d$ at $u$ is $\ge 0$. For **MM** barriers, with $[q]$, $[G]$
+//!    L_g h\,u$ over $X \times \Theta \times \Theta_d$ at $u$ is $\ge 0$. For **MM** barriers, with $\[q\]$, $\[G\]$
 //!    from [`Model::barrier_row_box`] (the barrier's [`Bounding`](rcbf_runtime::Bounding)), the bound is
 //!    $\underline q + \sum_k \min(\underline{G_k} u_k, \overline{G_k} u_k)$ evaluated in lower-rounded
 //!    arithmetic, and the best $u$ over a box $\mathcal U$ is found in closed form: the maximum separates per
@@ -51,7 +51,7 @@
 //!    candidates' arithmetic is plain `f64`; each is checked rigorously as in 2, for every barrier.
 //! 4. **Refutation**, at the centre and [`Config::samples`] deterministic pseudo-random points of the cell (not
 //!    its corners, which neighbouring cells share): a state $x$ of the band (decided from point values of $h$
-//!    at the vertices and the centre of $\Theta$, see [`refute`](crate::refute) in the source) where the robust
+//!    at the vertices and the centre of $\Theta$, see `refute.rs` in the source) where the robust
 //!    margin as the filter computes it is negative. MM: the row of [`Model::barrier_row`] at $x$, margin
 //!    $\underline q + \max_{u} \min_G G u$, counted when an upward-rounded upper bound of it is below 0 (no
 //!    tolerance). L: the maximum over $u \in \mathcal U$ of the exact minimum of the L row over the boxes,

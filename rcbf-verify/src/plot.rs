@@ -17,6 +17,7 @@ use plotters::coord::Shift;
 use plotters::drawing::{DrawingArea, IntoDrawingArea};
 use plotters::element::{PathElement, Rectangle, Text};
 use plotters::style::{Color as _, FontStyle, IntoFont, RGBColor, BLACK, WHITE};
+use rcbf_interval::Interval;
 use rcbf_runtime::Model;
 
 use crate::cell::Status;
@@ -48,6 +49,9 @@ pub enum PlotError {
     /// A barrier index beyond the model's.
     #[error("barrier {0} of a slice: the model has {1} barriers")]
     Barrier(usize, usize),
+    /// A window that is empty or not finite.
+    #[error("the window of a slice must be finite with lo < hi in both coordinates")]
+    Window,
     /// The bundled font could not be read.
     #[error("the bundled font DejaVuSans.ttf could not be parsed")]
     Font,
@@ -76,6 +80,9 @@ pub struct SliceOptions {
     pub grid: usize,
     /// Title (default: the model's name and the slice).
     pub title: Option<String>,
+    /// The part of the slice drawn, `((x_lo, x_hi), (y_lo, y_hi))` in the two coordinates (default: the
+    /// region's); a window smaller than the region zooms in (the level sets are computed on the window).
+    pub window: Option<((f64, f64), (f64, f64))>,
 }
 
 impl Default for SliceOptions {
@@ -86,6 +93,7 @@ impl Default for SliceOptions {
             size: (900, 600),
             grid: 200,
             title: None,
+            window: None,
         }
     }
 }
@@ -143,6 +151,11 @@ impl Report {
             Some(v) => v.clone(),
             None => self.region.iter().map(|iv| iv.mid()).collect(),
         };
+        if let Some(((x0, x1), (y0, y1))) = options.window {
+            if !(x0 < x1 && y0 < y1 && [x0, x1, y0, y1].iter().all(|v| v.is_finite())) {
+                return Err(PlotError::Window);
+            }
+        }
         let slice = self.slice(model, dims, &at, options);
         register_font()?;
         let ext = path
@@ -175,6 +188,10 @@ impl Report {
     ) -> Slice {
         let n = self.states.len();
         let others: Vec<usize> = (0..n).filter(|&k| k != a && k != b).collect();
+        let (xr, yr) = match options.window {
+            Some(((x0, x1), (y0, y1))) => (Interval::new(x0, x1), Interval::new(y0, y1)),
+            None => (self.region[a], self.region[b]),
+        };
         let mut cells = Vec::new();
         for leaf in &self.leaves {
             if others.iter().any(|&k| !leaf.cell[k].contains(at[k])) {
@@ -185,8 +202,13 @@ impl Report {
                 None => leaf.overall(),
             };
             if let Some(s) = class {
+                // Clipped to the window (plotters would draw a rectangle past the plotting area).
                 let (x, y) = (leaf.cell[a], leaf.cell[b]);
-                cells.push(((x.lo, x.hi, y.lo, y.hi), s));
+                let (x0, x1) = (x.lo.max(xr.lo), x.hi.min(xr.hi));
+                let (y0, y1) = (y.lo.max(yr.lo), y.hi.min(yr.hi));
+                if x0 < x1 && y0 < y1 {
+                    cells.push(((x0, x1, y0, y1), s));
+                }
             }
         }
         let rank = |s: Status| match s {
@@ -196,7 +218,6 @@ impl Report {
         };
         cells.sort_by_key(|(_, s)| rank(*s));
         let theta: Vec<f64> = self.theta.iter().map(|iv| iv.mid()).collect();
-        let (xr, yr) = (self.region[a], self.region[b]);
         let g = options.grid.max(2);
         let mut level = Vec::new();
         let mut x = at.to_vec();

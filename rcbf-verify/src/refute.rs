@@ -147,16 +147,11 @@ impl PointRow {
                 let m = setup.m;
                 let mut v = r.sigma;
                 for (ip, (th, thd)) in setup.theta.iter().zip(&setup.theta_dot).enumerate() {
-                    let mut c = r.phi[ip];
-                    for k in 0..m {
-                        c += r.rho[ip * m + k] * u[k];
-                    }
+                    let rho = &r.rho[ip * m..(ip + 1) * m];
+                    let c = r.phi[ip] + rho.iter().zip(u).map(|(a, b)| a * b).sum::<f64>();
                     v += (th.lo * c).min(th.hi * c) + (thd.lo * r.psi[ip]).min(thd.hi * r.psi[ip]);
                 }
-                for k in 0..m {
-                    v += r.tau[k] * u[k];
-                }
-                v
+                v + r.tau.iter().zip(u).map(|(a, b)| a * b).sum::<f64>()
             }
         }
     }
@@ -171,13 +166,12 @@ impl PointRow {
                 let m = setup.m;
                 let mut s = r.sigma.abs();
                 for (ip, (th, thd)) in setup.theta.iter().zip(&setup.theta_dot).enumerate() {
-                    let mut c = r.phi[ip].abs();
-                    for k in 0..m {
-                        c += (r.rho[ip * m + k] * u[k]).abs();
-                    }
+                    let rho = &r.rho[ip * m..(ip + 1) * m];
+                    let c = r.phi[ip].abs()
+                        + rho.iter().zip(u).map(|(a, b)| (a * b).abs()).sum::<f64>();
                     s += th.mag() * c + thd.mag() * r.psi[ip].abs();
                 }
-                s + (0..m).map(|k| (r.tau[k] * u[k]).abs()).sum::<f64>()
+                s + r.tau.iter().zip(u).map(|(a, b)| (a * b).abs()).sum::<f64>()
             }
         }
     }

@@ -1,6 +1,9 @@
 //! Shared by the verifier's tests: a hand-written linear model with its state-box methods, and the
 //! independent re-checks of a report (soundness of proven cells, counterexamples below 0, JSON syntax).
 #![allow(dead_code, unreachable_pub)]
+// The linear model's matrices are indexed by row, column and parameter together: index loops read more
+// clearly than zips there.
+#![allow(clippy::needless_range_loop)]
 
 use std::ops::{Add, Mul};
 
@@ -10,6 +13,10 @@ use rcbf_runtime::{
     LyapunovEnclosure, LyapunovPoint, Model, ParamBoxes, Polytope,
 };
 use rcbf_verify::{JointStatus, Report, Status};
+
+mod json;
+#[allow(unused_imports)]
+pub use json::json_ok;
 
 // ----------------------------------------------------------------------------------------------------------
 // A linear model: ẋ = A x + E θ + c0 + (B0 + Σ_j θ_j B_j) u, barriers h = c·x + d·θ + e0 with α(h) = γ h.
@@ -798,116 +805,4 @@ pub fn point_margin_at(model: &dyn Model, report: &Report, i: usize, x: &[f64], 
             l_margin(&th, &thd, &r, u)
         }
     }
-}
-
-// ----------------------------------------------------------------------------------------------------------
-// A minimal JSON syntax check (the report's JSON is written by hand).
-
-pub fn json_ok(s: &str) -> Result<(), String> {
-    let b = s.as_bytes();
-    let mut i = 0;
-    value(b, &mut i)?;
-    ws(b, &mut i);
-    if i == b.len() {
-        Ok(())
-    } else {
-        Err(format!("trailing text at {i}"))
-    }
-}
-
-fn ws(b: &[u8], i: &mut usize) {
-    while *i < b.len() && b[*i].is_ascii_whitespace() {
-        *i += 1;
-    }
-}
-
-fn value(b: &[u8], i: &mut usize) -> Result<(), String> {
-    ws(b, i);
-    match b.get(*i) {
-        Some(b'{') => {
-            *i += 1;
-            ws(b, i);
-            if b.get(*i) == Some(&b'}') {
-                *i += 1;
-                return Ok(());
-            }
-            loop {
-                ws(b, i);
-                string_lit(b, i)?;
-                ws(b, i);
-                if b.get(*i) != Some(&b':') {
-                    return Err(format!("expected ':' at {i}"));
-                }
-                *i += 1;
-                value(b, i)?;
-                ws(b, i);
-                match b.get(*i) {
-                    Some(b',') => *i += 1,
-                    Some(b'}') => {
-                        *i += 1;
-                        return Ok(());
-                    }
-                    _ => return Err(format!("expected ',' or '}}' at {i}")),
-                }
-            }
-        }
-        Some(b'[') => {
-            *i += 1;
-            ws(b, i);
-            if b.get(*i) == Some(&b']') {
-                *i += 1;
-                return Ok(());
-            }
-            loop {
-                value(b, i)?;
-                ws(b, i);
-                match b.get(*i) {
-                    Some(b',') => *i += 1,
-                    Some(b']') => {
-                        *i += 1;
-                        return Ok(());
-                    }
-                    _ => return Err(format!("expected ',' or ']' at {i}")),
-                }
-            }
-        }
-        Some(b'"') => string_lit(b, i),
-        Some(_) => {
-            let rest = &b[*i..];
-            for lit in ["true", "false", "null"] {
-                if rest.starts_with(lit.as_bytes()) {
-                    *i += lit.len();
-                    return Ok(());
-                }
-            }
-            let start = *i;
-            while *i < b.len() && (b[*i].is_ascii_digit() || b"+-.eE".contains(&b[*i])) {
-                *i += 1;
-            }
-            let t = std::str::from_utf8(&b[start..*i]).unwrap();
-            t.parse::<f64>()
-                .map(|_| ())
-                .map_err(|_| format!("bad number {t:?} at {start}"))
-        }
-        None => Err("unexpected end".into()),
-    }
-}
-
-fn string_lit(b: &[u8], i: &mut usize) -> Result<(), String> {
-    if b.get(*i) != Some(&b'"') {
-        return Err(format!("expected a string at {i}"));
-    }
-    *i += 1;
-    while *i < b.len() {
-        match b[*i] {
-            b'\\' => *i += 2,
-            b'"' => {
-                *i += 1;
-                return Ok(());
-            }
-            c if c < 0x20 => return Err(format!("control character in a string at {i}")),
-            _ => *i += 1,
-        }
-    }
-    Err("unterminated string".into())
 }
