@@ -41,7 +41,8 @@ enum Band {
     Value(f64),
 }
 
-/// The progress callback: called on the calling thread between chunks of cells.
+/// The progress callback: called by the thread that drives the search, one call at a time, between chunks of
+/// cells.
 type ProgressFn<'a> = dyn Fn(&Progress) + Sync + 'a;
 
 /// What [`verify`](crate::verify) checks, and how far it goes. Builder style: every setting has a default,
@@ -236,7 +237,8 @@ impl<'a> Config<'a> {
         self
     }
 
-    /// A progress callback, called on the calling thread after every chunk of cells (for a progress bar).
+    /// A progress callback, called after every chunk of cells by the thread that drives the search (one call at
+    /// a time; for a progress bar).
     pub fn progress(mut self, f: impl Fn(&Progress) + Sync + 'a) -> Self {
         self.progress = Some(Box::new(f));
         self

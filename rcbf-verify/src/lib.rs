@@ -58,8 +58,9 @@
 //!    counted below $-10^{-9}$ times the magnitude of its terms. Jointly: the max-margin LP over the rows of every
 //!    band that contains $x$ gives a normalised margin $t$ below $10^{-6}(4m+1) + 10^{-9}$ (the LP's
 //!    regularisation moves $t$ by up to half of that) and, re-checked, some row's value at its input below 0.
-//!    The worst parameter of each reported counterexample is the vertex (or centre) of
-//!    $\Theta \times \Theta_d$ with the smallest true point value $q + L_g h\,u^*$ at the best input.
+//!    The worst parameter of each reported counterexample is the point of $\Theta \times \Theta_d$, among its
+//!    vertices, its centre and 16 fixed interior points, with the smallest true point value $q + L_g h\,u^*$ at
+//!    the best input.
 //! 5. **Classification.** A cell proven for every barrier whose band it meets, and jointly, is done. A cell with
 //!    a counterexample is *refuted* and, like an undecided one, split again up to the depth limit, so that the
 //!    refuted volume converges to the part of the band where the condition fails while the rest of it gets

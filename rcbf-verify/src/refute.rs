@@ -321,7 +321,8 @@ pub(crate) fn joint_margin(
 }
 
 /// The worst parameter of a counterexample: among the vertices and centre of $\Theta \times \Theta_d$ (at most
-/// 4096 pairs, else pseudo-random vertices), the pair and barrier with the smallest true point value
+/// 4096 pairs, else pseudo-random vertices) and 16 fixed interior points, the pair and barrier with the smallest
+/// true point value
 /// $q(x, \theta, \dot\theta) + L_g h(x, \theta)\,u$ of [`Model::barrier_point`] at the input `u`.
 pub(crate) fn worst_parameter<M: Model + ?Sized>(
     model: &M,
@@ -336,7 +337,18 @@ pub(crate) fn worst_parameter<M: Model + ?Sized>(
     let mut both = setup.theta.clone();
     both.extend_from_slice(&setup.theta_dot);
     let mut best = (barriers[0], Vec::new(), Vec::new(), f64::INFINITY);
-    for v in vertices(&both, 4096, 0x3057) {
+    // The vertices, and 16 fixed pseudo-random interior points: the true value need not be smallest at a
+    // vertex (it is linear in θ̇ but not in general in θ).
+    let mut points = vertices(&both, 4096, 0x3057);
+    let mut rng = SplitMix(0x1e55);
+    for _ in 0..16 {
+        points.push(
+            both.iter()
+                .map(|&iv| crate::cell::lerp(iv, rng.unit()))
+                .collect(),
+        );
+    }
+    for v in points {
         let (th, thd) = v.split_at(p);
         for &i in barriers {
             let pt = model.barrier_point(i, x, th, thd, &mut lg, &mut dh);

@@ -47,7 +47,8 @@ pub struct Counterexample {
     pub u: Vec<f64>,
     /// The barrier with the smallest true value at the worst parameter below.
     pub worst_barrier: usize,
-    /// The parameter and rate, among the vertices and the centre of $\Theta \times \Theta_d$, where the true
+    /// The parameter and rate, among the vertices, the centre and 16 fixed interior points of
+    /// $\Theta \times \Theta_d$, where the true
     /// $\dot h + \alpha(h) = q(x, \theta, \dot\theta) + L_g h(x, \theta)\,u$ at `u` is smallest.
     pub worst_theta: Vec<f64>,
     /// See `worst_theta`.
@@ -299,7 +300,8 @@ impl Report {
         )
     }
 
-    /// The report as JSON (written by hand; non-finite numbers are `null`).
+    /// The report as JSON (written by hand; non-finite numbers are `null`): everything but the leaf cells,
+    /// of which only the count is given.
     pub fn to_json(&self) -> String {
         let mut s = String::new();
         let intervals = |v: &[Interval]| {

@@ -230,6 +230,16 @@ fn the_cell_budget_stops_the_search_and_progress_is_reported() {
 }
 
 #[test]
+fn a_time_limit_of_zero_stops_before_the_first_cell() {
+    let model = brake(1.0, 1.0, BarrierMethod::MixedMonotone);
+    let report = verify(&model, &Config::new().time_limit(std::time::Duration::ZERO)).unwrap();
+    assert_eq!(report.stopped, Some(Stop::TimeLimit));
+    assert_eq!(report.cells_evaluated, 0);
+    assert_eq!(report.exit_code(), 2);
+    assert!(report.to_json().contains("\"stopped\": \"time_limit\""));
+}
+
+#[test]
 fn configuration_errors_name_the_remedy() {
     let mut model = brake(1.0, 1.0, BarrierMethod::MixedMonotone);
     let iv = Interval::new;
