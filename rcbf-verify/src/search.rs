@@ -12,7 +12,7 @@ use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
-use rcbf_runtime::{InputSet, Model, RobustQp, RobustQpLayout};
+use rcbf_runtime::{BarrierMethod, InputSet, Model, RobustQp, RobustQpLayout};
 
 use crate::cell::{JointStatus, Leaf, Status};
 use crate::config::{Config, Setup};
@@ -149,8 +149,13 @@ fn evaluate<M: Model + ?Sized>(
             }
         }
     }
-    // The joint proof: the inputs that proved single barriers, then the max-margin LP's.
-    let joint_needed = band.len() >= 2 && leaf.joint != JointStatus::Proven;
+    // The joint proof: the inputs that proved single barriers, then the max-margin LP's. Not tried while an MM
+    // barrier of the band is unproven: its best input on the cell is exact for its bound, so no joint input
+    // can meet that bound either.
+    let mm_open = band.iter().any(|&i| {
+        leaf.status[i] != Status::Proven && setup.methods[i] == BarrierMethod::MixedMonotone
+    });
+    let joint_needed = band.len() >= 2 && leaf.joint != JointStatus::Proven && !mm_open;
     let mut joint_rows_ok = false;
     if joint_needed {
         for &i in &band {
@@ -231,27 +236,30 @@ fn evaluate<M: Model + ?Sized>(
                 .copied()
                 .filter(|&i| point[i].is_some())
                 .collect();
-            if at.len() >= 2 {
+            let alone_fails = at
+                .iter()
+                .any(|&i| point[i].as_ref().is_some_and(|(_, pm)| pm.refuted));
+            if at.len() >= 2 && alone_fails {
+                // One of the rows cannot be met even alone: no input meets them all (no LP needed; the
+                // counterexample is that barrier's).
+                leaf.joint = JointStatus::Refuted;
+            } else if at.len() >= 2 {
                 let prs: Vec<&PointRow> = at
                     .iter()
                     .filter_map(|&i| point[i].as_ref().map(|(r, _)| r))
                     .collect();
                 if let Some(jm) = joint_margin(ws, setup, &prs) {
                     if jm.refuted {
+                        // Every row alone can be met here (`alone_fails` is false): a joint counterexample.
                         leaf.joint = JointStatus::Refuted;
-                        let alone = at
-                            .iter()
-                            .all(|&i| point[i].as_ref().is_some_and(|(_, pm)| !pm.refuted));
-                        if alone {
-                            found.push(Found {
-                                barrier: None,
-                                barriers: at.clone(),
-                                x: x.clone(),
-                                margin: jm.margin,
-                                u: jm.u.clone(),
-                                depth: leaf.depth,
-                            });
-                        }
+                        found.push(Found {
+                            barrier: None,
+                            barriers: at.clone(),
+                            x: x.clone(),
+                            margin: jm.margin,
+                            u: jm.u.clone(),
+                            depth: leaf.depth,
+                        });
                     } else if j == 0 && joint_rows_ok {
                         let rs: Vec<&CellRow> = band
                             .iter()
