@@ -7,15 +7,15 @@
 //!
 //! * `acc_known_mass`: the known-mass ACC over v ∈ [0, 35], d ∈ [0, 100], depth 16, MM and affine: the band
 //!   tests, the closed-form MM proof or the L bound, and the counterexample search in the refuted part.
-//! * `shoulder`: the three-joint shoulder over |φ_i| ≤ 1.2, |w_i| ≤ 2, 20 000 cells: three barriers, the joint
-//!   property (the max-margin LP per cell where two bands meet), six states.
+//! * `shoulder`: the three-joint shoulder over its declared region (|φ_i| ≤ 1.1, |w_i| ≤ 6.5), 20 000 cells:
+//!   three barriers, the joint property (the max-margin LP per cell where two bands meet), six states.
 //! * `funnel`: the two walls of the funnel, band 0.3, depth 16: mostly joint proofs and joint counterexamples
 //!   (two-input max-margin LPs).
 
 use divan::counter::ItemsCount;
 use divan::{black_box, Bencher};
 use rcbf::verify::{verify, Config};
-use rcbf::{Interval, Model};
+use rcbf::Model;
 use rcbf_models::{AccKnownMass, AccKnownMassAffine, Funnel, Shoulder};
 
 fn main() {
@@ -32,11 +32,9 @@ fn run(bencher: Bencher, model: &(dyn Model + Sync), config: impl Fn() -> Config
         .bench_local(|| verify(black_box(model), &config()).expect("verify runs"));
 }
 
+/// The ACC models' declared region, v ∈ [0, 35], d ∈ [0, 100].
 fn acc_config() -> Config<'static> {
-    Config::new()
-        .region(&[Interval::new(0.0, 35.0), Interval::new(0.0, 100.0)])
-        .max_depth(16)
-        .threads(1)
+    Config::new().max_depth(16).threads(1)
 }
 
 /// Known-mass ACC, rCBF-MM.
@@ -54,10 +52,8 @@ fn acc_known_mass_affine(bencher: Bencher) {
 /// The shoulder, rCBF-MM, three barriers and the joint property.
 #[divan::bench(sample_count = 5)]
 fn shoulder(bencher: Bencher) {
-    let mut region = vec![Interval::new(-1.2, 1.2); 3];
-    region.extend(vec![Interval::new(-2.0, 2.0); 3]);
     run(bencher, &Shoulder::default(), || {
-        Config::new().region(&region).max_cells(20_000).threads(1)
+        Config::new().max_cells(20_000).threads(1)
     });
 }
 
@@ -65,10 +61,6 @@ fn shoulder(bencher: Bencher) {
 #[divan::bench(sample_count = 10)]
 fn funnel(bencher: Bencher) {
     run(bencher, &Funnel::default(), || {
-        Config::new()
-            .region(&[Interval::new(-2.0, 2.0), Interval::new(0.0, 4.0)])
-            .band(0.3)
-            .max_depth(16)
-            .threads(1)
+        Config::new().band(0.3).max_depth(16).threads(1)
     });
 }

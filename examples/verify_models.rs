@@ -8,9 +8,9 @@
 //! cargo run --release --example verify_models -- AccKnownMass      # only the models whose name contains this
 //! ```
 //!
-//! Every model is verified on its band with the default ε (1 % of the spread of h over the region) and the
-//! depth and cell budget listed below; the regions are the ones each model's documentation discusses. The
-//! budgets keep the whole table within a few minutes on two cores.
+//! Every model is verified on its band with the default ε (1 % of the spread of h over the region), over its
+//! declared region (the synthetic family declares none: [-3, 3]² here), with the depth and cell budget listed
+//! below. The budgets keep the whole table within a few minutes on two cores.
 
 use std::time::Instant;
 
@@ -27,6 +27,7 @@ rcbf::rcbf_model! {
     /// A point robot in the plane avoiding a disc whose centre is uncertain and drifting.
     pub model Tutorial {
         state px, py;
+        region px in [-5, 5], py in [-3, 3];
         input vx in [-1.0, 1.0], vy in [-1.0, 1.0];
         param ox in [-0.3, 0.3], rate in [-0.06, 0.06];
         param oy in [-0.3, 0.3], rate in [-0.06, 0.06];
@@ -43,7 +44,8 @@ rcbf::rcbf_model! {
 /// One row of the table: a model, its region, the budget and the slice to draw.
 struct Case {
     model: Box<dyn Model + Sync>,
-    region: Vec<Interval>,
+    /// The region (None: the model's declared one).
+    region: Option<Vec<Interval>>,
     depth: u32,
     cells: u64,
     /// The band thickness (None: the default, 1 % of the spread of h).
@@ -53,6 +55,8 @@ struct Case {
     at: Option<Vec<f64>>,
     /// A second, zoomed picture of this window of the slice.
     zoom: Option<((f64, f64), (f64, f64))>,
+    /// Colour by this barrier's class alone (None: the overall class).
+    barrier: Option<usize>,
 }
 
 fn iv(lo: f64, hi: f64) -> Interval {
@@ -60,8 +64,8 @@ fn iv(lo: f64, hi: f64) -> Interval {
 }
 
 fn cases() -> Vec<Case> {
-    let acc = || vec![iv(0.0, 35.0), iv(0.0, 100.0)];
-    let case = |model: Box<dyn Model + Sync>, region: Vec<Interval>, depth: u32| Case {
+    // `None`: the model's declared region.
+    let case = |model: Box<dyn Model + Sync>, region: Option<Vec<Interval>>, depth: u32| Case {
         model,
         region,
         depth,
@@ -70,48 +74,44 @@ fn cases() -> Vec<Case> {
         dims: (0, 1),
         at: None,
         zoom: None,
+        barrier: None,
     };
     // The shoulder: each joint's barrier depends on (phi_i, w_i) only; the slice shows joint 1 with the other
     // joints at rest at 0.
-    let shoulder_region = || {
-        let mut r = vec![iv(-1.2, 1.2); 3];
-        r.extend(vec![iv(-2.0, 2.0); 3]);
-        r
-    };
     let shoulder = |model: Box<dyn Model + Sync>| Case {
         model,
-        region: shoulder_region(),
+        region: None,
         depth: 36,
-        cells: 1_500_000,
+        cells: 4_000_000,
         band: None,
         dims: (0, 3),
         at: Some(vec![0.0; 6]),
         // Where joint 1's row fails: next to φ_max = 1 at small positive w.
         zoom: Some(((0.9, 1.1), (-0.1, 0.4))),
+        // Joint 1's own class: at w2 = w3 = 0 the slice runs along the jumps of sign(w2), sign(w3), where the
+        // bands of joints 2 and 3 meet every cell and the joint property stays open.
+        barrier: Some(0),
     };
-    let synthetic = || vec![iv(-3.0, 3.0), iv(-3.0, 3.0)];
+    // The synthetic family declares no region.
+    let synthetic = || Some(vec![iv(-3.0, 3.0), iv(-3.0, 3.0)]);
     vec![
-        case(Box::<AccKnownMass>::default(), acc(), 20),
-        case(Box::<AccKnownMassAffine>::default(), acc(), 20),
-        case(Box::<AccUnknownMass>::default(), acc(), 20),
-        case(Box::<AccUnknownMassPacejka>::default(), acc(), 20),
-        case(Box::<AccUnknownMassAffine>::default(), acc(), 20),
+        case(Box::<AccKnownMass>::default(), None, 20),
+        case(Box::<AccKnownMassAffine>::default(), None, 20),
+        case(Box::<AccUnknownMass>::default(), None, 20),
+        case(Box::<AccUnknownMassPacejka>::default(), None, 20),
+        case(Box::<AccUnknownMassAffine>::default(), None, 20),
         shoulder(Box::<Shoulder>::default()),
         shoulder(Box::<ShoulderAffine>::default()),
         case(Box::<SyntheticP1>::default(), synthetic(), 20),
         case(Box::<SyntheticP4>::default(), synthetic(), 20),
         case(Box::<SyntheticP16>::default(), synthetic(), 20),
         case(Box::<SyntheticP64>::default(), synthetic(), 18),
-        case(Box::<Tutorial>::default(), vec![iv(-4.0, 4.0); 2], 20),
+        case(Box::<Tutorial>::default(), None, 20),
         // A thicker band than the default for the funnel, so that its bands meet beyond y = 0.3 too, where one
         // input serves both walls: the picture then shows both sides of the joint condition.
         Case {
             band: Some(0.3),
-            ..case(
-                Box::<Funnel>::default(),
-                vec![iv(-2.0, 2.0), iv(0.0, 4.0)],
-                20,
-            )
+            ..case(Box::<Funnel>::default(), None, 20)
         },
     ]
 }
@@ -186,10 +186,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         if filter.as_deref().is_some_and(|f| !model.name().contains(f)) {
             continue;
         }
-        let mut config = Config::new()
-            .region(&case.region)
-            .max_depth(case.depth)
-            .max_cells(case.cells);
+        let mut config = Config::new().max_depth(case.depth).max_cells(case.cells);
+        if let Some(region) = &case.region {
+            config = config.region(region);
+        }
         if let Some(eps) = case.band {
             config = config.band(eps);
         }
@@ -213,6 +213,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let path = dir.join(format!("{}.png", report.model));
             let options = rcbf::verify::SliceOptions {
                 at: case.at.clone(),
+                barrier: case.barrier,
                 ..Default::default()
             };
             report.plot_slice(model, &path, case.dims, &options)?;
@@ -228,7 +229,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
         }
         #[cfg(not(feature = "plot"))]
-        let _ = (&case.dims, &case.at, &case.zoom);
+        let _ = (&case.dims, &case.at, &case.zoom, &case.barrier);
     }
     println!("{}\n", table.join("\n"));
     println!("{}\n", cost.join("\n"));

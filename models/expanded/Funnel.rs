@@ -105,6 +105,15 @@ impl ::rcbf::__private::Model for Funnel {
         ];
         &B
     }
+    fn default_region(
+        &self,
+    ) -> ::core::option::Option<&'static [::rcbf::__private::Interval]> {
+        const B: [::rcbf::__private::Interval; 2] = [
+            ::rcbf::__private::Interval::new((-2f64), 2f64),
+            ::rcbf::__private::Interval::new(0f64, 4f64),
+        ];
+        ::core::option::Option::Some(&B)
+    }
     fn f(&self, __rcbf_x: &[f64], __rcbf_theta: &[f64], __rcbf_out: &mut [f64]) {
         let c: f64 = __rcbf_theta[0];
         let __rcbf_t2: f64 = -c;

@@ -24,6 +24,8 @@ rcbf::rcbf_model! {
     /// infeasible near the apex.
     pub model Funnel {
         state x, y;
+        // The inlet 2 m to each side and 4 m along it: both walls from the apex up, the apex where they conflict.
+        region x in [-2, 2], y in [0, 4];
         input ux in [-1.0, 1.0], uy in [-1.0, 1.0];
         param c in [1.1, 1.3];
         const s = 0.5;

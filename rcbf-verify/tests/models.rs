@@ -20,6 +20,7 @@ rcbf::rcbf_model! {
     /// A point robot in the plane avoiding a disc whose centre is uncertain and drifting.
     pub model Tutorial {
         state px, py;
+        region px in [-5, 5], py in [-3, 3];
         input vx in [-1.0, 1.0], vy in [-1.0, 1.0];
         param ox in [-0.3, 0.3], rate in [-0.06, 0.06];
         param oy in [-0.3, 0.3], rate in [-0.06, 0.06];
@@ -52,10 +53,9 @@ fn check(model: &(dyn Model + Sync), config: Config<'_>, seed: u64) -> Report {
     report
 }
 
+/// The ACC models declare v ∈ [0, 35], d ∈ [0, 100]: the default region.
 fn acc() -> Config<'static> {
-    Config::new()
-        .region(&[iv(0.0, 35.0), iv(0.0, 100.0)])
-        .max_depth(14)
+    Config::new().max_depth(14)
 }
 
 #[test]
@@ -78,11 +78,10 @@ fn unknown_mass_acc() {
 
 #[test]
 fn shoulder() {
-    let mut region = vec![iv(-1.2, 1.2); 3];
-    region.extend(vec![iv(-2.0, 2.0); 3]);
     let models: [&(dyn Model + Sync); 2] = [&Shoulder::default(), &ShoulderAffine::default()];
     for (k, model) in models.into_iter().enumerate() {
-        let config = Config::new().region(&region).max_cells(60_000);
+        // The declared region: |φ_i| ≤ 1.1, |w_i| ≤ 6.5.
+        let config = Config::new().max_cells(60_000);
         let report = check(model, config, 30 + k as u64);
         // The documented failure near φ = φ_max at small positive w (or its mirror).
         assert_eq!(report.exit_code(), 1);
@@ -111,8 +110,7 @@ fn synthetic_family() {
 
 #[test]
 fn tutorial() {
-    let config = Config::new().region(&[iv(-4.0, 4.0); 2]).max_depth(16);
-    let report = check(&Tutorial::default(), config, 50);
+    let report = check(&Tutorial::default(), Config::new().max_depth(16), 50);
     // Where px or py lies in the obstacle's interval, L_g h's enclosure contains 0 in that input and the band
     // reaches into the nominal obstacle: the robust row cannot always be met there.
     assert_eq!(report.exit_code(), 1);
@@ -120,10 +118,7 @@ fn tutorial() {
 
 #[test]
 fn funnel_joint() {
-    let config = Config::new()
-        .region(&[iv(-2.0, 2.0), iv(0.0, 4.0)])
-        .band(0.3)
-        .max_depth(16);
+    let config = Config::new().band(0.3).max_depth(16);
     let model = Funnel::default();
     let report = check(&model, config, 60);
     for b in &report.barriers {
