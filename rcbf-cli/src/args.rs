@@ -115,7 +115,7 @@ pub(crate) struct VerifyArgs {
     pub(crate) quiet: bool,
 }
 
-/// A command line that cannot be run: the message, then the usage, on stderr, and exit status 2.
+/// A command line that cannot be run: the message, then the usage, on stderr, and exit status 64.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub(crate) enum ArgError {
     /// Nothing after `rcbf`.

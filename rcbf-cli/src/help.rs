@@ -18,7 +18,7 @@ commands:
   expand   the Rust that rcbf_model! generates for the file's models, pretty-printed
   derive   what the macro derived, readable or LaTeX: per barrier h, alpha(h), L_f h, L_g h,
            dh/dtheta, q = L_f h + alpha(h) + dh/dtheta.thetadot and its Jacobian, the affine split
-  verify   where a declared barrier is a robust CBF under the input bounds (not built yet)
+  verify   where a declared barrier is a robust CBF under the input bounds, before deployment
   help     this text; `rcbf help COMMAND` for one command
 
 options:
@@ -26,7 +26,8 @@ options:
   -V, --version  the version
 
 exit status: 0 done; 1 the command failed (a file that cannot be read, a declaration with errors, no
-such model); 2 the command line is wrong (the message and the usage are printed on stderr).";
+such model); 64 the command line is wrong (the message and the usage are printed on stderr). verify
+has its own statuses: `rcbf help verify`.";
 
 const EXPAND: &str = "\
 usage: rcbf expand FILE [--model NAME]
@@ -60,7 +61,10 @@ region of the states is split into cells by bisection, and each cell ends proven
 and every parameter and rate in their boxes, some admissible input meets the robust row), refuted (a
 state where no input does: a counterexample) or undecided at the depth or time limit.
 
-Not built yet: this version reads and checks the arguments, then exits with status 3.
+The model is read from FILE and interpreted, with the same operations as the code rcbf_model! generates:
+nothing is compiled. The report (per barrier, and jointly where bands meet: the proven, refuted and
+undecided shares of the band, the worst counterexamples with their worst parameters) is printed on
+stdout. `rcbf::verify::verify` does the same from Rust, for a test that asserts a barrier is valid.
 
 options:
   --model NAME         the model (required)
@@ -78,8 +82,9 @@ options:
 
 Options left out take the verifier's defaults. An option given twice is an error.
 
-exit status (planned): 0 every band proven, 1 a counterexample found, 2 cells left undecided.
-Now: 3, not built yet; 2 for a wrong command line.";
+exit status: 0 every band proven; 1 a counterexample found; 2 cells left undecided (none refuted);
+3 the verification could not run (a file that cannot be read, a declaration with errors, no such model,
+a bad region); 64 the command line is wrong.";
 
 /// The help of `sub`, or the overview; begins with the name and version.
 pub(crate) fn text(sub: Option<Sub>) -> String {

@@ -6,19 +6,26 @@
 //!                                            L_f h, L_g h, dh/dtheta, q = L_f h + alpha(h) + dh/dtheta.thetadot
 //!                                            and its Jacobian in (theta, thetadot), the affine split for
 //!                                            `method = affine`; the same for the Lyapunov function
-//! rcbf verify FILE --model NAME [...]        where a barrier is a robust CBF (arguments read; not built yet)
+//! rcbf verify FILE --model NAME [...]        where the model's barriers are robust CBFs under its input bounds:
+//!                                            proven, refuted (counterexamples) or undecided cells of its region
 //! rcbf help [COMMAND], --help, --version
 //! ```
 //!
 //! `args` reads the command line into plain values, `help` holds the texts, and each subcommand is one
-//! function here. Exit status: 0 done, 1 the command failed, 2 the command line is wrong (message and usage on
-//! stderr); `verify` exits with 3 until it is built.
+//! function here. Exit status: `expand` and `derive` 0 done, 1 the command failed; `verify` 0 every band
+//! proven, 1 a counterexample found, 2 cells left undecided (the statuses a script or CI job tests), 3 it could
+//! not run; every command 64 (`EX_USAGE` of the BSD `sysexits` convention) for a wrong command line, with the
+//! message and the usage on stderr. The usage status is not 2 because `verify` needs 2 for "undecided".
 
 mod args;
 mod help;
+mod verify;
 
-use args::{Command, ShowArgs, Sub, VerifyArgs};
+use args::{Command, ShowArgs, Sub};
 use std::process::ExitCode;
+
+/// The exit status of a command line that cannot be run (`EX_USAGE`).
+const EXIT_USAGE: u8 = 64;
 
 fn main() -> ExitCode {
     let argv: Vec<String> = std::env::args().skip(1).collect();
@@ -33,13 +40,13 @@ fn main() -> ExitCode {
         }
         Ok(Command::Expand(a)) => show(Sub::Expand, &a),
         Ok(Command::Derive(a)) => show(Sub::Derive, &a),
-        Ok(Command::Verify(a)) => verify(&a),
+        Ok(Command::Verify(a)) => verify::run(&a),
         Err(e) => {
             eprintln!(
                 "error: {e}\n{}\n(`rcbf help COMMAND` describes one command)",
                 help::USAGE
             );
-            ExitCode::from(2)
+            ExitCode::from(EXIT_USAGE)
         }
     }
 }
@@ -98,14 +105,4 @@ fn show(sub: Sub, a: &ShowArgs) -> ExitCode {
         return failure(format!("no rcbf_model! declaration{of} in {file}"));
     }
     ExitCode::SUCCESS
-}
-
-/// `verify`: its arguments were read and checked; the verifier that runs them is not built yet.
-fn verify(a: &VerifyArgs) -> ExitCode {
-    eprintln!(
-        "rcbf verify: not built yet (the arguments for model `{}` in {} are valid)",
-        a.model,
-        a.file.display()
-    );
-    ExitCode::from(3)
 }

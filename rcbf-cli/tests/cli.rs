@@ -198,7 +198,7 @@ fn errors_have_a_message_and_a_failing_exit_code() {
         &["derive", ACC, "--bogus"][..],
     ] {
         let (code, err) = fails(args);
-        assert_eq!(code, 2, "{args:?}");
+        assert_eq!(code, 64, "{args:?}");
         assert!(err.contains("usage: rcbf expand FILE"), "{args:?}: {err}");
     }
 }
@@ -297,7 +297,7 @@ fn help_of_one_command() {
 }
 
 #[test]
-fn a_bad_command_line_prints_the_message_and_the_usage_and_exits_with_2() {
+fn a_bad_command_line_prints_the_message_and_the_usage_and_exits_with_64() {
     for (args, message) in [
         (
             &["verify", ACC, "--model", "AccKnownMass", "--bogus"][..],
@@ -323,7 +323,7 @@ fn a_bad_command_line_prints_the_message_and_the_usage_and_exits_with_2() {
         (&["--bogus"][..], "unknown command `--bogus`"),
     ] {
         let (code, err) = fails(args);
-        assert_eq!(code, 2, "{args:?}");
+        assert_eq!(code, 64, "{args:?}");
         assert!(
             err.lines()
                 .next()
@@ -338,26 +338,109 @@ fn a_bad_command_line_prints_the_message_and_the_usage_and_exits_with_2() {
     }
 }
 
+/// A one-state model in a file of its own outside the repository: ẋ = a + u with u ∈ [−1, 1], the drift
+/// a ∈ [−A, A] drifting at up to 0.1 per second, and the barrier h = 1 − x² on x ∈ [−2, 2]. At the band's edge
+/// x = ±1 the best input gives ḣ + α(h) ≥ 2(1 − A) − (terms that vanish as h → 0), so the barrier is valid
+/// for A < 1 and not for A > 1.
+fn scalar_model(dir: &std::path::Path, name: &str, a: &str, region: bool) -> std::path::PathBuf {
+    let file = dir.join(format!("{name}.rs"));
+    let region = if region { "region x in [-2, 2];" } else { "" };
+    std::fs::write(
+        &file,
+        format!(
+            "rcbf::rcbf_model! {{ model {name} {{ state x; input u in [-1, 1]; param a in [-{a}, {a}], \
+             rate in [-0.1, 0.1]; {region} f = [a]; g = [[1]]; barrier wall = 1 - x^2, alpha(h) = h; }} }}"
+        ),
+    )
+    .unwrap();
+    file
+}
+
 #[test]
-fn verify_reads_its_arguments_and_says_it_is_not_built_yet() {
-    let (code, err) = fails(&[
+fn verify_exits_0_when_proven_1_on_a_counterexample_2_when_undecided_3_when_it_cannot_run() {
+    let dir = std::env::temp_dir().join(format!("rcbf-cli-verify-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let valid = scalar_model(&dir, "Valid", "0.5", true);
+    let invalid = scalar_model(&dir, "Invalid", "1.5", true);
+    let no_region = scalar_model(&dir, "NoRegion", "0.5", false);
+    let (valid, invalid, no_region) = (
+        valid.to_str().unwrap(),
+        invalid.to_str().unwrap(),
+        no_region.to_str().unwrap(),
+    );
+    let json = dir.join("valid.json");
+    let png = dir.join("pictures");
+
+    let (code, out, err) = run(&[
+        "verify",
+        valid,
+        "--model",
+        "Valid",
+        "--json",
+        json.to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("proven 100.00 %"), "{out}");
+    let report = std::fs::read_to_string(&json).unwrap();
+    assert!(report.contains("\"exit_code\": 0"), "{report}");
+    // One state: no 2-D slice to draw.
+    assert_eq!(std::fs::read_dir(&png).unwrap().count(), 0);
+
+    let (code, out, err) = run(&["verify", invalid, "--model", "Invalid", "--quiet"]);
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(out.contains("counterexample"), "{out}");
+
+    // Two bisections cannot prove the cells at x = ±1 (the natural enclosure of L_f h = −2 x a over a cell a
+    // quarter of the region wide is too loose), and no sampled state refutes them.
+    let (code, out, err) = run(&["verify", valid, "--model", "Valid", "--depth", "2"]);
+    assert_eq!(code, 2, "{out}{err}");
+    assert!(out.contains("undecided"), "{out}");
+
+    // A model without a region needs --region for every state; with it, it runs.
+    let (code, _, err) = run(&["verify", no_region, "--model", "NoRegion"]);
+    assert_eq!(code, 3, "{err}");
+    assert!(
+        err.contains("--region must bound every state (missing: x)"),
+        "{err}"
+    );
+    let (code, out, err) = run(&[
+        "verify", no_region, "--model", "NoRegion", "--region", "x=-2:2",
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    let (code, _, err) = run(&["verify", valid, "--model", "Valid", "--region", "y=0:1"]);
+    assert_eq!(code, 3, "{err}");
+    assert!(
+        err.contains("`y`, which is not a state of `Valid`"),
+        "{err}"
+    );
+    let (code, _, err) = run(&["verify", valid, "--model", "Nope"]);
+    assert_eq!(code, 3, "{err}");
+
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn verify_draws_a_slice_of_a_two_state_model() {
+    let dir = std::env::temp_dir().join(format!("rcbf-cli-slice-{}", std::process::id()));
+    let (code, out, err) = run(&[
         "verify",
         ACC,
         "--model",
         "AccKnownMass",
-        "--region",
-        "v=0:35",
-        "d=0:100",
-        "--band",
-        "0.5",
         "--depth",
-        "20",
-        "--time-limit",
-        "60",
+        "10",
         "--quiet",
+        "--png",
+        dir.to_str().unwrap(),
     ]);
-    assert_eq!(code, 3);
-    assert!(err.contains("not built yet"), "{err}");
+    // The known-mass ACC's barrier fails where the lead is too close at high speed (docs/verify.md).
+    assert_eq!(code, 1, "{out}{err}");
+    let picture = dir.join("AccKnownMass_v_d.png");
+    let bytes = std::fs::read(&picture).unwrap();
+    assert!(bytes.starts_with(b"\x89PNG"), "not a PNG");
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
