@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use rcbf_models::zoo::BoundZoo;
 use rcbf_models::{
     AccKnownMass, AccKnownMassAffine, AccUnknownMass, AccUnknownMassAffine, AccUnknownMassPacejka,
-    Shoulder, ShoulderAffine,
+    Funnel, Shoulder, ShoulderAffine,
 };
 
 /// The compiled constant of each model of `models/src` (a new model must be added here).
@@ -22,6 +22,7 @@ fn compiled() -> BTreeMap<&'static str, &'static str> {
         ("AccUnknownMassAffine", AccUnknownMassAffine::DERIVATION),
         ("AccUnknownMassPacejka", AccUnknownMassPacejka::DERIVATION),
         ("BoundZoo", BoundZoo::DERIVATION),
+        ("Funnel", Funnel::DERIVATION),
         ("Shoulder", Shoulder::DERIVATION),
         ("ShoulderAffine", ShoulderAffine::DERIVATION),
     ])
