@@ -111,6 +111,8 @@ pub(crate) struct VerifyArgs {
     pub(crate) json: Option<PathBuf>,
     /// `--png DIR`: write a picture per 2-D slice into this directory.
     pub(crate) png: Option<PathBuf>,
+    /// `--svg DIR`: the same pictures as SVG.
+    pub(crate) svg: Option<PathBuf>,
     /// `--quiet`: no progress bar, only the summary.
     pub(crate) quiet: bool,
 }
@@ -348,7 +350,7 @@ fn parse_verify(args: &[String]) -> Result<VerifyArgs, ArgError> {
     let mut model = None;
     let mut region: Vec<RegionBound> = Vec::new();
     let (mut band, mut depth, mut time_limit) = (None, None, None);
-    let (mut json, mut png) = (None, None);
+    let (mut json, mut png, mut svg) = (None, None, None);
     let (mut safe_set, mut quiet) = (false, false);
     while let Some((flag, inline)) = t.next_flag()? {
         match flag {
@@ -399,6 +401,10 @@ fn parse_verify(args: &[String]) -> Result<VerifyArgs, ArgError> {
                 let v = t.value("--png", inline, "a directory")?;
                 once(&mut png, "--png", PathBuf::from(v))?;
             }
+            "--svg" => {
+                let v = t.value("--svg", inline, "a directory")?;
+                once(&mut svg, "--svg", PathBuf::from(v))?;
+            }
             "--safe-set" => switch(&mut safe_set, "--safe-set", inline)?,
             "--quiet" => switch(&mut quiet, "--quiet", inline)?,
             other => return Err(t.unexpected(other)),
@@ -419,6 +425,7 @@ fn parse_verify(args: &[String]) -> Result<VerifyArgs, ArgError> {
         time_limit,
         json,
         png,
+        svg,
         quiet,
     })
 }

@@ -7,7 +7,7 @@ pub(crate) const USAGE: &str = "\
 usage: rcbf expand FILE [--model NAME]
        rcbf derive FILE [--model NAME] [--latex]
        rcbf verify FILE --model NAME [--region NAME=LO:HI ...] [--band EPS | --safe-set]
-                   [--depth N] [--time-limit S] [--json PATH] [--png DIR] [--quiet]
+                   [--depth N] [--time-limit S] [--json PATH] [--png DIR] [--svg DIR] [--quiet]
        rcbf help [COMMAND] | rcbf --help | rcbf --version";
 
 const OVERVIEW: &str = "\
@@ -54,7 +54,7 @@ options:
 
 const VERIFY: &str = "\
 usage: rcbf verify FILE --model NAME [--region NAME=LO:HI ...] [--band EPS | --safe-set]
-                   [--depth N] [--time-limit S] [--json PATH] [--png DIR] [--quiet]
+                   [--depth N] [--time-limit S] [--json PATH] [--png DIR] [--svg DIR] [--quiet]
 
 Before deployment, where the barriers of model NAME in FILE are robust CBFs under its input bounds: the
 region of the states is split into cells by bisection, and each cell ends proven (for every state in it
@@ -76,7 +76,9 @@ options:
   --depth N            the deepest bisection of a cell
   --time-limit S       stop after S seconds (S > 0); the cells left are undecided
   --json PATH          write the report as JSON to PATH
-  --png DIR            write a picture of each 2-D slice into DIR
+  --png DIR            write a picture of each 2-D slice into DIR (MODEL_STATE_STATE.png, one per pair
+                       of states, the other states at the region's centre)
+  --svg DIR            the same pictures as SVG
   --quiet              no progress bar, only the summary
   -h, --help           this text
 

@@ -65,7 +65,10 @@ fn verify(a: &VerifyArgs) -> Result<Report, String> {
         println!("report written to {}", path.display());
     }
     if let Some(dir) = &a.png {
-        pictures(&model, &report, dir)?;
+        pictures(&model, &report, dir, "png")?;
+    }
+    if let Some(dir) = &a.svg {
+        pictures(&model, &report, dir, "svg")?;
     }
     Ok(report)
 }
@@ -107,17 +110,19 @@ fn region(model: &InterpretedModel, given: &[RegionBound]) -> Result<Vec<Interva
     Ok(region.into_iter().flatten().collect())
 }
 
-/// One PNG per pair of states, named `MODEL_STATE_STATE.png`, each a slice through the region's centre.
+/// One picture per pair of states, named `MODEL_STATE_STATE.EXT` (`ext` is `png` or `svg`), each a slice
+/// through the region's centre.
 fn pictures(
     model: &InterpretedModel,
     report: &Report,
     dir: &std::path::Path,
+    ext: &str,
 ) -> Result<(), String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     let names = model.state_names();
     for i in 0..names.len() {
         for j in i + 1..names.len() {
-            let path = dir.join(format!("{}_{}_{}.png", model.name(), names[i], names[j]));
+            let path = dir.join(format!("{}_{}_{}.{ext}", model.name(), names[i], names[j]));
             report
                 .plot_slice(model, &path, (i, j), &SliceOptions::default())
                 .map_err(|e| e.to_string())?;

@@ -434,12 +434,16 @@ fn verify_draws_a_slice_of_a_two_state_model() {
         "--quiet",
         "--png",
         dir.to_str().unwrap(),
+        "--svg",
+        dir.to_str().unwrap(),
     ]);
     // The known-mass ACC's barrier fails where the lead is too close at high speed (docs/verify.md).
     assert_eq!(code, 1, "{out}{err}");
     let picture = dir.join("AccKnownMass_v_d.png");
     let bytes = std::fs::read(&picture).unwrap();
     assert!(bytes.starts_with(b"\x89PNG"), "not a PNG");
+    let svg = std::fs::read_to_string(dir.join("AccKnownMass_v_d.svg")).unwrap();
+    assert!(svg.contains("<svg"), "not an SVG");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
