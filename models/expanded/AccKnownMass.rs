@@ -26,7 +26,6 @@ impl ::core::default::Default for AccKnownMass {
         }
     }
 }
-#[automatically_derived]
 #[allow(dead_code)]
 impl AccKnownMass {
     /// Number of states.
@@ -60,7 +59,6 @@ lyapunov speed:
   L_g V[u] = 2*(v - vd)/m
 ";
 }
-#[automatically_derived]
 #[allow(
     unused_variables,
     unused_parens,

@@ -29,7 +29,6 @@ impl ::core::default::Default for AccKnownMassAffine {
         }
     }
 }
-#[automatically_derived]
 #[allow(dead_code)]
 impl AccKnownMassAffine {
     /// Number of states.
@@ -63,7 +62,6 @@ lyapunov speed:
   L_g V[u] = 2*(v - vd)/m
 ";
 }
-#[automatically_derived]
 #[allow(
     unused_variables,
     unused_parens,

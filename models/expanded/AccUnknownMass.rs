@@ -39,7 +39,6 @@ impl ::core::default::Default for AccUnknownMass {
         }
     }
 }
-#[automatically_derived]
 #[allow(dead_code)]
 impl AccUnknownMass {
     /// Number of states.
@@ -74,7 +73,6 @@ lyapunov speed:
   L_g V[u] = 2*(v - vd)*minv
 ";
 }
-#[automatically_derived]
 #[allow(
     unused_variables,
     unused_parens,

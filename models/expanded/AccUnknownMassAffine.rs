@@ -25,7 +25,6 @@ impl ::core::default::Default for AccUnknownMassAffine {
         }
     }
 }
-#[automatically_derived]
 #[allow(dead_code)]
 impl AccUnknownMassAffine {
     /// Number of states.
@@ -60,7 +59,6 @@ lyapunov speed:
   L_g V[u] = 2*(v - vd)*minv
 ";
 }
-#[automatically_derived]
 #[allow(
     unused_variables,
     unused_parens,

@@ -29,7 +29,6 @@ impl ::core::default::Default for BoundZoo {
         }
     }
 }
-#[automatically_derived]
 #[allow(dead_code)]
 impl BoundZoo {
     /// Number of states.
@@ -70,7 +69,7 @@ g[u, w] = 0
         let __rcbf_t15: f64 = __rcbf_t3 * __rcbf_t14;
         __rcbf_t15
     }
-    ///An enclosure of `friction` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::friction_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
+    ///An enclosure of `friction` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::FRICTION_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
     pub fn friction_enclosure(
         &self,
         __rcbf_x: &[f64],
@@ -186,7 +185,7 @@ g[u, w] = 0
         let __rcbf_t21: f64 = __rcbf_t18 - __rcbf_t20;
         __rcbf_t21
     }
-    ///An enclosure of `bilinear_sin` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::bilinear_sin_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
+    ///An enclosure of `bilinear_sin` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::BILINEAR_SIN_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
     pub fn bilinear_sin_enclosure(
         &self,
         __rcbf_x: &[f64],
@@ -225,7 +224,7 @@ g[u, w] = 0
         let __rcbf_t33: f64 = im * __rcbf_t32;
         __rcbf_t33
     }
-    ///An enclosure of `acc_accel` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::acc_accel_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
+    ///An enclosure of `acc_accel` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::ACC_ACCEL_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
     pub fn acc_accel_enclosure(
         &self,
         __rcbf_x: &[f64],
@@ -265,7 +264,7 @@ g[u, w] = 0
         let __rcbf_t35: f64 = t1 - __rcbf_t34;
         __rcbf_t35
     }
-    ///An enclosure of `dependency` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::dependency_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
+    ///An enclosure of `dependency` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::DEPENDENCY_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
     pub fn dependency_enclosure(
         &self,
         __rcbf_x: &[f64],
@@ -357,7 +356,7 @@ g[u, w] = 0
         let __rcbf_t38: f64 = __rcbf_t36 - __rcbf_t37;
         __rcbf_t38
     }
-    ///An enclosure of `exp_minus` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::exp_minus_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
+    ///An enclosure of `exp_minus` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::EXP_MINUS_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
     pub fn exp_minus_enclosure(
         &self,
         __rcbf_x: &[f64],
@@ -453,7 +452,7 @@ g[u, w] = 0
         let __rcbf_t42: f64 = __rcbf_t41 + t2;
         __rcbf_t42
     }
-    ///An enclosure of `wide_sin` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::wide_sin_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
+    ///An enclosure of `wide_sin` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::WIDE_SIN_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
     pub fn wide_sin_enclosure(
         &self,
         __rcbf_x: &[f64],
@@ -491,7 +490,7 @@ g[u, w] = 0
         let __rcbf_t49: f64 = __rcbf_t45 + __rcbf_t48;
         __rcbf_t49
     }
-    ///An enclosure of `kinks` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::kinks_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
+    ///An enclosure of `kinks` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::KINKS_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
     pub fn kinks_enclosure(
         &self,
         __rcbf_x: &[f64],
@@ -598,7 +597,7 @@ g[u, w] = 0
         let __rcbf_t54: f64 = __rcbf_t52 + __rcbf_t53;
         __rcbf_t54
     }
-    ///An enclosure of `rational` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::rational_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
+    ///An enclosure of `rational` over the parameter box `theta` at the state `x`, by the given form (declared default: `default`; see [`Self::RATIONAL_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer.
     pub fn rational_enclosure(
         &self,
         __rcbf_x: &[f64],
@@ -686,7 +685,6 @@ g[u, w] = 0
         ::rcbf::__private::bounds::checked("rational", __rcbf_t54, __rcbf_tight[0])
     }
 }
-#[automatically_derived]
 #[allow(
     unused_variables,
     unused_parens,

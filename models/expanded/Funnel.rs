@@ -18,7 +18,6 @@ impl ::core::default::Default for Funnel {
         Self { s: 0.5f64, gamma: 1f64 }
     }
 }
-#[automatically_derived]
 #[allow(dead_code)]
 impl Funnel {
     /// Number of states.
@@ -55,7 +54,6 @@ barrier right:
   L_f h + alpha(h) = gamma*(s*y + x) - c*s
 ";
 }
-#[automatically_derived]
 #[allow(
     unused_variables,
     unused_parens,

@@ -39,7 +39,6 @@ impl ::core::default::Default for Shoulder {
         }
     }
 }
-#[automatically_derived]
 #[allow(dead_code)]
 impl Shoulder {
     /// Number of states.
@@ -118,7 +117,6 @@ lyapunov tracking:
   L_g V[br3] = 2*w3*(-w3/inertia)
 ";
 }
-#[automatically_derived]
 #[allow(
     unused_variables,
     unused_parens,

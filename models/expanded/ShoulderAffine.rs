@@ -40,7 +40,6 @@ impl ::core::default::Default for ShoulderAffine {
         }
     }
 }
-#[automatically_derived]
 #[allow(dead_code)]
 impl ShoulderAffine {
     /// Number of states.
@@ -119,7 +118,6 @@ lyapunov tracking:
   L_g V[br3] = 2*w3*(-w3/inertia)
 ";
 }
-#[automatically_derived]
 #[allow(
     unused_variables,
     unused_parens,

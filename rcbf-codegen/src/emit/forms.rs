@@ -137,7 +137,7 @@ impl Emitter<'_> {
             .collect()
     }
 
-    /// The statements that run [`bounds::enclose`] on a form set, given the natural values `nat`, the z box
+    /// The statements that run `bounds::enclose` (in rcbf-runtime) on a form set, given the natural values `nat`, the z box
     /// expression `z`, the form and the extra natural-only flags; leaves the result in `__rcbf_tight`.
     pub(super) fn enclose_call(
         &self,

@@ -154,8 +154,9 @@ pub fn inherent_impl(
     let [n_lit, m_lit, p_lit, nb_lit] = o.dims.map(usize_lit);
     let derivation = crate::report::multiline_str_lit(derivation);
     let deriv_doc = "What `rcbf_model!` derived for this model, in readable form.".to_string();
+    // No `#[automatically_derived]` on inherent impls: rustc 1.95 accepts it there only with a warning that it
+    // will become a hard error (it applies to trait impls).
     quote! {
-        #[automatically_derived]
         #[allow(dead_code)]
         impl #name {
             /// Number of states.
@@ -176,11 +177,12 @@ pub fn inherent_impl(
 /// The documentation of a `bound` item's three items: the form constant, the point function and the
 /// enclosure method.
 pub(crate) fn bound_docs(name: &syn::Ident, form: &str) -> [String; 3] {
+    let upper = name.to_string().to_uppercase();
     [
         format!("The enclosure form declared for `{name}`."),
         format!("The declared quantity `{name}` at (x, θ)."),
         format!(
-            "An enclosure of `{name}` over the parameter box `theta` at the state `x`, by the given form (declared default: `{form}`; see [`Self::{name}_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer."
+            "An enclosure of `{name}` over the parameter box `theta` at the state `x`, by the given form (declared default: `{form}`; see [`Self::{upper}_FORM`]). Never inverted or NaN: an undefined quantity (outside the domain of ln, sqrt or a real power) or forms that disagree (a bug) are an error. An unbounded enclosure (a pole in the box) is a valid answer."
         ),
     ]
 }
@@ -249,7 +251,6 @@ fn helpers_impl(plan: &Plan, em: &Emitter<'_>, bound_helpers: Vec<TokenStream>) 
         .map(|(i, bp)| generic.form_helpers(&format!("__rcbf_b{i}"), &bp.forms))
         .chain(bound_helpers);
     quote! {
-        #[automatically_derived]
         #[allow(unused_variables, unused_parens, unused_mut, clippy::all, clippy::pedantic, clippy::nursery)]
         impl #name {
             #(#helpers)*
