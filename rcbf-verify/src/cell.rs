@@ -2,9 +2,9 @@
 //! the coordinates each barrier depends on, and the deterministic pseudo-random points of a cell.
 
 use rcbf_interval::Interval;
-use rcbf_runtime::{BarrierMethod, Model, ParamBoxes};
 
 use crate::config::Setup;
+use crate::sample::{lerp, SplitMix};
 
 /// The classification of a cell for one barrier.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -210,107 +210,4 @@ impl Leaf {
 /// $2^{-\text{depth}}$.
 pub(crate) fn volume(depth: u32) -> f64 {
     0.5f64.powi(depth as i32)
-}
-
-/// The point at fraction `t` of `iv`, kept inside it.
-pub(crate) fn lerp(iv: Interval, t: f64) -> f64 {
-    (iv.lo + t * (iv.hi - iv.lo)).clamp(iv.lo, iv.hi)
-}
-
-/// SplitMix64: a small deterministic generator for the sample points.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct SplitMix(pub(crate) u64);
-
-impl SplitMix {
-    pub(crate) fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// A number in [0, 1).
-    pub(crate) fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
-/// The bits of every enclosure the verifier reads for barrier `i` over `x`.
-fn fingerprint<M: Model + ?Sized>(model: &M, setup: &Setup, i: usize, x: &[Interval]) -> Vec<u64> {
-    let (m, p) = (setup.m, setup.p);
-    let mut out = Vec::new();
-    let mut push = |iv: Interval| {
-        out.push(iv.lo.to_bits());
-        out.push(iv.hi.to_bits());
-    };
-    push(model.barrier_box(i, x, &setup.theta));
-    match setup.methods[i] {
-        BarrierMethod::MixedMonotone => {
-            let mut lg = vec![Interval::ZERO; m];
-            let boxes = ParamBoxes::new(&setup.theta, &setup.theta_dot);
-            push(model.barrier_row_box(i, x, boxes, setup.bounding[i], &mut lg));
-            lg.iter().for_each(|&g| push(g));
-        }
-        BarrierMethod::Affine => {
-            let (mut phi, mut rho, mut psi, mut tau) = (
-                vec![Interval::ZERO; p],
-                vec![Interval::ZERO; p * m],
-                vec![Interval::ZERO; p],
-                vec![Interval::ZERO; m],
-            );
-            let sigma = model.barrier_affine_box(i, x, &mut phi, &mut rho, &mut psi, &mut tau);
-            push(sigma.unwrap_or(Interval::NAN));
-            for v in [phi, rho, psi, tau] {
-                v.iter().for_each(|&g| push(g));
-            }
-        }
-    }
-    out
-}
-
-/// The state coordinates that barrier `i`'s enclosures depend on.
-///
-/// A coordinate counts when collapsing it to its midpoint changes any enclosure the verifier reads (of $h$,
-/// of the row's $q$ and $L_g h$, or of the affine split), over the region and over four small boxes at fixed
-/// pseudo-random places in it. Bisecting a coordinate that no open barrier depends on would only multiply the
-/// cells (the three joints of the shoulder each depend on two of its six states), so the search splits only
-/// the coordinates that count. This is a choice of the order of the splits, not part of any proof: a
-/// coordinate wrongly left out only makes a barrier harder to prove, never a proof wrong. When no coordinate
-/// counts (a barrier whose enclosures do not depend on the state), every coordinate does.
-pub(crate) fn relevant<M: Model + ?Sized>(model: &M, setup: &Setup, i: usize) -> Vec<bool> {
-    let n = setup.n;
-    let mut boxes = vec![setup.region.clone()];
-    let mut rng = SplitMix(0x0bad_5eed ^ i as u64);
-    for _ in 0..4 {
-        boxes.push(
-            setup
-                .region
-                .iter()
-                .map(|&iv| {
-                    let w = (iv.hi - iv.lo) / 8.0;
-                    let lo = lerp(Interval::new(iv.lo, iv.hi - w), rng.unit());
-                    Interval::new(lo, (lo + w).min(iv.hi))
-                })
-                .collect(),
-        );
-    }
-    let mut out = vec![false; n];
-    for bx in &boxes {
-        let base = fingerprint(model, setup, i, bx);
-        for k in 0..n {
-            if out[k] || bx[k].is_point() {
-                continue;
-            }
-            let mut b = bx.clone();
-            b[k] = Interval::point(bx[k].mid());
-            if fingerprint(model, setup, i, &b) != base {
-                out[k] = true;
-            }
-        }
-    }
-    if !out.iter().any(|&r| r) {
-        out = setup.region.iter().map(|iv| !iv.is_point()).collect();
-    }
-    out
 }

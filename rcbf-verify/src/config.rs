@@ -1,14 +1,15 @@
 //! [`Config`]: what a verification runs over and how far it goes, with documented defaults, and its
-//! resolution against a model into the checked [`Setup`] the search reads.
+//! resolution against a model into the checked [`Setup`] the search reads (with [`relevant`], the state
+//! coordinates each barrier depends on); and [`Progress`], what the progress callback receives.
 
 use std::fmt;
 use std::time::Duration;
 
 use rcbf_interval::Interval;
-use rcbf_runtime::{BarrierMethod, Bounding, DimensionError, Model, Polytope};
+use rcbf_runtime::{BarrierMethod, Bounding, DimensionError, Model, ParamBoxes, Polytope};
 
 use crate::error::VerifyError;
-use crate::report::Progress;
+use crate::sample::{lerp, SplitMix};
 
 /// Default depth limit per state: a cell at depth `d` has been bisected `d` times, so `10 n` allows
 /// $2^{10} = 1024$ cells per coordinate when every coordinate matters. On the ACC models (n = 2) that resolves
@@ -271,7 +272,7 @@ pub(crate) struct Setup {
     pub(crate) methods: Vec<BarrierMethod>,
     pub(crate) samples: usize,
     pub(crate) worst: usize,
-    /// Per barrier, the state coordinates its enclosures depend on (`crate::cell::relevant`).
+    /// Per barrier, the state coordinates its enclosures depend on (`relevant` below).
     pub(crate) relevant: Vec<Vec<bool>>,
 }
 
@@ -421,9 +422,7 @@ impl Config<'_> {
             worst: self.worst,
             relevant: Vec::new(),
         };
-        setup.relevant = (0..nb)
-            .map(|i| crate::cell::relevant(model, &setup, i))
-            .collect();
+        setup.relevant = (0..nb).map(|i| relevant(model, &setup, i)).collect();
         Ok(setup)
     }
 }
@@ -464,10 +463,10 @@ fn default_band<M: Model + ?Sized>(
             }
         }
         None => {
-            let mut rng = crate::cell::SplitMix(0x005e_ed0f_ba4d);
+            let mut rng = SplitMix(0x005e_ed0f_ba4d);
             for _ in 0..1024 {
                 for (j, iv) in region.iter().enumerate() {
-                    x[j] = crate::cell::lerp(*iv, rng.unit());
+                    x[j] = lerp(*iv, rng.unit());
                 }
                 visit(&x);
             }
@@ -479,4 +478,104 @@ fn default_band<M: Model + ?Sized>(
     } else {
         1.0
     }
+}
+
+/// What the progress callback receives, after every chunk of cells.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Progress {
+    /// The depth of the cells being evaluated.
+    pub depth: u32,
+    /// The depth limit.
+    pub max_depth: u32,
+    /// Cells evaluated so far.
+    pub cells_evaluated: u64,
+    /// The cell budget.
+    pub max_cells: u64,
+    /// Cells of the current depth evaluated so far, and how many that depth has.
+    pub level_done: usize,
+    /// See `level_done`.
+    pub level_len: usize,
+    /// Counterexamples found so far (every barrier and the joint property).
+    pub counterexamples: u64,
+    /// Time since the start.
+    pub elapsed: Duration,
+}
+
+/// The bits of every enclosure the verifier reads for barrier `i` over `x`.
+fn fingerprint<M: Model + ?Sized>(model: &M, setup: &Setup, i: usize, x: &[Interval]) -> Vec<u64> {
+    let (m, p) = (setup.m, setup.p);
+    let mut out = Vec::new();
+    let mut push = |iv: Interval| {
+        out.push(iv.lo.to_bits());
+        out.push(iv.hi.to_bits());
+    };
+    push(model.barrier_box(i, x, &setup.theta));
+    match setup.methods[i] {
+        BarrierMethod::MixedMonotone => {
+            let mut lg = vec![Interval::ZERO; m];
+            let boxes = ParamBoxes::new(&setup.theta, &setup.theta_dot);
+            push(model.barrier_row_box(i, x, boxes, setup.bounding[i], &mut lg));
+            lg.iter().for_each(|&g| push(g));
+        }
+        BarrierMethod::Affine => {
+            let (mut phi, mut rho, mut psi, mut tau) = (
+                vec![Interval::ZERO; p],
+                vec![Interval::ZERO; p * m],
+                vec![Interval::ZERO; p],
+                vec![Interval::ZERO; m],
+            );
+            let sigma = model.barrier_affine_box(i, x, &mut phi, &mut rho, &mut psi, &mut tau);
+            push(sigma.unwrap_or(Interval::NAN));
+            for v in [phi, rho, psi, tau] {
+                v.iter().for_each(|&g| push(g));
+            }
+        }
+    }
+    out
+}
+
+/// The state coordinates that barrier `i`'s enclosures depend on.
+///
+/// A coordinate counts when collapsing it to its midpoint changes any enclosure the verifier reads (of $h$,
+/// of the row's $q$ and $L_g h$, or of the affine split), over the region and over four small boxes at fixed
+/// pseudo-random places in it. Bisecting a coordinate that no open barrier depends on would only multiply the
+/// cells (the three joints of the shoulder each depend on two of its six states), so the search splits only
+/// the coordinates that count. This is a choice of the order of the splits, not part of any proof: a
+/// coordinate wrongly left out only makes a barrier harder to prove, never a proof wrong. When no coordinate
+/// counts (a barrier whose enclosures do not depend on the state), every coordinate does.
+pub(crate) fn relevant<M: Model + ?Sized>(model: &M, setup: &Setup, i: usize) -> Vec<bool> {
+    let n = setup.n;
+    let mut boxes = vec![setup.region.clone()];
+    let mut rng = SplitMix(0x0bad_5eed ^ i as u64);
+    for _ in 0..4 {
+        boxes.push(
+            setup
+                .region
+                .iter()
+                .map(|&iv| {
+                    let w = (iv.hi - iv.lo) / 8.0;
+                    let lo = lerp(Interval::new(iv.lo, iv.hi - w), rng.unit());
+                    Interval::new(lo, (lo + w).min(iv.hi))
+                })
+                .collect(),
+        );
+    }
+    let mut out = vec![false; n];
+    for bx in &boxes {
+        let base = fingerprint(model, setup, i, bx);
+        for k in 0..n {
+            if out[k] || bx[k].is_point() {
+                continue;
+            }
+            let mut b = bx.clone();
+            b[k] = Interval::point(bx[k].mid());
+            if fingerprint(model, setup, i, &b) != base {
+                out[k] = true;
+            }
+        }
+    }
+    if !out.iter().any(|&r| r) {
+        out = setup.region.iter().map(|iv| !iv.is_point()).collect();
+    }
+    out
 }

@@ -138,17 +138,19 @@ mod plot;
 mod prove;
 mod refute;
 mod report;
+mod sample;
 mod search;
+mod workspace;
 
 pub use cell::{JointStatus, Leaf, Status};
 pub use config::{
-    Config, DEFAULT_BAND_SHARE, DEFAULT_MAX_CELLS, DEFAULT_SAMPLES, DEFAULT_WORST, DEPTH_PER_STATE,
-    MAX_DEFAULT_DEPTH,
+    Config, Progress, DEFAULT_BAND_SHARE, DEFAULT_MAX_CELLS, DEFAULT_SAMPLES, DEFAULT_WORST,
+    DEPTH_PER_STATE, MAX_DEFAULT_DEPTH,
 };
 pub use error::VerifyError;
 #[cfg(feature = "plot")]
 pub use plot::{PlotError, SliceOptions};
-pub use report::{BarrierReport, Counterexample, Fractions, JointReport, Progress, Report, Stop};
+pub use report::{BarrierReport, Counterexample, Fractions, JointReport, Report, Stop};
 pub use search::verify;
 
 #[cfg(doc)]

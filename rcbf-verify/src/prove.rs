@@ -11,7 +11,7 @@ use rcbf_interval::Interval;
 use rcbf_runtime::{BarrierMethod, Model, ParamBoxes, RobustRow, Rows};
 
 use crate::config::Setup;
-use crate::search::Workspace;
+use crate::workspace::Workspace;
 
 /// The enclosures of one barrier's row over a cell $X$ (and $\Theta \times \Theta_d$).
 #[derive(Clone, Debug)]

@@ -9,10 +9,10 @@
 use rcbf_interval::Interval;
 use rcbf_runtime::{AffineRow, BarrierMethod, Model, ParamBoxes, RobustRow, Rows};
 
-use crate::cell::SplitMix;
 use crate::config::Setup;
 use crate::prove::{input_candidates, input_corners};
-use crate::search::Workspace;
+use crate::sample::SplitMix;
+use crate::workspace::Workspace;
 
 /// Tolerance on the normalised margin $t$ of the max-margin LP below which it counts as negative:
 /// $10^{-6}(4m + 1) + 10^{-9}$. The LP is regularised by $\tfrac{\epsilon}{2}(\|\tilde u - \tilde k\|^2 + t^2)$
@@ -344,7 +344,7 @@ pub(crate) fn worst_parameter<M: Model + ?Sized>(
     for _ in 0..16 {
         points.push(
             both.iter()
-                .map(|&iv| crate::cell::lerp(iv, rng.unit()))
+                .map(|&iv| crate::sample::lerp(iv, rng.unit()))
                 .collect(),
         );
     }

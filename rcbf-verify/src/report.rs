@@ -1,6 +1,6 @@
 //! The result of a verification: [`Report`] with its fractions per barrier and for the joint property, the
 //! worst counterexamples, the leaf cells, the exit status, a `Display` that reads like a test result, and JSON
-//! written by hand; and [`Progress`], what the progress callback receives.
+//! written by hand. (What the progress callback receives, [`crate::Progress`], is in the configuration's module.)
 
 use std::fmt::{self, Write as _};
 use std::time::Duration;
@@ -9,27 +9,6 @@ use rcbf_interval::Interval;
 use rcbf_runtime::BarrierMethod;
 
 use crate::cell::{JointStatus, Leaf, Status};
-
-/// What the progress callback receives, after every chunk of cells.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Progress {
-    /// The depth of the cells being evaluated.
-    pub depth: u32,
-    /// The depth limit.
-    pub max_depth: u32,
-    /// Cells evaluated so far.
-    pub cells_evaluated: u64,
-    /// The cell budget.
-    pub max_cells: u64,
-    /// Cells of the current depth evaluated so far, and how many that depth has.
-    pub level_done: usize,
-    /// See `level_done`.
-    pub level_len: usize,
-    /// Counterexamples found so far (every barrier and the joint property).
-    pub counterexamples: u64,
-    /// Time since the start.
-    pub elapsed: Duration,
-}
 
 /// A state where no input meets the robust row(s) as the filter forms them.
 #[derive(Clone, Debug, PartialEq)]

@@ -8,50 +8,23 @@
 //! order (margin, then the state's coordinates). The cell budget cuts in that same order. Only a time limit,
 //! when it is reached, makes the result depend on the machine.
 
-use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
-use rcbf_runtime::{BarrierMethod, InputSet, Model, RobustQp, RobustQpLayout};
+use rcbf_runtime::{BarrierMethod, Model};
 
 use crate::cell::{JointStatus, Leaf, Status};
+use crate::config::Progress;
 use crate::config::{Config, Setup};
 use crate::error::VerifyError;
 use crate::prove::{input_corners, joint_candidate, prove_with, CellRow};
 use crate::refute::{joint_margin, point_in_band, worst_parameter, PointMargin, PointRow};
-use crate::report::{BarrierReport, Counterexample, JointReport, Progress, Report, Stop};
+use crate::report::{BarrierReport, Counterexample, JointReport, Report, Stop};
+use crate::workspace::Workspace;
 
 /// Cells per parallel chunk: the progress callback, the time limit and the cell budget are looked at between
 /// chunks.
 const CHUNK: usize = 2048;
-
-/// Per-thread state: the QPs of the max-margin LPs, one per number of MM and L rows, built on first use.
-#[derive(Default)]
-pub(crate) struct Workspace {
-    qps: HashMap<(usize, usize), Option<RobustQp>>,
-}
-
-impl Workspace {
-    /// The QP with `mm` MM barrier rows and `l` L barrier rows (over the boxes $\Theta$, $\Theta_d$) and the
-    /// box $\mathcal U$; `None` when it cannot be built.
-    pub(crate) fn qp(&mut self, setup: &Setup, mm: usize, l: usize) -> Option<&mut RobustQp> {
-        self.qps
-            .entry((mm, l))
-            .or_insert_with(|| {
-                RobustQp::new(RobustQpLayout {
-                    n_input: setup.m,
-                    input_set: InputSet::Box(setup.input.clone()),
-                    mm_barriers: mm,
-                    mm_clfs: 0,
-                    l_barriers: vec![(setup.theta_set.clone(), setup.theta_dot_set.clone()); l],
-                    l_clfs: Vec::new(),
-                    relax: None,
-                })
-                .ok()
-            })
-            .as_mut()
-    }
-}
 
 /// A counterexample as found, before its worst parameter is computed (only for those reported).
 #[derive(Clone, Debug)]
