@@ -21,7 +21,7 @@
 //! The rows themselves (h, L_f h, L_g h, V, L_f V, L_g V at a point θ) come from the code `rcbf_model!` generated
 //! for [`AccKnownMass`] (`barrier_point`, `lyapunov_point`), so the baselines use the same derivation as the
 //! robust filter; the regressors are written by hand and checked against the generated code in
-//! `models/tests/baselines.rs`.
+//! `models/tests/all/baselines.rs`.
 //!
 //! # The common QP
 //!
@@ -662,7 +662,7 @@ pub fn saturated_square(h: f64, saturation: f64) -> f64 {
 /// V = h(x, θ̂) − ½ θ̃ᵀ Γ⁻¹ θ̃ (θ* constant), V̇ = L_f h(x, θ̂) + L_g h u + ∂h/∂θ̂ θ̂̇ + θ̃ᵀ Γ⁻¹ (θ̂̇ − θ̂̇_raw)
 /// ≥ −γ h_r ≥ −γ V (the projection term is ≥ 0 for a box and diagonal Γ), so h(x, θ̂) ≥ ½ θ̃ᵀ Γ⁻¹ θ̃ holds.
 /// The corrected row asks for −T_c γ_a (often several m/s) more braking while v̂_l falls, which near the
-/// boundary exceeds the input bound: the QP is then infeasible (see `models/tests/baselines.rs` for numbers).
+/// boundary exceeds the input bound: the QP is then infeasible (see `models/tests/all/baselines.rs` for numbers).
 ///
 /// **Update law with projection**: θ̂̇ = Proj_Θ(−Γ Y_h(x)), where Proj zeroes a component that sits on a face
 /// of the box and points outwards, and the Euler step is clipped to Θ (for a diagonal Γ the clip is the

@@ -11,7 +11,7 @@
 //!   declared method), with the default infeasibility handling [`rcbf::Fallback::MaxMargin`] (counted as
 //!   `fallbacks`) and the default solver (the dense one).
 //! - When a controller returns an error the simulator applies a fixed input (counted as `failures`): full
-//!   braking for the ACC (as `models/tests/baselines.rs`), full damping b_r = 20 for the shoulder (the most
+//!   braking for the ACC (as `models/tests/all/baselines.rs`), full damping b_r = 20 for the shoulder (the most
 //!   dissipative input; at the near-rest states where it happens it exerts almost no torque).
 //! - Metrics: `min_h` = [`Trajectory::min_h`] (every RK4 point), minimum over the barriers; `violation_steps`
 //!   counts control instants with some h_i(x, θ*) < 0 (strictly: the oracle riding h = 0 counts too);
@@ -60,7 +60,7 @@
 //! - x0 = rest at φ = 0 (`shoulder::X0`), 5 s; H = I (the three inputs share their unit), p = 1.
 //! - Methods: rCLF-MM only ([`ClfOnly`]: the QP (17) without barrier rows, on [`RobustQp`] directly —
 //!   `rcbf_model!` rejects a model without barriers, and a model copy in `models/src` would also need a reviewed
-//!   snapshot, `models/tests/snapshots.rs`); rCBF-MM ([`Shoulder`]); rCBF-L ([`ShoulderAffine`]); "b_h exactly
+//!   snapshot, `models/tests/all/snapshots.rs`); rCBF-MM ([`Shoulder`]); rCBF-L ([`ShoulderAffine`]); "b_h exactly
 //!   known" (the rCBF-MM controller with Θ = {θ*}, Θ_d = {0} by `set_param_box`/`set_rate_box`: constant θ*
 //!   only, a box cannot follow θ*(t)).
 //! - Data: the paper's τ_e = 0.11 puts the rest point φ_e + τ_e/K = 1.0022 outside φ ≤ φ_max = 1, and damping

@@ -17,7 +17,7 @@
 //! run printed by the test and docs/verify.md); the test asserts the decided fraction at that depth, not the
 //! time.
 
-mod common;
+use crate::common;
 
 use rcbf_interval::Interval;
 use rcbf_models::{AccKnownMass, AccKnownMassAffine};

@@ -1,7 +1,7 @@
-//! The slice pictures (feature `plot`: `cargo test -p rcbf-verify --features plot --test plot`).
+//! The slice pictures (feature `plot`: `cargo test -p rcbf-verify --features plot plot::`).
 #![cfg(feature = "plot")]
 
-mod common;
+use crate::common;
 
 use rcbf_runtime::BarrierMethod;
 use rcbf_verify::{verify, Config, PlotError, SliceOptions};

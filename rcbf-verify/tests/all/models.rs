@@ -5,7 +5,7 @@
 //! The budgets are smaller than those of the table in docs/verify.md (examples/verify_models.rs): the checks do
 //! not need the finest cells, only cells of every class.
 
-mod common;
+use crate::common;
 
 use rcbf_interval::Interval;
 use rcbf_models::synthetic::{SyntheticP1, SyntheticP16, SyntheticP4, SyntheticP64};

@@ -2,7 +2,7 @@
 //! row can be met, where the funnel's two walls conflict, and the report's behaviour (exit status, errors,
 //! budget, progress, determinism, JSON).
 
-mod common;
+use crate::common;
 
 use std::sync::atomic::{AtomicU64, Ordering};
 

@@ -9,7 +9,7 @@
 //!     violates D − T_c (v − v_l*) ≥ 0 (Fig. 1 left), the oracle does not;
 //! (d) the lead vehicle braking at the rate bound from the same start: both adaptive methods violate it.
 //!
-//! The numbers of (c) and (d) are printed (`cargo test -p rcbf-models --test baselines -- --nocapture`).
+//! The numbers of (c) and (d) are printed (`cargo test -p rcbf-models --test all baselines:: -- --nocapture`).
 //!
 //! Scenario of (c) and (d): θ* = (0.05, 4, 0.2, v_l*(t)) (the least friction of Θ), x0 = (14 m/s, 2.1 m), so
 //! h(x0, θ*(0)) = 2.1 − 1.8 (14 − 13) = 0.3 m; the initial estimate θ̂0 = (0.1, 5, 0.25, 16): the nominal friction

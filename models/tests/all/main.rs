@@ -1,0 +1,8 @@
+//! The models crate's tests, in one binary (one link instead of four): the baselines against the robust
+//! filters (`baselines`), the derivation reports (`derivation`), the declared regions (`region`) and the
+//! snapshots of the generated code (`snapshots`).
+
+mod baselines;
+mod derivation;
+mod region;
+mod snapshots;
