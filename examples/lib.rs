@@ -1,0 +1,1 @@
+//! The package of rcbf's examples (`paper`, `tutorial`, `campaign`, ...); it has no library of its own.
