@@ -155,10 +155,11 @@ pub(crate) fn barrier<M: Model + ?Sized>(
                 }
             };
             if j == m + 1 {
-                sink.enclosure(acc, Some(0), h, &seen[j], &place, &mut nat);
+                sink.enclosure(acc, (Some(0), "barrier_box"), h, &seen[j], &place, &mut nat);
             } else {
                 for (f, e) in encl.iter().enumerate() {
-                    sink.enclosure(acc, Some(f), e[j], &seen[j], &place, &mut nat);
+                    let label = format!("{}, barrier_row_box", forms[f]);
+                    sink.enclosure(acc, (Some(f), &label), e[j], &seen[j], &place, &mut nat);
                 }
             }
         }
@@ -189,7 +190,8 @@ pub(crate) fn barrier<M: Model + ?Sized>(
             for (j, e) in pieces_box.iter().enumerate() {
                 let mut nat =
                     |z: &[f64]| affine_box(model, i, &points(z)).map_or(Interval::NAN, |v| v[j]);
-                sink.enclosure(acc, Some(j), *e, &seen[j], &place, &mut nat);
+                let label = format!("{}, barrier_affine_box", pieces[j]);
+                sink.enclosure(acc, (Some(j), &label), *e, &seen[j], &place, &mut nat);
             }
         }
     }
@@ -256,7 +258,8 @@ pub(crate) fn dynamics<M: Model + ?Sized>(
                 (&mut ga, gi[j - n], j - n)
             };
             let mut nat = |z: &[f64]| nat_out(z)[j];
-            sink.enclosure(acc, Some(f), e, &seen[j], &place, &mut nat);
+            let label = if j < n { &fnames[f] } else { &gnames[f] };
+            sink.enclosure(acc, (Some(f), label), e, &seen[j], &place, &mut nat);
         }
         let _ = p;
     }

@@ -29,20 +29,20 @@ impl Sink {
     }
 
     /// Compares the enclosure `e` of form `form` (an index into the accumulator's forms; `None`: no tightness
-    /// ratio) with the values `s` seen in its box, with no tolerance. A non-finite enclosure is accepted
+    /// ratio), named `label` in a failure, with the values `s` seen in its box, with no tolerance. A non-finite enclosure is accepted
     /// (counted as unbounded) when the model says the quantity is singular there: a value seen is not finite,
     /// or `point_natural` (the natural enclosure over the single point) is not finite at the point of the
     /// smallest or of the largest value seen.
     pub(crate) fn enclosure(
         &mut self,
         acc: &mut Acc,
-        form: Option<usize>,
+        (form, label): (Option<usize>, &str),
         e: Interval,
         s: &Seen,
         place: &Place<'_>,
         point_natural: &mut dyn FnMut(&[f64]) -> Interval,
     ) {
-        let label = form.map(|k| acc.ratios[k].form.clone());
+        let label = Some(label.to_string());
         let at_extreme = if s.min.is_finite() {
             &s.min_at
         } else {

@@ -168,27 +168,23 @@ pub(crate) fn barrier<M: Model + ?Sized>(
             };
             for (f, (all, row)) in encl.iter().enumerate() {
                 if j <= m {
-                    sink.enclosure(acc, Some(f), all[j], &seen[j], &place, &mut nat);
-                    // The row is labelled by the same bounding; its failure names `barrier_row`.
-                    let Some(&r) = row.get(j) else { continue };
-                    let before = acc.line.failures;
-                    sink.enclosure(acc, None, r, &seen[j], &place, &mut nat);
-                    if acc.line.failures > before
-                        && acc.line.failures <= crate::report::KEPT_PER_LINE
-                    {
-                        if let Some(last) = sink.failures.last_mut() {
-                            last.form = Some(format!("{}, barrier_row", forms[f]));
-                        }
-                    }
-                } else {
                     sink.enclosure(
                         acc,
-                        (f == 0).then_some(0),
+                        (Some(f), &forms[f]),
                         all[j],
                         &seen[j],
                         &place,
                         &mut nat,
                     );
+                    if let Some(&r) = row.get(j) {
+                        let label = format!("{}, barrier_row", forms[f]);
+                        sink.enclosure(acc, (None, &label), r, &seen[j], &place, &mut nat);
+                    }
+                } else {
+                    // A natural enclosure, whatever the bounding barrier_enclosure was called with.
+                    let label = format!("natural, barrier_enclosure with {}", forms[f]);
+                    let ratio = (f == 0).then_some(0);
+                    sink.enclosure(acc, (ratio, &label), all[j], &seen[j], &place, &mut nat);
                 }
             }
         }
@@ -255,7 +251,14 @@ pub(crate) fn lyapunov<M: Model + ?Sized>(
                     .lyapunov_enclosure(&x, &t, &mut lg2)
                     .map_or(Interval::NAN, |e| outputs(e, &lg2)[j])
             };
-            sink.enclosure(acc, Some(0), encl[j], &seen[j], &place, &mut nat);
+            sink.enclosure(
+                acc,
+                (Some(0), "lyapunov_enclosure"),
+                encl[j],
+                &seen[j],
+                &place,
+                &mut nat,
+            );
         }
     }
     accs.into_iter().map(Acc::finish).collect()
@@ -296,7 +299,10 @@ pub(crate) fn bound_item(
         };
         for (f, e) in encl.iter().enumerate() {
             match e {
-                Ok(e) => sink.enclosure(&mut acc, Some(f), *e, &seen[0], &place, &mut nat),
+                Ok(e) => {
+                    let label = forms[f].clone();
+                    sink.enclosure(&mut acc, (Some(f), &label), *e, &seen[0], &place, &mut nat);
+                }
                 Err(rcbf_runtime::EnclosureError::Undefined { .. }) => acc.line.unbounded += 1,
                 Err(err) => {
                     let (state, theta, _) = split(&seen[0].min_at);

@@ -24,6 +24,24 @@ enum Bug {
 
 struct Hand(Bug);
 
+/// [a.lo·x, a.hi·x] for x > 0, each end rounded outward only where the product is inexact (so that the
+/// enclosure is as tight as an enclosure can be: one ulp less is wrong where the product is exact).
+fn tight_product(a: Interval, x: f64) -> Interval {
+    let lo = a.lo * x;
+    let hi = a.hi * x;
+    let lo = if a.lo.mul_add(x, -lo) < 0.0 {
+        lo.next_down()
+    } else {
+        lo
+    };
+    let hi = if a.hi.mul_add(x, -hi) > 0.0 {
+        hi.next_up()
+    } else {
+        hi
+    };
+    Interval::new(lo, hi)
+}
+
 static THETA: [Interval; 1] = [Interval::new(1.0, 2.0)];
 static RATE: [Interval; 1] = [Interval::new(0.0, 0.0)];
 static INPUT: [Interval; 1] = [Interval::new(-1.0, 1.0)];
@@ -137,7 +155,8 @@ impl Model for Hand {
         dh_dtheta: &mut [Interval],
     ) -> BarrierEnclosure {
         let xi = Interval::point(x[0]);
-        let mut h = boxes.theta[0] * xi;
+        let h0 = tight_product(boxes.theta[0], x[0]);
+        let mut h = h0;
         if self.0 == Bug::Narrow {
             h.hi = h.hi.next_down();
         }
@@ -151,9 +170,9 @@ impl Model for Hand {
         let q = self.barrier_row(i, x, boxes, bounding, lg_h);
         BarrierEnclosure {
             h,
-            alpha_h: h,
+            alpha_h: h0,
             lf_h: Interval::ZERO,
-            lf_h_alpha: h,
+            lf_h_alpha: h0,
             rate_term,
             q,
         }
@@ -176,7 +195,7 @@ impl Model for Hand {
         } else {
             xi
         };
-        boxes.theta[0] * xi + dh * boxes.theta_dot[0]
+        tight_product(boxes.theta[0], x[0]) + dh * boxes.theta_dot[0]
     }
     fn lyapunov(&self, _x: &[f64], _theta: &[f64]) -> Option<f64> {
         None
