@@ -26,6 +26,8 @@ pub(crate) enum Sub {
     Derive,
     /// `rcbf verify`: where a barrier is a robust CBF.
     Verify,
+    /// `rcbf check`: the generated derivatives and enclosures against sampling.
+    Check,
 }
 
 impl Sub {
@@ -35,6 +37,7 @@ impl Sub {
             "expand" => Some(Sub::Expand),
             "derive" => Some(Sub::Derive),
             "verify" => Some(Sub::Verify),
+            "check" => Some(Sub::Check),
             _ => None,
         }
     }
@@ -45,6 +48,7 @@ impl Sub {
             Sub::Expand => "expand",
             Sub::Derive => "derive",
             Sub::Verify => "verify",
+            Sub::Check => "check",
         }
     }
 }
@@ -62,6 +66,8 @@ pub(crate) enum Command {
     Derive(ShowArgs),
     /// `rcbf verify`.
     Verify(VerifyArgs),
+    /// `rcbf check`.
+    Check(CheckArgs),
 }
 
 /// The arguments of `expand` and `derive`.
@@ -117,6 +123,23 @@ pub(crate) struct VerifyArgs {
     pub(crate) quiet: bool,
 }
 
+/// The arguments of `rcbf check FILE --model NAME [...]`, validated like [`VerifyArgs`]. Values left unset
+/// (`None`) take the test kit's documented defaults.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct CheckArgs {
+    /// The Rust file holding the model's `rcbf_model!` invocation.
+    pub(crate) file: PathBuf,
+    /// The model to check (required: a file may declare several).
+    pub(crate) model: String,
+    /// `--states NAME=LO:HI ...`: the box the states are drawn from, in place of the declared region's
+    /// intervals, state by state (a model without a region needs all of its states here).
+    pub(crate) states: Vec<RegionBound>,
+    /// `--samples N`: the number of random states (N ≥ 1).
+    pub(crate) samples: Option<usize>,
+    /// `--seed S`: the seed of the sampler, for a reproducible report.
+    pub(crate) seed: Option<u64>,
+}
+
 /// A command line that cannot be run: the message, then the usage, on stderr, and exit status 64.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub(crate) enum ArgError {
@@ -157,9 +180,9 @@ pub(crate) enum ArgError {
     /// An option given twice.
     #[error("`{0}` is given twice")]
     Twice(&'static str),
-    /// `verify` without `--model`.
-    #[error("`verify` needs `--model NAME`")]
-    NoModel,
+    /// `verify` or `check` without `--model`.
+    #[error("`{0}` needs `--model NAME`")]
+    NoModel(&'static str),
     /// `--band` and `--safe-set` together.
     #[error("`--band` and `--safe-set` exclude each other: a band is part of the safe set")]
     BandAndSafeSet,
@@ -173,17 +196,24 @@ pub(crate) enum ArgError {
         /// What is wrong with it.
         why: &'static str,
     },
-    /// A `--region` value that is not `NAME=LO:HI` with finite decimals and LO < HI.
-    #[error("`--region {spec}`: {why}")]
+    /// A `--region` (or `--states`) value that is not `NAME=LO:HI` with finite decimals and LO < HI.
+    #[error("`{flag} {spec}`: {why}")]
     BadRegion {
+        /// The option.
+        flag: &'static str,
         /// The value as written.
         spec: String,
         /// What is wrong with it.
         why: String,
     },
-    /// A state given twice in `--region`.
-    #[error("`--region`: the state `{0}` is given twice")]
-    RegionTwice(String),
+    /// A state given twice in `--region` (or `--states`).
+    #[error("`{flag}`: the state `{name}` is given twice")]
+    RegionTwice {
+        /// The option.
+        flag: &'static str,
+        /// The state.
+        name: String,
+    },
 }
 
 /// Read the arguments after the program's name.
@@ -217,6 +247,7 @@ pub(crate) fn parse(args: &[String]) -> Result<Command, ArgError> {
         Sub::Expand => parse_show(sub, rest).map(Command::Expand),
         Sub::Derive => parse_show(sub, rest).map(Command::Derive),
         Sub::Verify => parse_verify(rest).map(Command::Verify),
+        Sub::Check => parse_check(rest).map(Command::Check),
     }
 }
 
@@ -285,6 +316,26 @@ impl<'a> Tokens<'a> {
             }
             _ => Err(ArgError::NoValue { flag, what }),
         }
+    }
+
+    /// `--region` or `--states`: one `NAME=LO:HI` (after `=` or as the next argument), then every following
+    /// argument of that form, without repeating the option.
+    fn intervals(
+        &mut self,
+        flag: &'static str,
+        inline: Option<&'a str>,
+        into: &mut Vec<RegionBound>,
+    ) -> Result<(), ArgError> {
+        let first = self.value(flag, inline, "an interval NAME=LO:HI")?;
+        push_region(flag, into, first)?;
+        while let Some(&next) = self.args.peek() {
+            if !looks_like_region(next) {
+                break;
+            }
+            push_region(flag, into, next)?;
+            self.args.next();
+        }
+        Ok(())
     }
 
     fn unexpected(&self, arg: &str) -> ArgError {
@@ -358,18 +409,7 @@ fn parse_verify(args: &[String]) -> Result<VerifyArgs, ArgError> {
                 let v = t.value("--model", inline, "a name")?;
                 once(&mut model, "--model", v.to_string())?;
             }
-            "--region" => {
-                let first = t.value("--region", inline, "an interval NAME=LO:HI")?;
-                push_region(&mut region, first)?;
-                // Further intervals without repeating the option.
-                while let Some(&next) = t.args.peek() {
-                    if !looks_like_region(next) {
-                        break;
-                    }
-                    push_region(&mut region, next)?;
-                    t.args.next();
-                }
-            }
+            "--region" => t.intervals("--region", inline, &mut region)?,
             "--band" => {
                 let v = t.value("--band", inline, "a width EPS > 0")?;
                 once(&mut band, "--band", positive("--band", v)?)?;
@@ -411,7 +451,7 @@ fn parse_verify(args: &[String]) -> Result<VerifyArgs, ArgError> {
         }
     }
     let file = t.file()?;
-    let model = model.ok_or(ArgError::NoModel)?;
+    let model = model.ok_or(ArgError::NoModel("verify"))?;
     if band.is_some() && safe_set {
         return Err(ArgError::BandAndSafeSet);
     }
@@ -427,6 +467,51 @@ fn parse_verify(args: &[String]) -> Result<VerifyArgs, ArgError> {
         png,
         svg,
         quiet,
+    })
+}
+
+fn parse_check(args: &[String]) -> Result<CheckArgs, ArgError> {
+    let mut t = Tokens::new(Sub::Check, args);
+    let (mut model, mut samples, mut seed) = (None, None, None);
+    let mut states: Vec<RegionBound> = Vec::new();
+    while let Some((flag, inline)) = t.next_flag()? {
+        match flag {
+            "--model" => {
+                let v = t.value("--model", inline, "a name")?;
+                once(&mut model, "--model", v.to_string())?;
+            }
+            "--states" => t.intervals("--states", inline, &mut states)?,
+            "--samples" => {
+                let v = t.value("--samples", inline, "a whole number N >= 1")?;
+                let n = v.parse::<usize>().ok().filter(|&n| n >= 1).ok_or_else(|| {
+                    ArgError::BadNumber {
+                        flag: "--samples",
+                        value: v.to_string(),
+                        why: "expected a whole number >= 1",
+                    }
+                })?;
+                once(&mut samples, "--samples", n)?;
+            }
+            "--seed" => {
+                let v = t.value("--seed", inline, "a whole number")?;
+                let n = v.parse::<u64>().map_err(|_| ArgError::BadNumber {
+                    flag: "--seed",
+                    value: v.to_string(),
+                    why: "expected a whole number from 0 to 2^64 - 1",
+                })?;
+                once(&mut seed, "--seed", n)?;
+            }
+            other => return Err(t.unexpected(other)),
+        }
+    }
+    let file = t.file()?;
+    let model = model.ok_or(ArgError::NoModel("check"))?;
+    Ok(CheckArgs {
+        file,
+        model,
+        states,
+        samples,
+        seed,
     })
 }
 
@@ -464,18 +549,23 @@ fn is_identifier(s: &str) -> bool {
 }
 
 /// Read `NAME=LO:HI` and add it (a state named twice is an error).
-fn push_region(region: &mut Vec<RegionBound>, spec: &str) -> Result<(), ArgError> {
-    let b = parse_region(spec)?;
+fn push_region(
+    flag: &'static str,
+    region: &mut Vec<RegionBound>,
+    spec: &str,
+) -> Result<(), ArgError> {
+    let b = parse_region(flag, spec)?;
     if region.iter().any(|r| r.name == b.name) {
-        return Err(ArgError::RegionTwice(b.name));
+        return Err(ArgError::RegionTwice { flag, name: b.name });
     }
     region.push(b);
     Ok(())
 }
 
 /// `NAME=LO:HI`, with LO and HI decimals (`0`, `-1.5`, `2e-3`) rounded outward, LO < HI as decimals.
-pub(crate) fn parse_region(spec: &str) -> Result<RegionBound, ArgError> {
+pub(crate) fn parse_region(flag: &'static str, spec: &str) -> Result<RegionBound, ArgError> {
     let bad = |why: String| ArgError::BadRegion {
+        flag,
         spec: spec.to_string(),
         why,
     };
@@ -651,13 +741,13 @@ mod tests {
 
     #[test]
     fn region_bounds_are_rounded_outward() {
-        let r = parse_region("x=0.1:0.3").unwrap();
+        let r = parse_region("--region", "x=0.1:0.3").unwrap();
         assert_eq!(r.lo, 0.1f64.next_down(), "0.1f64 lies above one tenth");
         assert_eq!(r.hi, 0.3f64.next_up(), "0.3f64 lies below three tenths");
-        let r = parse_region("x=-0.3:-0.1").unwrap();
+        let r = parse_region("--region", "x=-0.3:-0.1").unwrap();
         assert_eq!((r.lo, r.hi), (-(0.3f64.next_up()), -(0.1f64.next_down())));
         // Distinct decimals with the same nearest f64: a (tiny) box with volume.
-        let r = parse_region("x=0.1:0.10000000000000001").unwrap();
+        let r = parse_region("--region", "x=0.1:0.10000000000000001").unwrap();
         assert!(r.lo < r.hi);
     }
 
@@ -677,7 +767,10 @@ mod tests {
         assert!(bad_region("1v=0:1").contains("not a state name"));
         assert_eq!(
             verify("m.rs --model A --region v=0:1 d=0:1 v=2:3"),
-            Err(ArgError::RegionTwice("v".into()))
+            Err(ArgError::RegionTwice {
+                flag: "--region",
+                name: "v".into()
+            })
         );
         let bad_number = |line: &str| match verify(&format!("m.rs --model A {line}")) {
             Err(ArgError::BadNumber { why, .. }) => why,
@@ -691,7 +784,7 @@ mod tests {
         assert_eq!(bad_number("--depth -3"), "expected a whole number");
         assert_eq!(bad_number("--time-limit inf"), "expected a finite number");
         assert_eq!(bad_number("--time-limit 1e300"), "too long");
-        assert_eq!(verify("m.rs"), Err(ArgError::NoModel));
+        assert_eq!(verify("m.rs"), Err(ArgError::NoModel("verify")));
         assert_eq!(verify("--model A"), Err(ArgError::NoFile("verify")));
         assert_eq!(
             verify("m.rs --model A --band 1 --safe-set"),
@@ -707,6 +800,74 @@ mod tests {
         ));
         assert!(matches!(
             verify("m.rs --model A --latex"),
+            Err(ArgError::Unexpected { .. })
+        ));
+    }
+
+    fn check(line: &str) -> Result<CheckArgs, ArgError> {
+        match parse(&args(&format!("check {line}")))? {
+            Command::Check(c) => Ok(c),
+            other => panic!("not a check command: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn check_reads_every_option() {
+        let c = check("m.rs --model Acc --states v=0:35 d=0:100 --samples 500 --seed 7").unwrap();
+        assert_eq!(c.file, PathBuf::from("m.rs"));
+        assert_eq!(c.model, "Acc");
+        let names: Vec<&str> = c.states.iter().map(|b| b.name.as_str()).collect();
+        assert_eq!(names, ["v", "d"]);
+        assert_eq!((c.states[0].lo, c.states[0].hi), (0.0, 35.0));
+        assert_eq!((c.samples, c.seed), (Some(500), Some(7)));
+        let c = check("--model=Acc --samples=3 m.rs").unwrap();
+        assert_eq!((c.samples, c.seed, c.states.len()), (Some(3), None, 0));
+        assert_eq!(
+            parse(&args("check m.rs --model A --help")),
+            Ok(Command::Help(Some(Sub::Check)))
+        );
+    }
+
+    #[test]
+    fn check_rejects_bad_values() {
+        assert_eq!(check("m.rs"), Err(ArgError::NoModel("check")));
+        assert_eq!(check("--model A"), Err(ArgError::NoFile("check")));
+        for bad in ["0", "-3", "1.5", "many"] {
+            assert!(
+                matches!(
+                    check(&format!("m.rs --model A --samples {bad}")),
+                    Err(ArgError::BadNumber {
+                        flag: "--samples",
+                        ..
+                    }) | Err(ArgError::Unexpected { .. })
+                ),
+                "--samples {bad}"
+            );
+        }
+        assert!(matches!(
+            check("m.rs --model A --seed -1"),
+            Err(ArgError::BadNumber { flag: "--seed", .. })
+        ));
+        assert_eq!(
+            check("m.rs --model A --states v=0:1 v=2:3"),
+            Err(ArgError::RegionTwice {
+                flag: "--states",
+                name: "v".into()
+            })
+        );
+        assert!(matches!(
+            check("m.rs --model A --states v=1:0"),
+            Err(ArgError::BadRegion {
+                flag: "--states",
+                ..
+            })
+        ));
+        assert_eq!(
+            check("m.rs --model A --seed 1 --seed 2"),
+            Err(ArgError::Twice("--seed"))
+        );
+        assert!(matches!(
+            check("m.rs --model A --band 1"),
             Err(ArgError::Unexpected { .. })
         ));
     }

@@ -8,6 +8,7 @@ usage: rcbf expand FILE [--model NAME]
        rcbf derive FILE [--model NAME] [--latex]
        rcbf verify FILE --model NAME [--region NAME=LO:HI ...] [--band EPS | --safe-set]
                    [--depth N] [--time-limit S] [--json PATH] [--png DIR] [--svg DIR] [--quiet]
+       rcbf check FILE --model NAME [--states NAME=LO:HI ...] [--samples N] [--seed S]
        rcbf help [COMMAND] | rcbf --help | rcbf --version";
 
 const OVERVIEW: &str = "\
@@ -19,6 +20,7 @@ commands:
   derive   what the macro derived, readable or LaTeX: per barrier h, alpha(h), L_f h, L_g h,
            dh/dtheta, q = L_f h + alpha(h) + dh/dtheta.thetadot and its Jacobian, the affine split
   verify   where a declared barrier is a robust CBF under the input bounds, before deployment
+  check    the derivatives and every enclosure the macro generates, tested against sampling
   help     this text; `rcbf help COMMAND` for one command
 
 options:
@@ -27,7 +29,7 @@ options:
 
 exit status: 0 done; 1 the command failed (a file that cannot be read, a declaration with errors, no
 such model); 64 the command line is wrong (the message and the usage are printed on stderr). verify
-has its own statuses: `rcbf help verify`.";
+and check have their own statuses: `rcbf help verify`, `rcbf help check`.";
 
 const EXPAND: &str = "\
 usage: rcbf expand FILE [--model NAME]
@@ -88,6 +90,35 @@ exit status: 0 every band proven; 1 a counterexample found; 2 cells left undecid
 3 the verification could not run (a file that cannot be read, a declaration with errors, no such model,
 a bad region); 64 the command line is wrong.";
 
+const CHECK: &str = "\
+usage: rcbf check FILE --model NAME [--states NAME=LO:HI ...] [--samples N] [--seed S]
+
+Tests what rcbf_model! derived for model NAME in FILE against sampling, at random states of a box: the
+derivatives (L_f h, L_g h, dh/dtheta, and those of V) against central finite differences of h and V
+themselves; every enclosure form (natural, remainder, centered, mixed, default, tightest; joint and
+separate rates; the row the filter uses) against point values at box vertices, edge points, random
+points and a local search for each extreme, with no tolerance; the width of each form against the
+sampled width; the affine split of `method = affine` barriers against the quantity it splits.
+
+The model is read from FILE and interpreted, with the same operations as the generated code, so the
+report is the one `rcbf::testing::check` gives on the compiled model with the same options and seed.
+One line per quantity is printed on stdout, then the failures with their states and points, and what
+was skipped (near a kink or pole) and why.
+
+options:
+  --model NAME          the model (required)
+  --states NAME=LO:HI   the interval state NAME is drawn from, in place of the declared region's; several
+                        may follow one --states, or it may be repeated. A model that declares no region
+                        needs one for every state. Decimals, LO < HI, rounded outward
+  --samples N           the number of random states (N >= 1)
+  --seed S              the seed of the sampler (the same seed gives the same report)
+  -h, --help            this text
+
+Options left out take the defaults of rcbf::testing::Config. An option given twice is an error.
+
+exit status: 0 every check passed; 1 a check failed; 3 the check could not run (a file that cannot be
+read, a declaration with errors, no such model, a bad box); 64 the command line is wrong.";
+
 /// The help of `sub`, or the overview; begins with the name and version.
 pub(crate) fn text(sub: Option<Sub>) -> String {
     let head = format!("rcbf {}", env!("CARGO_PKG_VERSION"));
@@ -98,5 +129,6 @@ pub(crate) fn text(sub: Option<Sub>) -> String {
         Some(Sub::Expand) => format!("{head}\n\n{EXPAND}\n"),
         Some(Sub::Derive) => format!("{head}\n\n{DERIVE}\n"),
         Some(Sub::Verify) => format!("{head}\n\n{VERIFY}\n"),
+        Some(Sub::Check) => format!("{head}\n\n{CHECK}\n"),
     }
 }

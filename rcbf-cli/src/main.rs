@@ -8,16 +8,21 @@
 //!                                            `method = affine`; the same for the Lyapunov function
 //! rcbf verify FILE --model NAME [...]        where the model's barriers are robust CBFs under its input bounds:
 //!                                            proven, refuted (counterexamples) or undecided cells of its region
+//! rcbf check FILE --model NAME [...]         the derivatives and enclosures tested against sampling: one line
+//!                                            per quantity, the failures with their states and points
 //! rcbf help [COMMAND], --help, --version
 //! ```
 //!
 //! `args` reads the command line into plain values, `help` holds the texts, and each subcommand is one
-//! function here. Exit status: `expand` and `derive` 0 done, 1 the command failed; `verify` 0 every band
-//! proven, 1 a counterexample found, 2 cells left undecided (the statuses a script or CI job tests), 3 it could
-//! not run; every command 64 (`EX_USAGE` of the BSD `sysexits` convention) for a wrong command line, with the
-//! message and the usage on stderr. The usage status is not 2 because `verify` needs 2 for "undecided".
+//! function here (`verify` and `check` in their own modules). Exit status: `expand` and `derive` 0 done, 1 the
+//! command failed; `verify` 0 every band proven, 1 a counterexample found, 2 cells left undecided (the
+//! statuses a script or CI job tests), 3 it could not run; `check` 0 every check passed, 1 a check failed, 3 it
+//! could not run; every command 64 (`EX_USAGE` of the BSD `sysexits` convention) for a wrong command line,
+//! with the message and the usage on stderr. The usage status is not 2 because `verify` needs 2 for
+//! "undecided".
 
 mod args;
+mod check;
 mod help;
 mod verify;
 
@@ -41,6 +46,7 @@ fn main() -> ExitCode {
         Ok(Command::Expand(a)) => show(Sub::Expand, &a),
         Ok(Command::Derive(a)) => show(Sub::Derive, &a),
         Ok(Command::Verify(a)) => verify::run(&a),
+        Ok(Command::Check(a)) => check::run(&a),
         Err(e) => {
             eprintln!(
                 "error: {e}\n{}\n(`rcbf help COMMAND` describes one command)",

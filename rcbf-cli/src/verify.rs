@@ -35,7 +35,7 @@ fn verify(a: &VerifyArgs) -> Result<Report, String> {
     let src = std::fs::read_to_string(&a.file).map_err(|e| format!("cannot read {file}: {e}"))?;
     let model =
         InterpretedModel::from_source(&src, &a.model).map_err(|e| format!("{file}: {e}"))?;
-    let region = region(&model, &a.region)?;
+    let region = region(&model, &a.region, "--region")?;
     let bar = (!a.quiet && std::io::stderr().is_terminal()).then(Bar::new);
     let mut config = Config::new().region(&region).safe_set(a.safe_set);
     if let Some(eps) = a.band {
@@ -73,9 +73,13 @@ fn verify(a: &VerifyArgs) -> Result<Report, String> {
     Ok(report)
 }
 
-/// The region: the declared one with the intervals of `--region` in place of the named states' (every state,
-/// for a model that declares none).
-fn region(model: &InterpretedModel, given: &[RegionBound]) -> Result<Vec<Interval>, String> {
+/// The region: the declared one with the intervals of `flag` (`--region`, or `check`'s `--states`) in place of
+/// the named states' (every state, for a model that declares none).
+pub(crate) fn region(
+    model: &InterpretedModel,
+    given: &[RegionBound],
+    flag: &str,
+) -> Result<Vec<Interval>, String> {
     let names = model.state_names();
     let mut region: Vec<Option<Interval>> = match model.default_region() {
         Some(r) => r.iter().copied().map(Some).collect(),
@@ -84,7 +88,7 @@ fn region(model: &InterpretedModel, given: &[RegionBound]) -> Result<Vec<Interva
     for b in given {
         let Some(i) = names.iter().position(|n| *n == b.name) else {
             return Err(format!(
-                "--region names `{}`, which is not a state of `{}` (its states: {})",
+                "{flag} names `{}`, which is not a state of `{}` (its states: {})",
                 b.name,
                 model.name(),
                 names.join(", ")
@@ -100,7 +104,7 @@ fn region(model: &InterpretedModel, given: &[RegionBound]) -> Result<Vec<Interva
         .collect();
     if !missing.is_empty() {
         return Err(format!(
-            "`{}` declares no region, so --region must bound every state (missing: {}); or declare one in the \
+            "`{}` declares no region, so {flag} must bound every state (missing: {}); or declare one in the \
              model: `region {} in [LO, HI], ...;`",
             model.name(),
             missing.join(", "),

@@ -294,6 +294,19 @@ fn help_of_one_command() {
         out.contains("usage: rcbf expand FILE [--model NAME]"),
         "{out}"
     );
+    for args in [&["help", "check"][..], &["check", "--help"][..]] {
+        let (code, out, err) = run(args);
+        assert_eq!(code, 0, "{args:?}: {err}");
+        for opt in [
+            "usage: rcbf check FILE --model NAME",
+            "--states NAME=LO:HI",
+            "--samples N",
+            "--seed S",
+            "exit status: 0 every check passed; 1 a check failed",
+        ] {
+            assert!(out.contains(opt), "{opt} in {out}");
+        }
+    }
 }
 
 #[test]
@@ -473,4 +486,79 @@ fn the_binary_works_on_a_file_outside_the_repository() {
     let rust = ok(&["expand", file.to_str().unwrap()]);
     assert!(rust.contains("fn default_region("), "{rust}");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn check_exits_0_when_every_check_passes_3_when_it_cannot_run() {
+    let dir = std::env::temp_dir().join(format!("rcbf-cli-check-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let valid = scalar_model(&dir, "Valid", "0.5", true);
+    let no_region = scalar_model(&dir, "NoRegion", "0.5", false);
+    let (valid, no_region) = (valid.to_str().unwrap(), no_region.to_str().unwrap());
+
+    let (code, out, err) = run(&["check", valid, "--model", "Valid", "--samples", "300"]);
+    assert_eq!(code, 0, "{out}{err}");
+    // One line per quantity, the barrier's derivatives among them, and no failure.
+    assert!(out.contains("wall: L_f h"), "{out}");
+    assert!(out.contains("wall: L_g h"), "{out}");
+    assert!(!out.contains("FAIL"), "{out}");
+    // The same seed gives the same report; the report names the seed.
+    let seeded = [
+        "check",
+        valid,
+        "--model",
+        "Valid",
+        "--samples",
+        "300",
+        "--seed",
+        "11",
+    ];
+    let (code, first, _) = run(&seeded);
+    assert_eq!(code, 0, "{first}");
+    let (_, second, _) = run(&seeded);
+    assert_eq!(first, second);
+    assert!(first.contains("11"), "{first}");
+
+    // A model without a region needs --states for every state; with it, it runs.
+    let (code, _, err) = run(&["check", no_region, "--model", "NoRegion"]);
+    assert_eq!(code, 3, "{err}");
+    assert!(
+        err.contains("--states must bound every state (missing: x)"),
+        "{err}"
+    );
+    let (code, out, err) = run(&[
+        "check",
+        no_region,
+        "--model",
+        "NoRegion",
+        "--states",
+        "x=-2:2",
+        "--samples",
+        "200",
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    let (code, _, err) = run(&["check", valid, "--model", "Valid", "--states", "y=0:1"]);
+    assert_eq!(code, 3, "{err}");
+    assert!(
+        err.contains("`y`, which is not a state of `Valid`"),
+        "{err}"
+    );
+    let (code, _, err) = run(&["check", valid, "--model", "Nope"]);
+    assert_eq!(code, 3, "{err}");
+    let (code, _, err) = run(&["check", valid]);
+    assert_eq!(code, 64, "{err}");
+    assert!(err.contains("`check` needs `--model NAME`"), "{err}");
+    let (code, _, err) = run(&["check", valid, "--model", "Valid", "--samples", "0"]);
+    assert_eq!(code, 64, "{err}");
+
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn check_passes_on_the_paper_models() {
+    for model in ["AccKnownMass", "AccKnownMassAffine"] {
+        let (code, out, err) = run(&["check", ACC, "--model", model, "--samples", "500"]);
+        assert_eq!(code, 0, "{model}: {out}{err}");
+        assert!(out.contains("ttc: L_f h"), "{out}");
+    }
 }
