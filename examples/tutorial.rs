@@ -19,6 +19,15 @@
 //! cargo run -q -p rcbf-cli -- expand examples/tutorial.rs     # the generated Rust, pretty-printed
 //! ```
 //!
+//! and test what it generated against sampling, as the `tests` module at the end of this file does with
+//! `rcbf::testing::check` (derivatives against finite differences, every enclosure against sampled values with
+//! no tolerance):
+//!
+//! ```text
+//! cargo test -p rcbf-examples --example tutorial -- --nocapture   # the kit's report, one line per quantity
+//! cargo run -q -p rcbf-cli -- check examples/tutorial.rs --model Tutorial   # the same, interpreted
+//! ```
+//!
 //! # The model
 //!
 //! The robot is a single integrator in the plane, ṗx = vx, ṗy = vy, with velocity commands in a box. The safe
@@ -159,4 +168,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     println!("safe: min h >= -{EPS} (and no QP failure); goal reached");
     Ok(())
+}
+
+/// The test a user writes for their own model: the generated derivatives and every enclosure against
+/// sampling over the declared region (`cargo test -p rcbf-examples --example tutorial`).
+#[cfg(test)]
+mod tests {
+    use super::Tutorial;
+    use rcbf::testing::{check, Config};
+
+    #[test]
+    fn the_generated_code_passes_the_checks() {
+        let report = check(&Tutorial::default(), &Config::default().seed(1));
+        println!("{report}");
+        report.assert_ok();
+    }
 }
