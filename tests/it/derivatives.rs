@@ -1,15 +1,20 @@
-//! Every generated derivative against a central finite difference of the generated functions.
+//! Every generated derivative against a central finite difference of the generated functions, through the
+//! test kit (`rcbf::testing::check`, which users run on their own models; its `deriv` module documents the
+//! step, the tolerance and the skips).
 //!
-//! For each model and barrier, at ≥ 200 random points: ∂h/∂x by central differences of the generated `h`,
-//! then L_f h = ∂h/∂x·f and L_g h = ∂h/∂x·g with the generated f and g, and ∂h/∂θ by central differences in θ;
-//! likewise L_f V and L_g V. Tolerance: with step ε = 1e-6·max(1, |z|), the truncation error of a central
-//! difference is ε²|h'''|/6 ≲ 1e-12·|h'''| and the rounding error is about 2^-53·|h|/ε ≈ 1e-10·|h|, both far below
-//! the accepted 1e-6·(1 + |d| + |h|). A wrong derivative (a sign, a missing term, a factor) is off by O(1).
-//! Points within 1e-4 of a kink of `abs`, `min`, `max` or `sign` are skipped (the derivative does not exist
-//! there); the test checks that few are skipped.
+//! For each model, at 400 random points: L_f h, L_g h and ∂h/∂θ against differences of the generated `h`
+//! (with the generated f and g), L_f V and L_g V likewise, tolerance 10⁻⁶·(1 + |d| + scale); a wrong
+//! derivative (a sign, a missing term, a factor) is off by O(1). A point is skipped where the function is not
+//! smooth within 2ε of it (the kit detects the kinks of `abs`, `min`, `max` and the jumps of `sign` from the
+//! differences themselves, instead of the list of kinks per model that this test kept before); the test
+//! requires that every derivative is checked at ≥ 200 of the 400 points and that fewer than a tenth are
+//! skipped. The kit also requires h from `barrier` and `barrier_point` to be the same number and
+//! L_f h + α(h) to be its parts' sum within 10⁻⁹·(1 + |L_f h| + |α(h)|); the rate term's check, at the
+//! tolerance this test always had, is kept here.
 
 use crate::common::*;
 use crate::zoo::Zoo;
+use rcbf::testing::{check, Check, Config};
 use rcbf::{Interval, Model};
 use rcbf_models::rng::Rng;
 use rcbf_models::{
@@ -34,128 +39,61 @@ fn state_box(model: &dyn Model) -> Vec<Interval> {
     }
 }
 
-fn fd(f: &mut dyn FnMut(&[f64]) -> f64, z: &[f64], j: usize) -> f64 {
-    let eps = 1e-6 * z[j].abs().max(1.0);
-    let mut zp = z.to_vec();
-    let mut zm = z.to_vec();
-    zp[j] += eps;
-    zm[j] -= eps;
-    (f(&zp) - f(&zm)) / (zp[j] - zm[j])
-}
-
-fn close(d: f64, fdv: f64, scale: f64) -> bool {
-    (d - fdv).abs() <= 1e-6 * (1.0 + d.abs() + scale)
-}
-
-fn near_kink(model: &dyn Model, x: &[f64], theta: &[f64]) -> bool {
-    if model.name().starts_with("Shoulder") {
-        // sign(w_i) in h_i jumps at w_i = 0.
-        return x[3..6].iter().any(|w| w.abs() < 1e-4);
-    }
-    if model.name() != "Zoo" {
-        return false;
-    }
-    // Kinks of Zoo: min(x1, c), abs(x2), max(x3, b), sign(x1).
-    let (x1, x2, x3) = (x[0], x[1], x[2]);
-    let (b, c) = (theta[1], theta[2]);
-    (x1 - c).abs() < 1e-4 || x2.abs() < 1e-4 || (x3 - b).abs() < 1e-4 || x1.abs() < 1e-4
-}
+const POINTS: usize = 400;
 
 fn check_model(model: &dyn Model, seed: u64) {
-    let (n, m, p) = (model.n_state(), model.n_input(), model.n_param());
     let sbox = state_box(model);
+    let states: Vec<(f64, f64)> = sbox.iter().map(|iv| (iv.lo, iv.hi)).collect();
+    let report = check(
+        model,
+        &Config::default().states(&states).samples(POINTS).seed(seed),
+    );
+    report.assert_ok();
+    let derivatives: Vec<_> = report
+        .lines()
+        .iter()
+        .filter(|l| l.check == Check::Derivative)
+        .collect();
+    // L_f h, L_g h per input, ∂h/∂θ per parameter for each barrier; L_f V and L_g V per input.
+    let (m, p) = (model.n_input(), model.n_param());
+    let expected = model.n_barrier() * (1 + m + p) + usize::from(model.has_lyapunov()) * (1 + m);
+    assert_eq!(derivatives.len(), expected, "{report}");
+    for l in derivatives {
+        eprintln!("{}: {l}", model.name());
+        assert!(
+            l.points >= 200,
+            "{}: only {} points checked ({} skipped)",
+            l.quantity,
+            l.points,
+            l.skipped_total()
+        );
+        assert!(
+            l.skipped_total() * 10 < POINTS,
+            "{}: {} of {POINTS} points were skipped",
+            l.quantity,
+            l.skipped_total()
+        );
+    }
+    // The rate term is ∂h/∂θ·θ̇ within 10⁻¹²·(1 + |∂h/∂θ·θ̇|).
     let mut rng = Rng::new(seed);
-    let mut x = vec![0.0; n];
-    let mut th = vec![0.0; p];
-    let mut thd = vec![0.0; p];
-    let (mut fv, mut gv) = (vec![0.0; n], vec![0.0; n * m]);
+    let (n, mut x, mut th, mut thd) = (model.n_state(), vec![], vec![0.0; p], vec![0.0; p]);
+    x.resize(n, 0.0);
     let (mut lg, mut dh) = (vec![0.0; m], vec![0.0; p]);
-    let (mut checked, mut skipped) = (0usize, 0usize);
-    let points = 400;
-    for _ in 0..points {
+    for _ in 0..POINTS {
         draw(&mut rng, &sbox, &mut x);
         draw(&mut rng, model.default_param_box(), &mut th);
         draw(&mut rng, model.default_rate_box(), &mut thd);
-        if near_kink(model, &x, &th) {
-            skipped += 1;
-            continue;
-        }
-        checked += 1;
-        model.f(&x, &th, &mut fv);
-        model.g(&x, &th, &mut gv);
         for i in 0..model.n_barrier() {
             let pt = model.barrier_point(i, &x, &th, &thd, &mut lg, &mut dh);
-            assert_eq!(pt.h.to_bits(), model.barrier(i, &x, &th).to_bits());
-            let grad: Vec<f64> = (0..n)
-                .map(|j| fd(&mut |z| model.barrier(i, z, &th), &x, j))
-                .collect();
-            let lf: f64 = grad.iter().zip(&fv).map(|(a, b)| a * b).sum();
-            let scale = pt.h.abs()
-                + grad.iter().map(|g| g.abs()).sum::<f64>()
-                    * fv.iter().map(|f| f.abs()).sum::<f64>();
+            let rate: f64 = dh.iter().zip(&thd).map(|(a, b)| a * b).sum();
             assert!(
-                close(pt.lf_h, lf, scale),
-                "{} L_f h at x={x:?} θ={th:?}: {} vs fd {lf}",
+                (pt.rate_term - rate).abs() <= 1e-12 * (1.0 + rate.abs()),
+                "{}: rate term {} vs {rate} at x={x:?}",
                 model.barrier_names()[i],
-                pt.lf_h
+                pt.rate_term
             );
-            for k in 0..m {
-                let lgk: f64 = (0..n).map(|j| grad[j] * gv[j * m + k]).sum();
-                assert!(
-                    close(lg[k], lgk, scale),
-                    "L_g h[{k}] at x={x:?}: {} vs fd {lgk}",
-                    lg[k]
-                );
-            }
-            let mut rate = 0.0;
-            for q in 0..p {
-                let d = fd(&mut |z| model.barrier(i, &x, z), &th, q);
-                assert!(
-                    close(dh[q], d, pt.h.abs()),
-                    "dh/dθ{q} at x={x:?} θ={th:?}: {} vs fd {d}",
-                    dh[q]
-                );
-                rate += dh[q] * thd[q];
-            }
-            assert!((pt.rate_term - rate).abs() <= 1e-12 * (1.0 + rate.abs()));
-            assert!(
-                (pt.lf_h_alpha - (pt.lf_h + pt.alpha_h)).abs()
-                    <= 1e-9 * (1.0 + pt.lf_h.abs() + pt.alpha_h.abs())
-            );
-        }
-        if model.has_lyapunov() {
-            let mut lgv = vec![0.0; m];
-            let lp = model.lyapunov_point(&x, &th, &mut lgv).expect("declared");
-            let grad: Vec<f64> = (0..n)
-                .map(|j| fd(&mut |z| model.lyapunov(z, &th).expect("declared"), &x, j))
-                .collect();
-            let lf: f64 = grad.iter().zip(&fv).map(|(a, b)| a * b).sum();
-            let scale = lp.v.abs()
-                + grad.iter().map(|g| g.abs()).sum::<f64>()
-                    * fv.iter().map(|f| f.abs()).sum::<f64>();
-            assert!(
-                close(lp.lf_v, lf, scale),
-                "L_f V at x={x:?}: {} vs fd {lf}",
-                lp.lf_v
-            );
-            for k in 0..m {
-                let lgk: f64 = (0..n).map(|j| grad[j] * gv[j * m + k]).sum();
-                assert!(
-                    close(lgv[k], lgk, scale),
-                    "L_g V[{k}] at x={x:?}: {} vs fd {lgk}",
-                    lgv[k]
-                );
-            }
         }
     }
-    assert!(
-        checked >= 200,
-        "only {checked} points checked ({skipped} near kinks)"
-    );
-    assert!(
-        skipped * 10 < points,
-        "{skipped} of {points} points were near a kink"
-    );
 }
 
 #[test]
