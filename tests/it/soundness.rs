@@ -1,12 +1,12 @@
 //! Soundness of the generated enclosures: for random states x, parameters θ ∈ Θ and rates θ̇ ∈ Θ_d, every
 //! generated point value lies inside the generated enclosure over Θ × Θ_d at x — exactly, with no tolerance.
 //! Half of the draws use the declared boxes, half a random sub-box around the sampled point (tight boxes are
-//! where missing outward rounding shows).
+//! where missing outward rounding shows). The sampling is the test kit's (`rcbf::testing`), which users run on
+//! their own models.
 
-use crate::common::*;
 use crate::zoo::Zoo;
-use rcbf::{BoundForm, Bounding, Interval, Model, ParamBoxes};
-use rcbf_models::rng::Rng;
+use rcbf::testing::{Check, Config};
+use rcbf::{Interval, Model, ParamBoxes};
 use rcbf_models::{
     AccKnownMass, AccUnknownMass, AccUnknownMassAffine, AccUnknownMassPacejka, Shoulder,
     ShoulderAffine,
@@ -29,134 +29,34 @@ fn state_box(model: &dyn Model) -> Vec<Interval> {
     }
 }
 
+/// Every enclosure of `model` at `draws` random states, through the test kit (`rcbf::testing::check`): one
+/// random point per box as before, so `draws` boxes (alternately the declared Θ × Θ_d and a random sub-box),
+/// each also with its vertices, edge points and a local search toward the extremes of q and L_g h; every
+/// `Bounding` of `barrier_enclosure` (q and L_g h) and its natural fields, the filter's `barrier_row`, the
+/// Lyapunov enclosure, and the state-box methods. Containment with no tolerance; and every enclosure finite
+/// (a non-finite one would pass a containment test vacuously).
 fn check(model: &dyn Model, draws: usize, seed: u64) {
-    let (n, m, p) = (model.n_state(), model.n_input(), model.n_param());
-    let sbox = state_box(model);
-    let mut rng = Rng::new(seed);
-    let (mut x, mut th, mut thd) = (vec![0.0; n], vec![0.0; p], vec![0.0; p]);
-    let (mut lg, mut dh) = (vec![0.0; m], vec![0.0; p]);
-    let (mut lgi, mut dhi) = (vec![Interval::ZERO; m], vec![Interval::ZERO; p]);
-    let mut non_finite = 0usize;
-    for draw_no in 0..draws {
-        draw(&mut rng, &sbox, &mut x);
-        draw(&mut rng, model.default_param_box(), &mut th);
-        draw(&mut rng, model.default_rate_box(), &mut thd);
-        let (tb, rb) = if draw_no % 2 == 0 {
-            (
-                model.default_param_box().to_vec(),
-                model.default_rate_box().to_vec(),
-            )
-        } else {
-            (
-                sub_box_around(&mut rng, model.default_param_box(), &th),
-                sub_box_around(&mut rng, model.default_rate_box(), &thd),
-            )
-        };
-        for i in 0..model.n_barrier() {
-            let pt = model.barrier_point(i, &x, &th, &thd, &mut lg, &mut dh);
-            // Every form, joint and separate: q and L_g h.
-            for form in BoundForm::ALL {
-                for joint in [true, false] {
-                    let b = Bounding { form, joint };
-                    let en = model.barrier_enclosure(
-                        i,
-                        &x,
-                        ParamBoxes::new(&tb, &rb),
-                        b,
-                        &mut lgi,
-                        &mut dhi,
-                    );
-                    assert!(
-                        en.q.contains(pt.q),
-                        "{}: q = {:e} outside {:?} with {b:?} at x={x:?} θ={th:?} θ̇={thd:?} Θ={tb:?} Θd={rb:?}",
-                        model.barrier_names()[i],
-                        pt.q,
-                        en.q
-                    );
-                    for k in 0..m {
-                        assert!(
-                            lgi[k].contains(lg[k]),
-                            "L_g h[{k}] = {} outside {:?} with {b:?}",
-                            lg[k],
-                            lgi[k]
-                        );
-                    }
-                }
-            }
-            let natural = Bounding {
-                form: BoundForm::Natural,
-                joint: true,
-            };
-            let en = model.barrier_enclosure(
-                i,
-                &x,
-                ParamBoxes::new(&tb, &rb),
-                natural,
-                &mut lgi,
-                &mut dhi,
-            );
-            let pairs = [
-                ("h", pt.h, en.h),
-                ("alpha(h)", pt.alpha_h, en.alpha_h),
-                ("L_f h", pt.lf_h, en.lf_h),
-                ("L_f h + alpha(h)", pt.lf_h_alpha, en.lf_h_alpha),
-                ("dh/dtheta * rate", pt.rate_term, en.rate_term),
-            ];
-            for (what, v, iv) in pairs {
-                non_finite += usize::from(!iv.is_finite());
-                assert!(
-                    iv.contains(v),
-                    "{}: {what} = {v:e} outside {iv:?} at x={x:?} θ={th:?} θ̇={thd:?} Θ={tb:?}",
-                    model.barrier_names()[i]
-                );
-            }
-            for k in 0..m {
-                assert!(
-                    lgi[k].contains(lg[k]),
-                    "L_g h[{k}] = {} outside {:?}",
-                    lg[k],
-                    lgi[k]
-                );
-            }
-            for q in 0..p {
-                assert!(
-                    dhi[q].contains(dh[q]),
-                    "dh/dθ{q} = {} outside {:?}",
-                    dh[q],
-                    dhi[q]
-                );
-            }
-        }
-        if model.has_lyapunov() {
-            let mut lgv = vec![0.0; m];
-            let mut lgvi = vec![Interval::ZERO; m];
-            let lp = model.lyapunov_point(&x, &th, &mut lgv).expect("declared");
-            let le = model
-                .lyapunov_enclosure(&x, &tb, &mut lgvi)
-                .expect("declared");
-            for (what, v, iv) in [
-                ("V", lp.v, le.v),
-                ("alpha(V)", lp.alpha_v, le.alpha_v),
-                ("L_f V", lp.lf_v, le.lf_v),
-                ("L_f V + alpha(V)", lp.lf_v_alpha, le.lf_v_alpha),
-            ] {
-                assert!(
-                    iv.contains(v),
-                    "{what} = {v:e} outside {iv:?} at x={x:?} θ={th:?}"
-                );
-            }
-            for k in 0..m {
-                assert!(
-                    lgvi[k].contains(lgv[k]),
-                    "L_g V[{k}] = {} outside {:?}",
-                    lgv[k],
-                    lgvi[k]
-                );
-            }
+    let states: Vec<(f64, f64)> = state_box(model).iter().map(|iv| (iv.lo, iv.hi)).collect();
+    let config = Config::default()
+        .states(&states)
+        .samples(draws)
+        .points_per_box(1)
+        .seed(seed);
+    let report = rcbf::testing::check(model, &config);
+    report.assert_ok();
+    let mut soundness = 0;
+    for l in report.lines() {
+        assert_eq!(l.unbounded, 0, "{}: non-finite enclosures: {l}", model.name());
+        if l.check == Check::Soundness {
+            assert!(l.boxes >= draws && l.points >= draws, "{l}");
+            soundness += 1;
         }
     }
-    // The enclosures of these models are finite on these boxes: a non-finite one would pass `contains` vacuously.
-    assert_eq!(non_finite, 0, "{non_finite} non-finite enclosures");
+    // Per barrier q, L_g h per input, h, α(h), L_f h, L_f h + α(h), the rate term and ∂h/∂θ per parameter;
+    // V, α(V), L_f V, L_f V + α(V) and L_g V per input.
+    let (m, p) = (model.n_input(), model.n_param());
+    let expected = model.n_barrier() * (6 + m + p) + usize::from(model.has_lyapunov()) * (4 + m);
+    assert_eq!(soundness, expected, "{report}");
 }
 
 #[test]
