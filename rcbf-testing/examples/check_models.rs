@@ -29,12 +29,17 @@ rcbf::rcbf_model! {
     }
 }
 
+/// A model that the two threads share.
+type Shared = Box<dyn Model + Sync>;
+/// The state box given where a model declares no region.
+type States = Option<Vec<(f64, f64)>>;
+
 fn main() {
     let samples = std::env::args()
         .nth(1)
         .map_or(10_000, |s| s.parse().expect("a number of samples"));
     let synthetic = [(-3.0, 3.0); 2];
-    let models: Vec<(Box<dyn Model + Sync>, Option<Vec<(f64, f64)>>)> = vec![
+    let models: Vec<(Shared, States)> = vec![
         (Box::new(AccKnownMass::default()), None),
         (Box::new(AccKnownMassAffine::default()), None),
         (Box::new(AccUnknownMass::default()), None),

@@ -5,10 +5,13 @@ use crate::report::{Failure, Line, KEPT_PER_LINE};
 use crate::sample::{judge, Acc, Seen, Verdict};
 use rcbf_runtime::{BoundForm, Bounding, Interval};
 
+/// A point z of a box as (x, θ, θ̇).
+pub(crate) type Split<'a> = &'a dyn Fn(&[f64]) -> (Vec<f64>, Vec<f64>, Vec<f64>);
+
 /// Where the points of a box are: the map from a sampled point z to (x, θ, θ̇), and the boxes, for failures.
 pub(crate) struct Place<'a> {
     /// (x, θ, θ̇) of a point z of the box.
-    pub(crate) split: &'a dyn Fn(&[f64]) -> (Vec<f64>, Vec<f64>, Vec<f64>),
+    pub(crate) split: Split<'a>,
     /// The boxes, as text.
     pub(crate) boxes: &'a dyn Fn() -> String,
 }

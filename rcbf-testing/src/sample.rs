@@ -59,7 +59,7 @@ impl Seen {
 
     /// The sampled spread, when at least one finite value was seen.
     pub(crate) fn width(&self) -> Option<f64> {
-        (self.min.is_finite() && self.max.is_finite()).then(|| self.max - self.min)
+        (self.min.is_finite() && self.max.is_finite()).then_some(self.max - self.min)
     }
 
     /// Some value seen was not finite: the model says the quantity is singular in the box.

@@ -46,7 +46,12 @@ fn check(model: &dyn Model, draws: usize, seed: u64) {
     report.assert_ok();
     let mut soundness = 0;
     for l in report.lines() {
-        assert_eq!(l.unbounded, 0, "{}: non-finite enclosures: {l}", model.name());
+        assert_eq!(
+            l.unbounded,
+            0,
+            "{}: non-finite enclosures: {l}",
+            model.name()
+        );
         if l.check == Check::Soundness {
             assert!(l.boxes >= draws && l.points >= draws, "{l}");
             soundness += 1;
