@@ -88,6 +88,40 @@ pub enum FilterError {
     /// [`crate::control::Cost::Declared`] was chosen for a model that declares no `cost`.
     #[error("the model declares no `cost`")]
     NoCost,
+    /// [`ControlCore::set_sample_period`](crate::control::ControlCore::set_sample_period) was given a period
+    /// that is not finite and positive.
+    #[error("the sample period {period} is not a finite positive number of seconds")]
+    InvalidSamplePeriod {
+        /// The period given.
+        period: f64,
+    },
+    /// A sample period was set on a model without state-box enclosures ([`Model::has_state_box`] false: a
+    /// hand-written model that keeps the trait's defaults). The rows over the period need them; without them
+    /// the controller refuses rather than build a row that holds only at the sampled state.
+    ///
+    /// [`Model::has_state_box`]: crate::model::Model::has_state_box
+    #[error(
+        "model `{model}` has no state-box enclosures (f_box, g_box, barrier_row_box, barrier_affine_box), \
+         which the rows over a sample period need"
+    )]
+    NoStateBox {
+        /// The model's name.
+        model: &'static str,
+    },
+    /// The a-priori enclosure of the states over one sample period did not converge: no box $X$ with
+    /// $x_k + [0, T]\,(F(X) + G(X)\,U) \subset X$ was found in the bounded number of inflations (the period
+    /// is too long for the dynamics, or an enclosure is unbounded).
+    #[error(
+        "no enclosure of the states over the sample period {period} s was found; it fails for {}",
+        .states.join(", ")
+    )]
+    SamplePeriodEnclosure {
+        /// The sample period.
+        period: f64,
+        /// The states whose component did not close (or was not finite), each as ``"`v` in [lo, hi]"``
+        /// (the last candidate).
+        states: Vec<String>,
+    },
 }
 
 /// The end of the message of [`FilterError::UnboundedEnclosure`]: the parameters responsible, or why none is.

@@ -59,6 +59,7 @@
 
 mod assemble;
 mod filter;
+mod sampled;
 mod step;
 
 pub use filter::SafetyFilter;
@@ -193,6 +194,8 @@ pub struct ControlCore<M: Model> {
     zero_affine: AffineRow,
     delta: f64,
     status: Option<ControlStatus>,
+    /// The sample period and the work space of the rows over it (`None`: rows at the sampled state).
+    sampled: Option<sampled::Sampled>,
 }
 
 impl<M: Model> fmt::Debug for ControlCore<M> {
@@ -295,6 +298,7 @@ impl<M: Model> ControlCore<M> {
             qp,
             delta: 0.0,
             status: None,
+            sampled: None,
         };
         core.check_fallback()?;
         Ok(core)
