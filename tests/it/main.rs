@@ -15,6 +15,7 @@ mod differential;
 mod errors;
 mod forms;
 mod many_barriers;
+mod sampled;
 mod nalgebra_args;
 mod singular;
 mod soundness;

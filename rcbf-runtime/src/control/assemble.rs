@@ -28,7 +28,20 @@ impl<M: Model> ControlCore<M> {
     /// affine splits ([`ControlCore::affine_row`]) and the CLF row. Nothing reaches the rows that is not
     /// finite: an unbounded enclosure is an error naming the barrier, the quantity and the parameters
     /// responsible ([`FilterError::UnboundedEnclosure`]).
+    ///
+    /// With a sample period the rows hold over the period for every input of the input set's box (the
+    /// enclosure's input box is reset to it); the control step narrows that box itself (`sampled.rs`).
     pub(super) fn assemble(&mut self, x: &[f64]) -> Result<(), FilterError> {
+        if let Some(s) = self.sampled.as_mut() {
+            s.ubox.copy_from_slice(self.sets.input_box());
+        }
+        self.assemble_rows(x, true)
+    }
+
+    /// [`ControlCore::assemble`], with `over_period` false for the rows at `x` even when a sample period is
+    /// set, and true for the rows over the period's enclosure for the inputs of the enclosure's input box
+    /// (`sampled.ubox`).
+    pub(super) fn assemble_rows(&mut self, x: &[f64], over_period: bool) -> Result<(), FilterError> {
         let n = self.model.n_state();
         DimensionError::check("x", n, x.len())?;
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
@@ -36,8 +49,21 @@ impl<M: Model> ControlCore<M> {
                 what: format!("state `{}` = {}", self.model.state_names()[i], x[i]),
             });
         }
+        let sampled = self.sampled.as_mut().filter(|_| over_period);
+        let over_period = sampled.is_some();
+        if let Some(s) = sampled {
+            s.enclose(&self.model, x, self.sets.param_box())?;
+        }
         for i in 0..self.methods.len() {
             let name = self.model.barrier_names()[i];
+            let sampled = self.sampled.as_mut().filter(|_| over_period);
+            if let (BarrierMethod::Affine, Some(s)) = (self.methods[i], sampled) {
+                let lr = &mut self.rows.l_barriers[self.slot[i]];
+                let boxes = (self.sets.param_box(), self.sets.rate_box());
+                s.affine_row(&self.model, i, boxes, lr)
+                    .ok_or(FilterError::NonFiniteSplit { barrier: name })?;
+                continue;
+            }
             if self.methods[i] == BarrierMethod::Affine {
                 let lr = &mut self.rows.l_barriers[self.slot[i]];
                 let sigma = self
@@ -50,13 +76,24 @@ impl<M: Model> ControlCore<M> {
                 }
                 continue;
             }
-            let q = self.model.barrier_row(
-                i,
-                x,
-                ParamBoxes::new(self.sets.param_box(), self.sets.rate_box()),
-                self.bounding[i],
-                &mut self.lg,
-            );
+            let boxes = ParamBoxes::new(self.sets.param_box(), self.sets.rate_box());
+            // Over the period: the same row data over the enclosure X_T of the states (sampled.rs).
+            let x_box = self
+                .sampled
+                .as_ref()
+                .filter(|_| over_period)
+                .map(|s| s.x_box.as_slice());
+            let q = match x_box {
+                None => self.model.barrier_row(i, x, boxes, self.bounding[i], &mut self.lg),
+                Some(xb) => self
+                    .model
+                    .barrier_row_box(i, xb, boxes, self.bounding[i], &mut self.lg),
+            };
+            let over = if x_box.is_some() {
+                " over the sample period's state box"
+            } else {
+                ""
+            };
             // An undefined or unbounded bound must not reach the solver: check NaN and infinity explicitly.
             if let Some(k) = self
                 .lg
@@ -66,9 +103,13 @@ impl<M: Model> ControlCore<M> {
                 let b = self.bounding[i];
                 return Err(self.unbounded(
                     name,
-                    format!("L_g h[{}]", self.model.input_names()[k]),
+                    format!("L_g h[{}]{over}", self.model.input_names()[k]),
                     |m, t, r, lg| {
-                        m.barrier_row(i, x, ParamBoxes::new(t, r), b, lg);
+                        let boxes = ParamBoxes::new(t, r);
+                        match x_box {
+                            None => m.barrier_row(i, x, boxes, b, lg),
+                            Some(xb) => m.barrier_row_box(i, xb, boxes, b, lg),
+                        };
                         lg[k].lo.is_finite() && lg[k].hi.is_finite()
                     },
                 ));
@@ -77,11 +118,15 @@ impl<M: Model> ControlCore<M> {
                 let b = self.bounding[i];
                 return Err(self.unbounded(
                     name,
-                    "L_f h + alpha(h) + dh/dtheta * rate".into(),
+                    format!("L_f h + alpha(h) + dh/dtheta * rate{over}"),
                     |m, t, r, lg| {
-                        m.barrier_row(i, x, ParamBoxes::new(t, r), b, lg)
-                            .lo
-                            .is_finite()
+                        let boxes = ParamBoxes::new(t, r);
+                        match x_box {
+                            None => m.barrier_row(i, x, boxes, b, lg),
+                            Some(xb) => m.barrier_row_box(i, xb, boxes, b, lg),
+                        }
+                        .lo
+                        .is_finite()
                     },
                 ));
             }

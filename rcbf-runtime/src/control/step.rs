@@ -89,7 +89,6 @@ impl<M: Model> ControlCore<M> {
                 ),
             });
         }
-        self.assemble(x)?;
         match &mut self.cost {
             Cost::State(f) => f(x, &mut self.h),
             Cost::Declared => {
@@ -104,29 +103,55 @@ impl<M: Model> ControlCore<M> {
                 });
             }
         }
+        if self.sampled.is_some() {
+            return self.sampled_step(x, reference, u_out);
+        }
+        self.assemble(x)?;
+        if self.solve_rows(reference, u_out)? {
+            return Ok(ControlStatus::Solved);
+        }
+        self.infeasible_step(reference, u_out)
+    }
+
+    /// Solve the QP on the assembled rows: `true` with the answer in `u_out` (and the status recorded),
+    /// `false` when the barrier rows have no common point in the input set.
+    pub(super) fn solve_rows(
+        &mut self,
+        reference: &[f64],
+        u_out: &mut [f64],
+    ) -> Result<bool, FilterError> {
         match self.qp.solve(&self.h, reference, self.rows.rows()) {
             Ok(sol) => {
                 u_out.copy_from_slice(sol.u);
                 self.delta = sol.delta;
                 self.status = Some(ControlStatus::Solved);
-                Ok(ControlStatus::Solved)
+                Ok(true)
             }
-            Err(RobustQpError::Infeasible) => match self.fallback {
-                Fallback::Fail => Err(FilterError::Infeasible {
-                    conflict: self.conflict_or_everything(),
-                }),
-                Fallback::MaxMargin => {
-                    let sol = self.qp.solve_max_margin(reference, self.rows.rows())?;
-                    u_out.copy_from_slice(sol.u);
-                    self.delta = 0.0;
-                    let st = ControlStatus::Fallback {
-                        worst_margin: sol.t,
-                    };
-                    self.status = Some(st);
-                    Ok(st)
-                }
-            },
+            Err(RobustQpError::Infeasible) => Ok(false),
             Err(e) => Err(e.into()),
+        }
+    }
+
+    /// The fallback of an infeasible step on the assembled rows.
+    pub(super) fn infeasible_step(
+        &mut self,
+        reference: &[f64],
+        u_out: &mut [f64],
+    ) -> Result<ControlStatus, FilterError> {
+        match self.fallback {
+            Fallback::Fail => Err(FilterError::Infeasible {
+                conflict: self.conflict_or_everything(),
+            }),
+            Fallback::MaxMargin => {
+                let sol = self.qp.solve_max_margin(reference, self.rows.rows())?;
+                u_out.copy_from_slice(sol.u);
+                self.delta = 0.0;
+                let st = ControlStatus::Fallback {
+                    worst_margin: sol.t,
+                };
+                self.status = Some(st);
+                Ok(st)
+            }
         }
     }
 
