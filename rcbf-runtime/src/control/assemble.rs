@@ -32,6 +32,11 @@ impl<M: Model> ControlCore<M> {
     /// With a sample period the rows hold over the period for every input of the input set's box (the
     /// enclosure's input box is reset to it); the control step narrows that box itself (`sampled.rs`).
     pub(super) fn assemble(&mut self, x: &[f64]) -> Result<(), FilterError> {
+        self.assemble_rows_whole(x)
+    }
+
+    /// The rows over the period for every input of the input set's box (at `x` without a period).
+    pub(super) fn assemble_rows_whole(&mut self, x: &[f64]) -> Result<(), FilterError> {
         if let Some(s) = self.sampled.as_mut() {
             s.ubox.copy_from_slice(self.sets.input_box());
         }

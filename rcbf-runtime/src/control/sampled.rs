@@ -63,6 +63,8 @@ pub(super) const MAX_INFLATIONS: usize = 30;
 pub(super) const REFINEMENTS: usize = 2;
 /// The number of rounds with a narrowed input box before the whole input box is used.
 pub(super) const NARROWINGS: usize = 4;
+/// The number of bisection rounds that try to make an accepted answer less conservative.
+pub(super) const BISECTIONS: usize = 3;
 /// The relative inflation of the candidate box per pass.
 const INFLATE: f64 = 0.1;
 
@@ -78,6 +80,11 @@ pub(super) struct Sampled {
     /// The box $B$ of inputs the enclosure is for (length $m$): the input set's box, or a sub-box that the
     /// step's answer must lie in (the control step's narrowing).
     pub(super) ubox: Vec<Interval>,
+    /// The guess of the step (the answer of the rows at the sampled state), the best accepted answer and its
+    /// input box (length $m$ each).
+    guess: Vec<f64>,
+    ok_u: Vec<f64>,
+    ok_box: Vec<Interval>,
     /// The candidate box of the inflation.
     cand: Vec<Interval>,
     /// $F(X)$ ($n$) and $G(X)$ ($n \times m$).
@@ -97,6 +104,9 @@ impl Sampled {
             x_box: vec![Interval::ZERO; n],
             valid: false,
             ubox: vec![Interval::ZERO; m],
+            guess: vec![0.0; m],
+            ok_u: vec![0.0; m],
+            ok_box: vec![Interval::ZERO; m],
             cand: vec![Interval::ZERO; n],
             fx: vec![Interval::ZERO; n],
             gx: vec![Interval::ZERO; n * m],
@@ -104,6 +114,26 @@ impl Sampled {
             rho: vec![Interval::ZERO; p * m],
             psi: vec![Interval::ZERO; p],
             tau: vec![Interval::ZERO; m],
+        }
+    }
+
+    /// `ubox` = the input `u` padded by 0.1 % of the width of `whole` each side, within `whole`.
+    fn around(&mut self, u: &[f64], whole: &[Interval]) {
+        for ((b, w), &uk) in self.ubox.iter_mut().zip(whole).zip(u) {
+            let pad = 1e-3 * w.width();
+            *b = Interval::new((uk - pad).max(w.lo).min(uk), (uk + pad).min(w.hi).max(uk));
+        }
+    }
+
+    /// `ubox` = the hull of the accepted answer `ok_u` and `ok_u + s (guess - ok_u)`, padded as in
+    /// [`Sampled::around`], within `whole`.
+    fn spanned(&mut self, s: f64, whole: &[Interval]) {
+        for (k, (b, w)) in self.ubox.iter_mut().zip(whole).enumerate() {
+            let (a, g) = (self.ok_u[k], self.guess[k]);
+            let e = (a + s * (g - a)).clamp(w.lo, w.hi);
+            let pad = 1e-3 * w.width();
+            let (lo, hi) = (a.min(e), a.max(e));
+            *b = Interval::new((lo - pad).max(w.lo).min(lo), (hi + pad).min(w.hi).max(hi));
         }
     }
 
@@ -300,42 +330,135 @@ impl<M: Model> ControlCore<M> {
     ) -> Result<ControlStatus, FilterError> {
         // The guess: the answer of the rows at x (no guarantee of its own; only where to look).
         self.assemble_rows(x, false)?;
-        let guess = self.solve_rows(reference, u_out)?;
+        let guessed = self.solve_rows(reference, u_out)?;
         self.status = None;
         let Some(s) = self.sampled.as_mut() else {
-            unreachable!("sampled_step runs only with a sample period");
+            // Not reached (the step calls this only with a period); the rows at x are then the step's.
+            return self.finish_point_step(x, reference, u_out);
         };
-        let ubox = self.sets.input_box();
-        if guess {
-            for ((b, w), &u) in s.ubox.iter_mut().zip(ubox).zip(u_out.iter()) {
-                let pad = 1e-3 * w.width();
-                *b = Interval::new((u - pad).max(w.lo).min(u), (u + pad).min(w.hi).max(u));
+        if !guessed {
+            return self.whole_round(x, reference, u_out);
+        }
+        s.guess.copy_from_slice(u_out);
+        s.around(u_out, self.sets.input_box());
+        // Grow B toward the answer until the answer lies in it.
+        let mut accepted = false;
+        for _ in 0..NARROWINGS {
+            match self.round(x, reference, u_out)? {
+                None => return self.infeasible_step(reference, u_out),
+                Some(true) => {
+                    accepted = true;
+                    break;
+                }
+                Some(false) => {
+                    if let Some(s) = self.sampled.as_mut() {
+                        s.extend(u_out, self.sets.input_box());
+                    }
+                }
             }
+        }
+        if !accepted {
+            return self.whole_round(x, reference, u_out);
+        }
+        // An accepted answer a is sound but may be conservative: B reached up to the guess g, whose enclosure
+        // is wide. Bisect on the box spanned by a and a + s (g - a): the smallest s whose answer lies in its box.
+        let Some(s) = self.sampled.as_mut() else {
+            return Ok(ControlStatus::Solved);
+        };
+        s.ok_u.copy_from_slice(u_out);
+        s.ok_box.copy_from_slice(&s.ubox);
+        let whole = self.sets.input_box();
+        let moved = s
+            .guess
+            .iter()
+            .zip(u_out.iter())
+            .zip(whole)
+            .any(|((g, a), w)| (g - a).abs() > 1e-3 * w.width());
+        if !moved {
+            self.status = Some(ControlStatus::Solved);
+            return Ok(ControlStatus::Solved);
+        }
+        let (mut lo, mut hi, mut last_ok) = (0.0, 1.0, true);
+        for _ in 0..BISECTIONS {
+            let mid = 0.5 * (lo + hi);
+            if let Some(s) = self.sampled.as_mut() {
+                s.spanned(mid, self.sets.input_box());
+            }
+            last_ok = self.round(x, reference, u_out)? == Some(true);
+            if last_ok {
+                hi = mid;
+                if let Some(s) = self.sampled.as_mut() {
+                    s.ok_u.copy_from_slice(u_out);
+                    s.ok_box.copy_from_slice(&s.ubox);
+                }
+            } else {
+                lo = mid;
+            }
+        }
+        if last_ok {
+            return Ok(ControlStatus::Solved);
+        }
+        // Back to the best accepted box (the same rows, the same answer).
+        if let Some(s) = self.sampled.as_mut() {
+            s.ubox.copy_from_slice(&s.ok_box);
+        }
+        match self.round(x, reference, u_out)? {
+            Some(true) => Ok(ControlStatus::Solved),
+            _ => self.whole_round(x, reference, u_out),
+        }
+    }
+
+    /// One round: the rows over the enclosure for the input box `sampled.ubox`, solved. `None` when they are
+    /// infeasible, else whether the answer lies in the box (only then is it sound). The status is recorded
+    /// only for an answer in the box.
+    fn round(
+        &mut self,
+        x: &[f64],
+        reference: &[f64],
+        u_out: &mut [f64],
+    ) -> Result<Option<bool>, FilterError> {
+        self.assemble_rows(x, true)?;
+        if !self.solve_rows(reference, u_out)? {
+            return Ok(None);
+        }
+        let inside = self
+            .sampled
+            .as_ref()
+            .is_some_and(|s| s.ubox.iter().zip(u_out.iter()).all(|(b, &u)| b.contains(u)));
+        if !inside {
+            self.status = None;
+        }
+        Ok(Some(inside))
+    }
+
+    /// The round with the whole input box: its answer is always in it, or the rows are infeasible.
+    fn whole_round(
+        &mut self,
+        x: &[f64],
+        reference: &[f64],
+        u_out: &mut [f64],
+    ) -> Result<ControlStatus, FilterError> {
+        self.assemble_rows_whole(x)?;
+        if self.solve_rows(reference, u_out)? {
+            Ok(ControlStatus::Solved)
         } else {
-            s.ubox.copy_from_slice(ubox);
+            self.infeasible_step(reference, u_out)
         }
-        for round in 0..=NARROWINGS {
-            let Some(s) = self.sampled.as_mut() else {
-                unreachable!("sampled_step runs only with a sample period");
-            };
-            let whole = !guess || round == NARROWINGS;
-            if whole {
-                s.ubox.copy_from_slice(self.sets.input_box());
-            }
-            self.assemble_rows(x, true)?;
-            if !self.solve_rows(reference, u_out)? {
-                return self.infeasible_step(reference, u_out);
-            }
-            let Some(s) = self.sampled.as_mut() else {
-                unreachable!("sampled_step runs only with a sample period");
-            };
-            // Sound only if the held input is one the enclosure was computed for.
-            if whole || s.ubox.iter().zip(u_out.iter()).all(|(b, &u)| b.contains(u)) {
-                return Ok(ControlStatus::Solved);
-            }
-            s.extend(u_out, self.sets.input_box());
+    }
+
+    /// The step on the rows at `x` (without a period).
+    fn finish_point_step(
+        &mut self,
+        x: &[f64],
+        reference: &[f64],
+        u_out: &mut [f64],
+    ) -> Result<ControlStatus, FilterError> {
+        self.assemble_rows(x, false)?;
+        if self.solve_rows(reference, u_out)? {
+            Ok(ControlStatus::Solved)
+        } else {
+            self.infeasible_step(reference, u_out)
         }
-        unreachable!("the last round uses the whole input box, whose answer is always accepted")
     }
 
     /// Make every barrier row hold over the whole period $T$ during which the input is held (`Some(T)`, in the
