@@ -148,6 +148,41 @@ fn control_steps_with_the_dense_solver_do_not_allocate() {
 }
 
 #[test]
+fn control_steps_over_a_sample_period_do_not_allocate() {
+    // The rows over the period (issue 16): the enclosure of the states, the rows over it and the rounds of
+    // the step work in buffers allocated when the period is set.
+    let states = acc_states();
+    let mut mm = RobustController::new(AccKnownMass::default()).unwrap();
+    mm.set_cost(Cost::Constant(vec![2.0 / (1650.0f64 * 1650.0)]))
+        .unwrap();
+    mm.set_solver(QpSolver::Dense).unwrap();
+    mm.set_sample_period(Some(0.01)).unwrap();
+    assert_eq!(
+        count_steps(&mut mm, &states, &[0.0]),
+        0,
+        "rCLF-MM + rCBF-MM over the period"
+    );
+    let mut l = RobustController::new(AccKnownMassAffine::default()).unwrap();
+    l.set_solver(QpSolver::Dense).unwrap();
+    l.set_sample_period(Some(0.1)).unwrap();
+    assert_eq!(
+        count_steps(&mut l, &states, &[0.0]),
+        0,
+        "rCLF-L + rCBF-L over the period"
+    );
+    let mut f = SafetyFilter::new(AccKnownMass::default()).unwrap();
+    f.set_sample_period(Some(0.1)).unwrap();
+    let mut u = [0.0];
+    f.filter(&states[0], &[1000.0], &mut u).unwrap();
+    let before = allocations();
+    for x in &states {
+        f.filter(x, &[1000.0], &mut u).unwrap();
+    }
+    assert_eq!(allocations() - before, 0, "safety filter over the period");
+    assert!(f.period_state_box().is_some());
+}
+
+#[test]
 fn control_steps_with_nalgebra_vectors_do_not_allocate() {
     // The state, the reference and the answer as nalgebra vectors and views: borrowed in place, like slices.
     let states: Vec<Vector2<f64>> = acc_states()
