@@ -94,7 +94,8 @@ impl Model for HandWritten {
         lg_h: &mut [f64],
         dh_dtheta: &mut [f64],
     ) -> BarrierPoint {
-        self.0.barrier_point(i, x, theta, theta_dot, lg_h, dh_dtheta)
+        self.0
+            .barrier_point(i, x, theta, theta_dot, lg_h, dh_dtheta)
     }
     fn barrier_method(&self, i: usize) -> BarrierMethod {
         self.0.barrier_method(i)
@@ -131,7 +132,8 @@ impl Model for HandWritten {
         lg_h: &mut [Interval],
         dh_dtheta: &mut [Interval],
     ) -> BarrierEnclosure {
-        self.0.barrier_enclosure(i, x, boxes, bounding, lg_h, dh_dtheta)
+        self.0
+            .barrier_enclosure(i, x, boxes, bounding, lg_h, dh_dtheta)
     }
     fn barrier_row(
         &self,
@@ -198,7 +200,7 @@ impl Adversary {
 
     /// θ(t), integrated exactly in small steps of the piecewise-constant rate (turning at the edges).
     fn at(&self, t: f64, out: &mut [f64]) {
-        for i in 0..out.len() {
+        for (i, o) in out.iter_mut().enumerate() {
             let (mut v, mut r) = (self.start[i], self.rate[i]);
             let (lo, hi) = (self.theta[i].lo, self.theta[i].hi);
             let dt: f64 = 1e-3;
@@ -219,7 +221,7 @@ impl Adversary {
                 }
                 s += h;
             }
-            out[i] = v.clamp(lo, hi);
+            *o = v.clamp(lo, hi);
         }
     }
 }
@@ -275,7 +277,12 @@ fn integrate<M: Model>(
 /// The enclosure over `period` at each of `states` contains every RK4 point of trajectories under inputs at
 /// the corners of the input box and at random points inside it, for adversarial θ(t). Returns the number of
 /// points checked.
-fn check_enclosure<M: Model + Clone>(model: M, states: &[Vec<f64>], period: f64, seed: u64) -> usize {
+fn check_enclosure<M: Model + Clone>(
+    model: M,
+    states: &[Vec<f64>],
+    period: f64,
+    seed: u64,
+) -> usize {
     let mut f = SafetyFilter::new(model.clone()).expect("filter");
     f.set_sample_period(Some(period)).expect("period");
     let mut rng = Rng::new(seed);
@@ -304,16 +311,23 @@ fn check_enclosure<M: Model + Clone>(model: M, states: &[Vec<f64>], period: f64,
                 model.default_rate_box(),
                 period,
             );
-            integrate(&model, x, &u, &|t, th| adv.at(t, th), (period, 100), &mut |p| {
-                for (i, (v, b)) in p.iter().zip(&xb).enumerate() {
-                    assert!(
+            integrate(
+                &model,
+                x,
+                &u,
+                &|t, th| adv.at(t, th),
+                (period, 100),
+                &mut |p| {
+                    for (i, (v, b)) in p.iter().zip(&xb).enumerate() {
+                        assert!(
                         b.contains(*v),
                         "{}: state {i} = {v} outside {b} from {x:?} with u = {u:?} (T = {period})",
                         model.name()
                     );
-                }
-                checked += 1;
-            });
+                    }
+                    checked += 1;
+                },
+            );
         }
     }
     checked
@@ -343,7 +357,12 @@ fn the_enclosure_over_the_period_contains_simulated_trajectories() {
         let mut total = 0;
         total += check_enclosure(AccKnownMass::default(), &acc_states, period, 1);
         total += check_enclosure(AccUnknownMass::default(), &acc_states, period, 2);
-        total += check_enclosure(Shoulder::default(), &shoulder_states[..20], period / 10.0, 3);
+        total += check_enclosure(
+            Shoulder::default(),
+            &shoulder_states[..20],
+            period / 10.0,
+            3,
+        );
         total += check_enclosure(Drift::default(), &drift_states, period, 4);
         total += check_enclosure(DriftAffine::default(), &drift_states, period, 5);
         assert!(total > 10_000, "{total} points checked");
@@ -370,17 +389,18 @@ fn drift_loop<M: Model + Clone>(model: M, period: bool, x0: f64) -> (f64, usize)
     let traj = simulate(
         &model,
         &[x0],
-        |t, th: &mut [f64]| th[0] = if moving { 1.0 - 0.25 * (t % 2.0 - 1.0).abs() } else { 1.0 },
+        |t, th: &mut [f64]| {
+            th[0] = if moving {
+                1.0 - 0.25 * (t % 2.0 - 1.0).abs()
+            } else {
+                1.0
+            }
+        },
         |_t, x: &[f64], u: &mut [f64]| f.filter(x, &[10.0], u),
         &[-10.0],
         &cfg,
     )
     .expect("simulation");
-    for r in &traj.records {
-        if r.status != rcbf::StepStatus::Ok {
-            eprintln!("{} {:?} {:?} {:?}", r.t, r.x, r.u, r.status);
-        }
-    }
     (traj.min_h(0), traj.failures() + traj.fallbacks())
 }
 
@@ -388,7 +408,11 @@ fn drift_loop<M: Model + Clone>(model: M, period: bool, x0: f64) -> (f64, usize)
 fn the_single_integrator_dips_between_samples_without_the_period_and_not_with_it() {
     // h(x0) = 0.36: the row at the sample allows ẋ ≈ 15 h, so h ends the period at about h (1 − 1.5).
     for (name, model_dip, model_safe) in [
-        ("MM", drift_loop(Drift::default(), false, 0.64), drift_loop(Drift::default(), true, 0.64)),
+        (
+            "MM",
+            drift_loop(Drift::default(), false, 0.64),
+            drift_loop(Drift::default(), true, 0.64),
+        ),
         (
             "L",
             drift_loop(DriftAffine::default(), false, 0.64),
@@ -396,7 +420,10 @@ fn the_single_integrator_dips_between_samples_without_the_period_and_not_with_it
         ),
     ] {
         let (dip, _) = model_dip;
-        assert!(dip < -0.1, "{name}: without the period the true h must dip (min h = {dip})");
+        assert!(
+            dip < -0.1,
+            "{name}: without the period the true h must dip (min h = {dip})"
+        );
         let (min_h, bad) = model_safe;
         assert_eq!(bad, 0, "{name}: every step with the period is solved");
         assert!(min_h >= 0.0, "{name}: with the period min h = {min_h}");
@@ -406,7 +433,10 @@ fn the_single_integrator_dips_between_samples_without_the_period_and_not_with_it
     for k in 0..20 {
         let x0 = -1.0 + 1.95 * k as f64 / 19.0;
         let (min_h, bad) = drift_loop(Drift::default(), true, x0);
-        assert!(min_h >= 0.0 && bad == 0, "x0 = {x0}: min h {min_h}, {bad} bad steps");
+        assert!(
+            min_h >= 0.0 && bad == 0,
+            "x0 = {x0}: min h {min_h}, {bad} bad steps"
+        );
     }
 }
 
@@ -415,13 +445,20 @@ fn bad_periods_are_typed_errors() {
     let mut f = SafetyFilter::new(AccKnownMass::default()).unwrap();
     for bad in [0.0, -0.01, f64::NAN, f64::INFINITY] {
         let e = f.set_sample_period(Some(bad)).unwrap_err();
-        assert!(matches!(e, FilterError::InvalidSamplePeriod { .. }), "{bad}: {e}");
+        assert!(
+            matches!(e, FilterError::InvalidSamplePeriod { .. }),
+            "{bad}: {e}"
+        );
         assert_eq!(f.sample_period(), None);
     }
     f.set_sample_period(Some(0.01)).unwrap();
     assert_eq!(f.sample_period(), Some(0.01));
     assert!(f.set_sample_period(Some(-1.0)).is_err());
-    assert_eq!(f.sample_period(), Some(0.01), "a rejected period leaves the old one");
+    assert_eq!(
+        f.sample_period(),
+        Some(0.01),
+        "a rejected period leaves the old one"
+    );
     f.set_sample_period(None).unwrap();
     assert_eq!(f.sample_period(), None);
     assert!(f.period_state_box().is_none());
@@ -467,8 +504,14 @@ fn the_rows_over_the_period_are_never_looser_than_at_the_sample() {
             solved += 1;
             // The answer over the period, checked against the point rows.
             point.assemble(&x).unwrap();
-            assert!(point.margin(0, &v).unwrap() >= -1e-9 * 4855.95, "{x:?}: {v:?}");
-            assert!(v[0] <= u[0] + 1e-6 * 4855.95, "{x:?}: {v:?} looser than {u:?}");
+            assert!(
+                point.margin(0, &v).unwrap() >= -1e-9 * 4855.95,
+                "{x:?}: {v:?}"
+            );
+            assert!(
+                v[0] <= u[0] + 1e-6 * 4855.95,
+                "{x:?}: {v:?} looser than {u:?}"
+            );
         }
     }
     assert!(solved > 100, "{solved}");

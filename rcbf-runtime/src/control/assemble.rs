@@ -13,6 +13,10 @@
 //! * the **CLF row**, rCLF-MM (14) from [`Model::lyapunov_enclosure`] or rCLF-L (16) from
 //!   [`Model::lyapunov_affine`].
 //!
+//! With a sample period ([`ControlCore::set_sample_period`]) the barrier rows are formed over the enclosure
+//! $X_T$ of the states over the period instead (built in `sampled.rs`): the MM rows from
+//! [`Model::barrier_row_box`], the L rows centred from [`Model::barrier_affine_box`]; the CLF row stays at $x$.
+//!
 //! Every value is checked before it reaches the solver: a state or split that is not finite, or an enclosure
 //! that is unbounded or undefined (NaN), is an error. For an enclosure the error names the parameters
 //! responsible (`unbounded`, on the error path only).
@@ -46,7 +50,11 @@ impl<M: Model> ControlCore<M> {
     /// [`ControlCore::assemble`], with `over_period` false for the rows at `x` even when a sample period is
     /// set, and true for the rows over the period's enclosure for the inputs of the enclosure's input box
     /// (`sampled.ubox`).
-    pub(super) fn assemble_rows(&mut self, x: &[f64], over_period: bool) -> Result<(), FilterError> {
+    pub(super) fn assemble_rows(
+        &mut self,
+        x: &[f64],
+        over_period: bool,
+    ) -> Result<(), FilterError> {
         let n = self.model.n_state();
         DimensionError::check("x", n, x.len())?;
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
@@ -89,10 +97,13 @@ impl<M: Model> ControlCore<M> {
                 .filter(|_| over_period)
                 .map(|s| s.x_box.as_slice());
             let q = match x_box {
-                None => self.model.barrier_row(i, x, boxes, self.bounding[i], &mut self.lg),
-                Some(xb) => self
+                None => self
                     .model
-                    .barrier_row_box(i, xb, boxes, self.bounding[i], &mut self.lg),
+                    .barrier_row(i, x, boxes, self.bounding[i], &mut self.lg),
+                Some(xb) => {
+                    self.model
+                        .barrier_row_box(i, xb, boxes, self.bounding[i], &mut self.lg)
+                }
             };
             let over = if x_box.is_some() {
                 " over the sample period's state box"

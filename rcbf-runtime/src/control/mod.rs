@@ -31,6 +31,21 @@
 //! Either way the answer is never an unchecked solution: a solved step is verified row by row
 //! ([`RobustQp::solve`]), a fallback step's margins are recomputed in `f64`.
 //!
+//! # Safe between samples
+//! Off by default, [`ControlCore::set_sample_period`] makes every barrier row hold over the whole period $T$
+//! for which the input is held, not only at the sampled state $x_k$: an a-priori (Picard) enclosure $X_T$ of
+//! the states over the period is computed from the generated state-box enclosures of $f$, $g$ (for every
+//! $\theta(t) \in \Theta$ and the inputs of a box $B$ that the answer must lie in), and each row is formed
+//! over $X_T$ instead of at $x_k$: rCBF-MM from [`Model::barrier_row_box`], rCBF-L as a centred row (8) whose
+//! constant is a rigorous lower bound of the coefficients' spread over $X_T$. The CLF row stays at $x_k$.
+//! **The guarantee** (proved in docs/method.md, "Safe between samples"): if $h(x_k, \theta^*(t_k)) \ge 0$,
+//! $\theta^*(t) \in \Theta$ with $\dot\theta^*(t) \in \Theta_d$ on the period, the step was solved (not a
+//! fallback) and its input is held for exactly $T$, then $h(x(t), \theta^*(t)) \ge 0$ for every $t$ of the
+//! period, and by induction for as long as every step is solved. It needs the tightened rows to be feasible,
+//! which `rcbf verify`'s validity (about the rows at a state) does not cover. A non-converging enclosure is
+//! [`FilterError::SamplePeriodEnclosure`]; a model without state-box enclosures cannot have a period
+//! ([`FilterError::NoStateBox`]). How the rows are built and how $B$ is chosen: `sampled.rs`.
+//!
 //! **No allocation per step** with the dense solver: the rows are assembled in place into rows allocated at
 //! construction, stored contiguously per kind in the QP's order, and the QP reads them where they are
 //! ([`crate::qp::Rows`]). The state, the reference and the answer are borrowed where the caller keeps them,
@@ -53,6 +68,8 @@
 //! * `step.rs`: the rows to an input — the control step, its fallback, the conflict report
 //!   ([`ControlCore::describe_conflict`]) and the margins ([`ControlCore::margin`]).
 //! * `filter.rs`: [`SafetyFilter`].
+//! * `sampled.rs`: the sample period ([`ControlCore::set_sample_period`]), the enclosure over the period, the
+//!   rows over it and the step that chooses the input box of the enclosure.
 //!
 //! The rows are solved in [`crate::qp`] ([`RobustQp::solve`]) and checked in its `verify.rs`; the sets live in
 //! the crate's `sets.rs`; the error, [`FilterError`], is in the crate's `error.rs`.

@@ -6,17 +6,16 @@
 //! for the whole period, instead of at $x_k$:
 //!
 //! 1. **The a-priori enclosure** ([`Sampled::enclose`]). With $F(X)$, $G(X)$ the generated enclosures of
-//!    $f$, $g$ over $X \times \Theta$ ([`Model::f_box`], [`Model::g_box`]) and $U$ the box of the input set, a
-//!    box $X$ with
-//!    $$Y = x_k + [0, T]\,\bigl(F(X) + G(X)\,U\bigr) \subset \operatorname{int} X$$
-//!    contains $x(t)$ for all $t \in [t_k, t_k + T]$, for every held $u \in \mathcal U$ and every $\theta(t) \in
-//!    \Theta$; so does $Y$ itself (the lemma below). $X$ is found by starting at the point $x_k$ and inflating
-//!    the hull of the candidate and its image by a tenth of its width (and a few ulps) at most
-//!    [`MAX_INFLATIONS`] times; then $X_T = Y$, narrowed [`REFINEMENTS`] times by $Y \leftarrow Y \cap (x_k
-//!    + [0, T]\,(F(Y) + G(Y)\,U))$, which keeps the inclusion (every $x(t)$ lies in $Y$, so in its image). No
-//!    such $X$ within the budget, or an enclosure that is not finite: [`FilterError::SamplePeriodEnclosure`],
-//!    naming the states that did not close. The input box is used, not the input about to be chosen: the
-//!    box must be known before the QP that chooses the input.
+//!    $f$, $g$ over $X \times \Theta$ ([`Model::f_box`], [`Model::g_box`]) and $B$ a box of inputs, a box $X$
+//!    with
+//!    $$Y = x_k + [0, T]\,\bigl(F(X) + G(X)\,B\bigr) \subset \operatorname{int} X$$
+//!    contains $x(t)$ for all $t \in [t_k, t_k + T]$, for every held $u \in B$ and every $\theta(t) \in
+//!    \Theta$; so does $Y$ itself (the lemma in docs/method.md). $X$ is found by starting at the point $x_k$
+//!    and inflating the hull of the candidate and its image by a tenth of its width (and a few ulps) at most
+//!    [`MAX_INFLATIONS`] times; then $X_T = Y$, narrowed [`REFINEMENTS`] times by
+//!    $Y \leftarrow Y \cap (x_k + [0, T]\,(F(Y) + G(Y)\,B))$, which keeps the inclusion (every $x(t)$ lies
+//!    in $Y$, so in its image). No such $X$ within the budget, or an enclosure that is not finite:
+//!    [`FilterError::SamplePeriodEnclosure`], naming the states that did not close.
 //! 2. **rCBF-MM rows** from [`Model::barrier_row_box`] over $X_T \times \Theta \times \Theta_d$: the same
 //!    $[q]$ and $[L_g h]$ as at a point, now valid for every $x \in X_T$; the row is built as at a point.
 //! 3. **rCBF-L rows** ([`Sampled::affine_row`]) from the split over the box ([`Model::barrier_affine_box`]):
@@ -37,6 +36,18 @@
 //!    and lost the polytopes; the centred row keeps both.
 //! 4. **The CLF row** stays at $x_k$: it is relaxed by $\delta$ and carries no guarantee between samples
 //!    either way; the guarantee is about safety.
+//! 5. **The input box $B$** ([`ControlCore::sampled_step`]). With $B$ the whole input box the enclosure
+//!    covers the fastest motion any input allows, even one the row then forbids, and a barrier with
+//!    $\alpha T > 1$ becomes infeasible at its boundary. So the step narrows $B$ to its answer: the rows at
+//!    $x_k$ give a guess $g$; $B$ = $g$ padded by 0.1 % of the input box; the rows over $X_T(B)$ are solved,
+//!    and an answer outside $B$ extends $B$ toward it (that side only), at most [`NARROWINGS`] times. An answer
+//!    is **accepted only if it lies in the $B$ its rows were built for** (the lemma's hypothesis). Then up to
+//!    [`BISECTIONS`] rounds try the box spanned by the accepted answer $a$ and $a + s(g - a)$ for smaller $s$
+//!    (a $B$ grown up to $g$ keeps the enclosure wide), keeping the best accepted round (restored when the
+//!    last one was not). Without an accepted $B$ the last round uses the whole input box, whose answer is
+//!    always acceptable. Infeasible rows in any round are an infeasible step: the fallback and the conflict,
+//!    unchanged. [`ControlCore::assemble`] alone (the public `assemble` of the controller and the filter)
+//!    forms the rows for the whole input box.
 //!
 //! A model without state-box enclosures ([`Model::has_state_box`] false: hand-written) cannot have a period
 //! ([`FilterError::NoStateBox`]): its box methods would return unbounded enclosures and every row would fail,
@@ -223,7 +234,8 @@ impl Sampled {
             // point, still gets an interior).
             for (c, y) in self.cand.iter_mut().zip(&self.x_box) {
                 let hull = c.hull(*y);
-                let r = INFLATE * hull.width() + 4.0 * f64::EPSILON * hull.mag() + f64::MIN_POSITIVE;
+                let r =
+                    INFLATE * hull.width() + 4.0 * f64::EPSILON * hull.mag() + f64::MIN_POSITIVE;
                 *c = hull + Interval::new(-r, r);
             }
         }
