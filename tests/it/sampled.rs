@@ -19,7 +19,8 @@ use rcbf::{
     SimConfig,
 };
 use rcbf_models::rng::Rng;
-use rcbf_models::{AccKnownMass, AccKnownMassAffine, AccUnknownMass, Shoulder};
+use rcbf_models::scenario::Scenario;
+use rcbf_models::{AccKnownMass, AccKnownMassAffine, AccUnknownMass, CruiseController, Shoulder};
 
 rcbf::rcbf_model! {
     /// A single integrator with a nonlinear drift and an aggressive class-K function: α·T > 1 at 10 Hz.
@@ -515,4 +516,77 @@ fn the_rows_over_the_period_are_never_looser_than_at_the_sample() {
         }
     }
     assert!(solved > 100, "{solved}");
+}
+
+/// The known-mass ACC under the filter with the period set to the simulator's, from a start of robust margin
+/// `h0`: (min h over every integration point, steps not solved).
+fn acc_loop(seed: u64, affine: bool, period: f64) -> (f64, usize) {
+    let acc = AccKnownMass::default();
+    let mut rng = Rng::new(500 + seed);
+    let duration = 20.0;
+    let scenario = Scenario::random(
+        &mut rng,
+        acc.default_param_box(),
+        acc.default_rate_box(),
+        (seed % 3) as usize,
+        duration,
+    );
+    let v0 = rng.uniform(10.0, 14.0);
+    let h0 = rng.uniform(0.01, 2.0);
+    let x0 = [v0, acc.tc * (v0 - 10.0) + h0];
+    let nominal = CruiseController::default();
+    let mut mm = SafetyFilter::new(acc.clone()).unwrap();
+    let mut l = SafetyFilter::new(AccKnownMassAffine::default()).unwrap();
+    mm.set_sample_period(Some(period)).unwrap();
+    l.set_sample_period(Some(period)).unwrap();
+    let cfg = SimConfig {
+        control_period: period,
+        substeps: 20,
+        duration,
+    };
+    let traj = simulate(
+        &acc,
+        &x0,
+        |t, th: &mut [f64]| scenario.theta(t, th),
+        |_t, x: &[f64], u: &mut [f64]| {
+            let k = [nominal.control(&acc, x)];
+            if affine {
+                l.filter(x, &k, u)
+            } else {
+                mm.filter(x, &k, u)
+            }
+        },
+        &[-4855.95],
+        &cfg,
+    )
+    .expect("simulation");
+    (traj.min_h(0), traj.failures() + traj.fallbacks())
+}
+
+#[test]
+fn the_acc_with_the_period_stays_safe_at_every_integration_point() {
+    // A few runs here (the campaign of 1000 per configuration is elsewhere): every run starts robustly safe,
+    // and every run whose steps were all solved keeps h ≥ 0 at every integration point, with no ε.
+    for period in [0.01, 0.1] {
+        for affine in [false, true] {
+            let mut solved_runs = 0;
+            let mut worst = f64::INFINITY;
+            for seed in 0..12 {
+                let (min_h, bad) = acc_loop(seed, affine, period);
+                if bad == 0 {
+                    solved_runs += 1;
+                    worst = worst.min(min_h);
+                    assert!(
+                        min_h >= 0.0,
+                        "T = {period}, L = {affine}, seed {seed}: min h {min_h}"
+                    );
+                }
+            }
+            println!("T = {period}, L = {affine}: {solved_runs}/12 runs solved throughout, min h {worst:.5}");
+            assert!(
+                solved_runs >= 9,
+                "T = {period}, L = {affine}: {solved_runs}/12 solved runs"
+            );
+        }
+    }
 }
