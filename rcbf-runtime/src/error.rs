@@ -53,7 +53,9 @@ pub enum FilterError {
     /// A parameter set is not a valid polytope (empty, unbounded, wrong dimension, not finite).
     #[error("invalid parameter set: {0}")]
     Polytope(#[from] PolytopeError),
-    /// The affine split of a barrier declared with `method = affine` has a non-finite entry at this state.
+    /// The affine split of a barrier declared with `method = affine` has a non-finite entry at this state
+    /// (with a sample period: over the enclosure of the states over the period, or the centred row's
+    /// constant is not finite).
     #[error("the affine split of barrier `{barrier}` is not finite at this state")]
     NonFiniteSplit {
         /// The barrier (`lyapunov` for the split of the Lyapunov function).

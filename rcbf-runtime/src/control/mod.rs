@@ -230,6 +230,7 @@ impl<M: Model> ControlCore<M> {
             .field("cost", &self.cost)
             .field("fallback", &self.fallback)
             .field("solver", &self.solver)
+            .field("sample_period", &self.sample_period())
             .finish_non_exhaustive()
     }
 

@@ -512,8 +512,12 @@ impl<M: Model> ControlCore<M> {
         self.sampled.as_ref().map(|s| s.period)
     }
 
-    /// The enclosure $X_T$ of the states over the period, from the last assembled state (`None` without a
-    /// period, or before the first step with one).
+    /// The enclosure $X_T$ of the states over the period that the last rows were built over (`None` without a
+    /// period, before the first step with one, or after a step whose enclosure failed): after
+    /// [`RobustController::assemble`](super::RobustController::assemble) or
+    /// [`SafetyFilter::assemble`](super::SafetyFilter::assemble), the enclosure for every input of the input
+    /// set's box; after a control or filter step, the one for the input box of the step's last round, which
+    /// contains the returned input when the step was solved.
     pub fn period_state_box(&self) -> Option<&[Interval]> {
         self.sampled
             .as_ref()
