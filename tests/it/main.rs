@@ -16,6 +16,7 @@ mod errors;
 mod forms;
 mod many_barriers;
 mod nalgebra_args;
+mod sampled;
 mod singular;
 mod soundness;
 mod state_box;
