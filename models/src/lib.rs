@@ -9,6 +9,7 @@ pub mod campaign;
 pub mod funnel;
 pub mod paper;
 pub mod rng;
+pub mod sampled;
 pub mod scenario;
 pub mod shoulder;
 pub mod synthetic;
