@@ -14,6 +14,12 @@
 //! * `shoulder_clf_cbf`: the three-joint shoulder exoskeleton (three inputs, three barriers, three
 //!   parameters), rCLF-MM + rCBF-MM and rCLF-L + rCBF-L, QP (17) with H = I and p = 1; the sweep keeps the states
 //!   of a grid in |φ_i| ≤ 0.8, |w_i| ≤ 1.5 where the QP is feasible (see the model's docs for where it is not).
+//! * `acc_sampled_{mm,l}_{free,binding}`: the ACC's QP (17) as in `acc_clf_cbf_*` with the dense solver, the
+//!   rows at the sampled state (`AtSample`, the default) and over the whole control period
+//!   (`ControlCore::set_sample_period`, `Over10ms` and `Over100ms`: the enclosure of the states over the period
+//!   and the barrier rows bounded over it), on the sweep of `acc_clf_cbf_*` (`free`: margins of 6–46 m, the
+//!   barrier row active only at the small ones) and on a sweep close to the boundary (`binding`: margins of
+//!   0.3–2 m at 10–14 m/s, the barrier row active).
 //! * `synthetic_mm`: the synthetic family of `models/build.rs` with p = 1, 4, 16, 64 uncertain parameters,
 //!   rCLF-MM + rCBF-MM, dense solver: the cost of the step against p.
 
@@ -110,6 +116,74 @@ fn acc_filter_mm(bencher: Bencher, solver: QpSolver) {
             .filter(black_box(x), black_box(&[1000.0]), black_box(&mut u[..]))
             .unwrap()
     });
+}
+
+/// Where the rows of the sampled-data entries are built: at the sampled state or over a period.
+#[derive(Clone, Copy, Debug)]
+enum Rows {
+    AtSample,
+    Over10ms,
+    Over100ms,
+}
+
+impl Rows {
+    fn period(self) -> Option<f64> {
+        match self {
+            Rows::AtSample => None,
+            Rows::Over10ms => Some(0.01),
+            Rows::Over100ms => Some(0.1),
+        }
+    }
+}
+
+const ROWS: [Rows; 3] = [Rows::AtSample, Rows::Over10ms, Rows::Over100ms];
+
+/// Speeds 10–14 m/s at a robust margin h_rob of 0.3–2 m: the barrier row active (the CLF asks for speed), inside
+/// the region where the rows over a period of up to 100 ms can be met.
+fn acc_binding_states() -> Vec<[f64; 2]> {
+    (0..256)
+        .map(|k| {
+            let s = k as f64 / 256.0;
+            let v = 10.0 + 4.0 * s;
+            let h = 0.3 + 1.7 * (7.0 * s).sin().abs();
+            [v, 1.8 * (v - 10.0) + h]
+        })
+        .collect()
+}
+
+fn acc_sampled<M: Model>(bencher: Bencher, model: M, rows: Rows, binding: bool) {
+    let mut c = acc_controller(model, QpSolver::Dense);
+    c.set_sample_period(rows.period()).unwrap();
+    let states = if binding {
+        acc_binding_states()
+    } else {
+        acc_states()
+    };
+    run_sweep(bencher, c, states);
+}
+
+/// ACC, rCLF-MM + rCBF-MM, dense solver, free states: the rows at the sample or over the period.
+#[divan::bench(args = ROWS, sample_size = 100)]
+fn acc_sampled_mm_free(bencher: Bencher, rows: Rows) {
+    acc_sampled(bencher, AccKnownMass::default(), rows, false);
+}
+
+/// ACC, rCLF-MM + rCBF-MM, dense solver, binding states.
+#[divan::bench(args = ROWS, sample_size = 100)]
+fn acc_sampled_mm_binding(bencher: Bencher, rows: Rows) {
+    acc_sampled(bencher, AccKnownMass::default(), rows, true);
+}
+
+/// ACC, rCLF-L + rCBF-L, dense solver, free states.
+#[divan::bench(args = ROWS, sample_size = 100)]
+fn acc_sampled_l_free(bencher: Bencher, rows: Rows) {
+    acc_sampled(bencher, AccKnownMassAffine::default(), rows, false);
+}
+
+/// ACC, rCLF-L + rCBF-L, dense solver, binding states.
+#[divan::bench(args = ROWS, sample_size = 100)]
+fn acc_sampled_l_binding(bencher: Bencher, rows: Rows) {
+    acc_sampled(bencher, AccKnownMassAffine::default(), rows, true);
 }
 
 /// Grid states of the shoulder where `c` solves the QP.
