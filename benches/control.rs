@@ -18,8 +18,9 @@
 //!   rows at the sampled state (`AtSample`, the default) and over the whole control period
 //!   (`ControlCore::set_sample_period`, `Over10ms` and `Over100ms`: the enclosure of the states over the period
 //!   and the barrier rows bounded over it), on the sweep of `acc_clf_cbf_*` (`free`: margins of 6–46 m, the
-//!   barrier row active only at the small ones) and on a sweep close to the boundary (`binding`: margins of
-//!   0.3–2 m at 10–14 m/s, the barrier row active).
+//!   barrier row active at 27 of the 256 states, 32 with the rows over 100 ms) and on a sweep close to the
+//!   boundary (`binding`: margins of 0.3–2 m at 10–14 m/s, the barrier row active at every state; every state of
+//!   both sweeps is solved with the rows over either period).
 //! * `synthetic_mm`: the synthetic family of `models/build.rs` with p = 1, 4, 16, 64 uncertain parameters,
 //!   rCLF-MM + rCBF-MM, dense solver: the cost of the step against p.
 

@@ -13,7 +13,8 @@
 //! the run that comes closest to the boundary after the first second, and the oracle on the run where it dips
 //! deepest).
 //!
-//! Run from the repository root: `cargo run --release --example sampled` (`-- --runs N` for fewer runs).
+//! Run from the repository root: `cargo run --release --example sampled` (`-- --runs N` for fewer runs); the
+//! test profile (`cargo run --example sampled`) gives the same numbers, more slowly.
 
 #[path = "paper/plot.rs"]
 mod plot;
@@ -87,7 +88,7 @@ impl Row {
             },
             self.outcomes.len(),
             self.worst(),
-            self.mean(|o| o.min_h),
+            self.mean(|o| o.settled_min_h),
             self.mean(|o| o.mean_h),
             self.mean(|o| o.tracking),
             fallbacks,
@@ -177,50 +178,36 @@ fn replay(
     }
 }
 
-/// The seed whose continuous-time run comes closest to the boundary after the first second (the start itself
-/// may lie on it), among `runs`.
-fn closest_after_start(family: Family, method: Method, timing: &Timing, runs: u64) -> u64 {
-    (0..runs)
-        .into_par_iter()
-        .map(|seed| {
-            let s = setup(family, seed, timing.duration, Some(timing.period));
-            let tr = trajectory(family, method, &s, timing, false);
-            let m = tr
-                .records
-                .iter()
-                .filter(|r| r.t >= 1.0)
-                .map(|r| r.h[0])
-                .fold(f64::INFINITY, f64::min);
-            (m, seed)
+/// The seed of the continuous-time run at `period` of `method` (known mass) that minimises `key`.
+fn argmin(rows: &[Row], method: Method, period: f64, key: impl Fn(&Outcome) -> f64) -> u64 {
+    let r = rows
+        .iter()
+        .find(|r| {
+            r.family == Family::Known && r.method == method && r.period == period && !r.tightened
         })
-        .reduce(|| (f64::INFINITY, 0), |a, b| if b.0 < a.0 { b } else { a })
-        .1
+        .expect("the row is in the table");
+    let (mut best, mut seed) = (f64::INFINITY, 0);
+    for (k, o) in r.outcomes.iter().enumerate() {
+        if key(o) < best {
+            (best, seed) = (key(o), k as u64);
+        }
+    }
+    seed
 }
 
-fn figure(rows: &[Row], runs: u64, dir: &Path) -> Result<String, Box<dyn std::error::Error>> {
+fn figure(rows: &[Row], dir: &Path) -> Result<String, Box<dyn std::error::Error>> {
     let timing = TIMINGS[1];
     let mut charts_data = Vec::new();
     let mut caption = String::new();
     for (method, seed) in [
         (
             Method::Mm,
-            closest_after_start(Family::Known, Method::Mm, &timing, runs.min(200)),
+            argmin(rows, Method::Mm, timing.period, |o| o.settled_min_h),
         ),
-        (Method::Oracle, {
-            let r = rows
-                .iter()
-                .find(|r| {
-                    r.method == Method::Oracle && r.period == timing.period && !r.tightened
-                })
-                .expect("the oracle's row");
-            let (mut worst, mut seed) = (f64::INFINITY, 0);
-            for (k, o) in r.outcomes.iter().enumerate() {
-                if o.min_h < worst {
-                    (worst, seed) = (o.min_h, k as u64);
-                }
-            }
-            seed
-        }),
+        (
+            Method::Oracle,
+            argmin(rows, Method::Oracle, timing.period, |o| o.min_h),
+        ),
     ] {
         let s = setup(Family::Known, seed, timing.duration, Some(timing.period));
         let mut series = Vec::new();
@@ -274,7 +261,7 @@ fn figure(rows: &[Row], runs: u64, dir: &Path) -> Result<String, Box<dyn std::er
             y_label: "h [m]",
             series,
             hlines: &hlines,
-            y_range: Some((-0.25, 1.0)),
+            y_range: Some((-0.25, 1.5)),
         })
         .collect();
     plot::stacked(&dir.join("sampled_h"), &charts)?;
@@ -319,18 +306,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
         }
     }
-    let caption = figure(&rows, runs, dir)?;
+    let caption = figure(&rows, dir)?;
     let mut md = String::new();
     let _ = writeln!(
         md,
-        "`cargo run --release --example sampled`: {runs} runs per row, {DURATION} s simulated, RK4 with 4 (10 ms) or \
-         20 (100 ms) steps per period; {} threads, {:.1} s wall; CPU: {}.\n",
+        "`{}`: {runs} runs per row, {DURATION} s simulated, RK4 with 4 (10 ms) or 20 (100 ms) steps per period; \
+         {} threads, {:.1} s wall; CPU: {}.\n",
+        if cfg!(debug_assertions) {
+            "cargo run --example sampled"
+        } else {
+            "cargo run --release --example sampled"
+        },
         rayon::current_num_threads(),
         start.elapsed().as_secs_f64(),
         cpu_model()
     );
     md.push_str(
-        "| ACC | method | T [ms] | rows | runs | min h [m] | mean min h [m] | mean h [m] | mean \\|v − v_d\\| \
+        "| ACC | method | T [ms] | rows | runs | min h [m] | mean min h after 1 s [m] | mean h [m] | mean \\|v − v_d\\| \
          [m/s] | fallback steps (runs) | failed steps | runs with min h < 0 |\n",
     );
     md.push_str("|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---|\n");

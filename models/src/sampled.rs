@@ -46,6 +46,8 @@ pub const U_MAX: f64 = 4855.95;
 pub const M_COST: f64 = 1650.0;
 /// The desired speed v_d (m/s) of the CLF of both models: the tracking error is |v − v_d|.
 pub const V_DESIRED: f64 = 24.0;
+/// The time (s) after which [`Outcome::settled_min_h`] counts.
+pub const SETTLE: f64 = 1.0;
 /// The scenario kinds, in turn with the seed.
 pub const KINDS: [Kind; 4] = [Kind::BangBang, Kind::Corner, Kind::BangBang, Kind::Sine];
 
@@ -219,6 +221,9 @@ fn start<A: Model, B: Model>(
 pub struct Outcome {
     /// min over every integration point (control instants and RK4 sub-steps) of the true h(x(t), θ*(t)).
     pub min_h: f64,
+    /// min of h over the control instants from [`SETTLE`] on: the closest approach once the start (which may
+    /// lie on the boundary) is past.
+    pub settled_min_h: f64,
     /// The mean of h over the control instants.
     pub mean_h: f64,
     /// The mean of |v − v_d| over the control instants.
@@ -237,6 +242,12 @@ impl Outcome {
         let n = tr.records.len() as f64;
         Outcome {
             min_h: tr.min_h(0),
+            settled_min_h: tr
+                .records
+                .iter()
+                .filter(|r| r.t >= SETTLE)
+                .map(|r| r.h[0])
+                .fold(f64::INFINITY, f64::min),
             mean_h: tr.records.iter().map(|r| r.h[0]).sum::<f64>() / n,
             tracking: tr
                 .records

@@ -13,12 +13,13 @@
 //! length of time (v_l cannot fall below 10), so along every true trajectory ḣ + γh has a slack of up to
 //! T_c·0.5 = 0.9 m/s, and that slack covers what the state can move in a period. Moreover on the boundary
 //! h = 0 with d ≥ 0 the ego is at least as fast as the lead, and there the held braking input only gets more
-//! conservative over the period (d/dt of ḣ + γh is ≈ (v − v_l)/T_c ≥ 0 with the row active): the continuous-time
-//! robust rows show no dip at T = 100 ms either, in any of these runs (printed, not asserted: an absence is not
-//! the claim). The dip does exist where a controller uses a rate it cannot rely on over the period: the oracle
-//! CBF, which builds its row at θ̇*(t_k), dips when the lead reverses within a period. So the oracle is the
-//! test that can fail: without the period it dips below 0 (asserted), with it — the robust controller over the
-//! box Θ_k that θ*(t) can reach within one period, `SampledOracle` — it does not.
+//! conservative over the period (d/dt of ḣ + γh is ≈ (v − v_l)/T_c ≥ 0 with the row active). So the robust
+//! rows at the samples show no dip at T = 100 ms either (the same runs in `examples/sampled.rs`, docs/sampled.md:
+//! none below 0); an absence is not a claim to assert, and these campaigns assert only the guarantee. The dip
+//! does exist where a controller uses a rate it cannot rely on over the period: the oracle CBF, which builds
+//! its row at θ̇*(t_k), dips when the lead reverses within a period. So the oracle is the test that can fail:
+//! without the period it dips below 0 (asserted), with it — the robust controller over the box Θ_k that θ*(t)
+//! can reach within one period, `SampledOracle` — it does not.
 //!
 //! The costs of the tightening (closest approach, tracking error, fallback steps) are tabulated by
 //! `examples/sampled.rs` (docs/sampled.md). The numbers are printed:
