@@ -14,6 +14,8 @@ pub mod fallback;
 pub mod lower;
 pub mod parse;
 pub mod report;
+pub mod suggest;
+pub mod unused;
 
 use proc_macro2::TokenStream;
 use std::fmt;
@@ -110,7 +112,10 @@ fn expand_models(input: TokenStream) -> syn::Result<Expansion> {
 
 /// Generate the items of one lowered model: analyse it, then emit the plan.
 pub fn generate(l: lower::Lowered) -> syn::Result<TokenStream> {
-    Ok(emit::model(&analyse::plan(l)?))
+    let warnings = unused::tokens(&l.decl.name, &l.warnings);
+    let mut out = emit::model(&analyse::plan(l)?);
+    out.extend(warnings);
+    Ok(out)
 }
 
 /// Parse an invocation body, first rejecting nesting deeper than [`parse::MAX_NESTING`] (`syn` recurses on the

@@ -12,6 +12,7 @@
 //! `pow(a, b)`, which accepts any b and is also defined for a > 0 only (see [`exponent_is_a_number`]).
 
 use crate::ast::*;
+use crate::suggest::{self, Kind, FUNCTIONS};
 use rcbf_symbolic::{Func, Graph, Id, SymModel, Var};
 use std::collections::HashMap;
 use syn::Ident;
@@ -53,6 +54,8 @@ pub struct Lowered {
     pub lyapunov_opts: Option<BoundOpts>,
     /// The declared cost matrix H(x), row-major `m x m` (states and constants only), if any.
     pub cost: Option<Vec<Id>>,
+    /// The warnings of the model (unused parameters and rates, [`crate::unused`]), emitted next to its items.
+    pub warnings: Vec<crate::unused::Warning>,
 }
 
 fn lower_options(
@@ -133,6 +136,10 @@ impl Errors {
     pub fn is_empty(&self) -> bool {
         self.0.is_empty()
     }
+    /// How many were recorded.
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
     /// All errors as one.
     pub fn combine(self) -> Option<syn::Error> {
         let mut it = self.0.into_iter();
@@ -166,6 +173,8 @@ pub fn exponent_is_a_number(e: &Expr) -> bool {
 
 struct Scope {
     names: HashMap<String, Var>,
+    /// The declared names in declaration order, for "did you mean" ([`crate::suggest`]).
+    declared: Vec<(String, Kind)>,
 }
 
 /// A step of [`Scope::lower`]'s walk.
@@ -196,7 +205,27 @@ impl Scope {
                 let hint = if is_function_name(&s) {
                     format!("; `{s}` is a function, call it as `{s}(...)`")
                 } else {
-                    String::new()
+                    let alpha = extra.map(|(a, _)| (a.to_string(), Kind::AlphaArg));
+                    let candidates = self
+                        .declared
+                        .iter()
+                        .chain(alpha.as_ref())
+                        .map(|(n, k)| (n.as_str(), *k))
+                        .chain(FUNCTIONS.iter().map(|f| (*f, Kind::Function)));
+                    match suggest::nearest(&s, candidates) {
+                        Some(near) => {
+                            errs.push(syn::Error::new(
+                                id.span(),
+                                format!(
+                                    "unknown name `{s}`: {} (or declare `{s}` as a `state`, `input`, \
+                                     `param` or `const`)",
+                                    suggest::hint(near)
+                                ),
+                            ));
+                            return g.num(0.0);
+                        }
+                        None => String::new(),
+                    }
                 };
                 errs.push(syn::Error::new(
                     id.span(),
@@ -205,6 +234,33 @@ impl Scope {
                 g.num(0.0)
             }
         }
+    }
+
+    /// The names in α's expression that it may not use (declared, neither its argument nor a constant), each
+    /// once at its first occurrence, with what it is ("a state"). Iterative, in source order.
+    fn foreign_in_alpha<'e>(&self, alpha: &'e Expr, arg: &Ident) -> Vec<(&'e Ident, &'static str)> {
+        use rcbf_symbolic::VarKind;
+        let mut found: Vec<(&'e Ident, &'static str)> = Vec::new();
+        let mut stack = vec![alpha];
+        while let Some(e) = stack.pop() {
+            if let ExprKind::Name(id) = &e.kind {
+                let what = match self.names.get(&id.to_string()) {
+                    _ if id == arg => None,
+                    Some(v) if v.kind == VarKind::State => Some("a state"),
+                    Some(v) if v.kind == VarKind::Input => Some("an input"),
+                    Some(v) if v.kind == VarKind::Param => Some("a parameter"),
+                    Some(v) if v.kind == VarKind::Rate => Some("a rate"),
+                    _ => None,
+                };
+                if let Some(what) = what {
+                    if !found.iter().any(|(f, _)| *f == id) {
+                        found.push((id, what));
+                    }
+                }
+            }
+            stack.extend(e.children().into_iter().rev());
+        }
+        found
     }
 
     /// Lower an expression into the graph. Iterative (an explicit stack in place of recursion, children
@@ -251,10 +307,16 @@ impl Scope {
                         } else if Func::from_name(&name).is_some() {
                             1
                         } else {
+                            let functions = FUNCTIONS.iter().map(|f| (*f, Kind::Function));
+                            let hint = match suggest::nearest(&name, functions) {
+                                Some((near, _)) => format!("did you mean `{near}`? "),
+                                None => String::new(),
+                            };
                             errs.push(syn::Error::new(
                                 f.span(),
                                 format!(
-                                    "unknown function `{name}`: the functions are sin, cos, tan, atan, exp, ln, sqrt, abs, sign, tanh, min, max, pow"
+                                    "unknown function `{name}`: {hint}the functions are {}",
+                                    FUNCTIONS.join(", ")
                                 ),
                             ));
                             vals.push(g.num(0.0));
@@ -479,7 +541,13 @@ pub fn lower(decl: ModelDecl) -> Result<Lowered, syn::Error> {
         errs.push(model_span.error("the model declares no input: add `input u in [lo, hi];`"));
     }
     let (n, m) = (decl.states.len(), decl.inputs.len());
-    let scope = Scope { names };
+    let declared = (decl.states.iter().map(|s| (s, Kind::State)))
+        .chain(decl.inputs.iter().map(|u| (&u.name, Kind::Input)))
+        .chain(decl.params.iter().map(|p| (&p.name, Kind::Param)))
+        .chain(decl.consts.iter().map(|c| (&c.name, Kind::Const)))
+        .map(|(id, k)| (id.to_string(), k))
+        .collect();
+    let scope = Scope { names, declared };
     let mut sym = SymModel {
         n_state: n,
         n_input: m,
@@ -558,17 +626,34 @@ pub fn lower(decl: ModelDecl) -> Result<Lowered, syn::Error> {
                     .error(format!("`{}` must not depend on an input", d.name)),
             );
         }
+        let before = errs.len();
         let a = scope.lower(g, &d.alpha, errs, Some((&d.alpha_arg, alpha_arg)));
-        if !g.depends_on(a, &|v| v == alpha_arg) {
+        // One message per mistake: a name α may not use is reported at that name, once, and then α is not
+        // also said to miss its argument (`alpha(h) = gamma*z`, where `z` stands for `h`); an unknown name
+        // (reported by `lower`, and lowered as 0) does not make α miss its argument either.
+        let foreign = g.depends_on(a, &|v| v.kind != rcbf_symbolic::VarKind::Const);
+        if foreign {
+            let found = scope.foreign_in_alpha(&d.alpha, &d.alpha_arg);
+            if found.is_empty() {
+                errs.push(d.alpha.span.error(
+                    "`alpha` may use only its argument and constants: it is a function of the barrier's value",
+                ));
+            }
+            for (id, what) in found {
+                errs.push(syn::Error::new(
+                    id.span(),
+                    format!(
+                        "`alpha` may use only its argument and constants: `{id}` is {what}, and alpha is a \
+                         function of the value `{0}` alone (e.g. `alpha({0}) = 1.0*{0}`)",
+                        d.alpha_arg
+                    ),
+                ));
+            }
+        } else if errs.len() == before && !g.depends_on(a, &|v| v == alpha_arg) {
             errs.push(d.alpha.span.error(format!(
                 "`alpha({0})` must be written in terms of its argument `{0}`, e.g. `alpha({0}) = 1.0*{0}`",
                 d.alpha_arg
             )));
-        }
-        if g.depends_on(a, &|v| v.kind != rcbf_symbolic::VarKind::Const) {
-            errs.push(d.alpha.span.error(
-                "`alpha` may use only its argument and constants: it is a function of the barrier's value",
-            ));
         }
         (h, a)
     };
@@ -676,7 +761,9 @@ pub fn lower(decl: ModelDecl) -> Result<Lowered, syn::Error> {
     if let Some(e) = errs.combine() {
         return Err(e);
     }
+    let warnings = crate::unused::warnings(&decl, &sym);
     Ok(Lowered {
+        warnings,
         cost,
         decl,
         sym,

@@ -2,6 +2,7 @@
 //! binds looser than `+`).
 
 use crate::ast::*;
+use syn::buffer::Cursor;
 use syn::parse::{Parse, ParseStream};
 use syn::{bracketed, parenthesized, Attribute, Ident, LitFloat, LitInt, Token, Visibility};
 
@@ -200,20 +201,84 @@ fn parse_rows(input: ParseStream<'_>, row_error: &str) -> syn::Result<(SpanRange
     Ok((SpanRange::single(outer.span.join()), rows))
 }
 
+/// The last token between two cursors of one buffer (of a group, its closing delimiter), as the place where a
+/// missing separator goes, with its text when it is a name or a number.
+fn last_token(from: Cursor<'_>, to: Cursor<'_>) -> Option<(proc_macro2::Span, Option<String>)> {
+    use proc_macro2::TokenTree;
+    let mut cursor = from;
+    let mut last = None;
+    while cursor < to {
+        let Some((tt, next)) = cursor.token_tree() else {
+            break;
+        };
+        last = Some(match &tt {
+            TokenTree::Group(g) => (g.span_close(), None),
+            TokenTree::Ident(_) | TokenTree::Literal(_) => (tt.span(), Some(tt.to_string())),
+            TokenTree::Punct(_) => (tt.span(), None),
+        });
+        cursor = next;
+    }
+    last
+}
+
+/// The error of a separator missing after what was parsed since `from`: at its last token (the end of the
+/// previous line when the next item starts on a new one), not at the token that follows, which is usually the
+/// next item's keyword and not the mistake.
+fn missing_separator(
+    input: ParseStream<'_>,
+    from: Cursor<'_>,
+    expected: &str,
+    item: &str,
+) -> syn::Error {
+    match last_token(from, input.cursor()) {
+        Some((span, text)) => syn::Error::new(
+            span,
+            format!(
+                "expected {expected} after {}: {item} ends with `;`",
+                text.map_or("this".to_string(), |t| format!("`{t}`"))
+            ),
+        ),
+        None => input.error(format!("expected {expected}")),
+    }
+}
+
+/// After an entry of a list item (`state a, b;`): `,` is consumed and another entry follows (`true`); `;` ends
+/// the list (`false`, left for [`parse_item`]); anything else, or the end of the model, is "expected `,` or
+/// `;`" at the entry's last token.
+fn list_continues(input: ParseStream<'_>, entry: Cursor<'_>, keyword: &str) -> syn::Result<bool> {
+    if input.peek(Token![;]) {
+        return Ok(false);
+    }
+    if input.peek(Token![,]) {
+        input.parse::<Token![,]>()?;
+        return Ok(true);
+    }
+    Err(missing_separator(
+        input,
+        entry,
+        "`,` or `;`",
+        &format!("a `{keyword}` item"),
+    ))
+}
+
 fn parse_item(input: ParseStream<'_>, m: &mut ModelDecl) -> syn::Result<()> {
+    let item = input.cursor();
+    // Whether the item may go on with `, option = value` (so that a missing `;` says "`,` or `;`").
+    let mut takes_options = false;
     let la = input.lookahead1();
     if la.peek(kw::state) {
         input.parse::<kw::state>()?;
         loop {
+            let entry = input.cursor();
             m.states.push(input.parse()?);
-            if input.peek(Token![;]) {
+            if !list_continues(input, entry, "state")? {
                 break;
             }
-            input.parse::<Token![,]>()?;
         }
     } else if la.peek(kw::input) {
         input.parse::<kw::input>()?;
         loop {
+            let entry = input.cursor();
             let name: Ident = input.parse()?;
             let bounds = if input.peek(Token![in]) {
                 input.parse::<Token![in]>()?;
@@ -222,14 +287,14 @@ fn parse_item(input: ParseStream<'_>, m: &mut ModelDecl) -> syn::Result<()> {
                 None
             };
             m.inputs.push(InputDecl { name, bounds });
-            if input.peek(Token![;]) {
+            if !list_continues(input, entry, "input")? {
                 break;
             }
-            input.parse::<Token![,]>()?;
         }
     } else if la.peek(kw::param) {
         input.parse::<kw::param>()?;
         loop {
+            let entry = input.cursor();
             let name: Ident = input.parse()?;
             input.parse::<Token![in]>().map_err(|e| {
                 syn::Error::new(
@@ -246,16 +311,16 @@ fn parse_item(input: ParseStream<'_>, m: &mut ModelDecl) -> syn::Result<()> {
                 rate = Some(parse_bounds(input)?);
             }
             m.params.push(ParamDecl { name, bounds, rate });
-            if input.peek(Token![;]) {
+            if !list_continues(input, entry, "param")? {
                 break;
             }
-            input.parse::<Token![,]>()?;
         }
     } else if la.peek(kw::region) {
         let keyword = span_of(input);
         input.parse::<kw::region>()?;
         let mut entries = Vec::new();
         loop {
+            let entry = input.cursor();
             let name: Ident = input.parse()?;
             input.parse::<Token![in]>().map_err(|e| {
                 syn::Error::new(
@@ -269,15 +334,15 @@ fn parse_item(input: ParseStream<'_>, m: &mut ModelDecl) -> syn::Result<()> {
                 bounds,
                 degenerate,
             });
-            if input.peek(Token![;]) {
+            if !list_continues(input, entry, "region")? {
                 break;
             }
-            input.parse::<Token![,]>()?;
         }
         m.regions.push(RegionDecl { keyword, entries });
     } else if la.peek(Token![const]) {
         input.parse::<Token![const]>()?;
         loop {
+            let entry = input.cursor();
             let name: Ident = input.parse()?;
             input.parse::<Token![=]>()?;
             let (value, span) = parse_signed(input)?;
@@ -286,10 +351,9 @@ fn parse_item(input: ParseStream<'_>, m: &mut ModelDecl) -> syn::Result<()> {
                 value: value.value.nearest,
                 span,
             });
-            if input.peek(Token![;]) {
+            if !list_continues(input, entry, "const")? {
                 break;
             }
-            input.parse::<Token![,]>()?;
         }
     } else if la.peek(kw::f) && input.peek2(Token![=]) {
         let kw_span = span_of(input);
@@ -332,9 +396,11 @@ fn parse_item(input: ParseStream<'_>, m: &mut ModelDecl) -> syn::Result<()> {
     } else if la.peek(kw::barrier) {
         input.parse::<kw::barrier>()?;
         m.barriers.push(parse_fn_decl(input, "h")?);
+        takes_options = true;
     } else if la.peek(kw::lyapunov) {
         input.parse::<kw::lyapunov>()?;
         m.lyapunov.push(parse_fn_decl(input, "V")?);
+        takes_options = true;
     } else if la.peek(kw::bound) {
         input.parse::<kw::bound>()?;
         let name: Ident = input.parse()?;
@@ -346,8 +412,13 @@ fn parse_item(input: ParseStream<'_>, m: &mut ModelDecl) -> syn::Result<()> {
             expr,
             options,
         });
+        takes_options = true;
     } else {
         return Err(la.error());
+    }
+    if !input.peek(Token![;]) {
+        let expected = if takes_options { "`,` or `;`" } else { "`;`" };
+        return Err(missing_separator(input, item, expected, "every item"));
     }
     input.parse::<Token![;]>()?;
     Ok(())
@@ -487,8 +558,10 @@ fn parse_expr(input: ParseStream<'_>, min_bp: u8, depth: usize) -> syn::Result<E
     if depth > MAX_NESTING {
         return Err(nesting_error(input.span(), depth));
     }
+    let start = input.cursor();
     let mut lhs = parse_prefix(input, depth)?;
     while let Some(op) = peek_op(input) {
+        let before = input.cursor();
         let (l_bp, r_bp) = binding(op);
         if l_bp < min_bp {
             break;
@@ -496,7 +569,12 @@ fn parse_expr(input: ParseStream<'_>, min_bp: u8, depth: usize) -> syn::Result<E
         match op {
             BinOp::Add => drop(input.parse::<Token![+]>()?),
             BinOp::Sub => drop(input.parse::<Token![-]>()?),
-            BinOp::Mul => drop(input.parse::<Token![*]>()?),
+            BinOp::Mul => {
+                let star = input.parse::<Token![*]>()?;
+                if input.peek(Token![*]) {
+                    return Err(double_star(input, start, before, star.span));
+                }
+            }
             BinOp::Div => drop(input.parse::<Token![/]>()?),
             BinOp::Pow => drop(input.parse::<Token![^]>()?),
         }
@@ -508,6 +586,40 @@ fn parse_expr(input: ParseStream<'_>, min_bp: u8, depth: usize) -> syn::Result<E
         };
     }
     Ok(lhs)
+}
+
+/// `a ** b`, as Python and Fortran write a power: the error at both stars, with the power written `^`. The
+/// hint shows the operands when each is a single name or number (the token just before the stars, which is
+/// the base since `**` binds tighter than anything before it: `c*v**2` is `c*v^2`, and the one just after),
+/// else `a^b` (a parenthesised base, `(v + 1)**2`).
+fn double_star(
+    input: ParseStream<'_>,
+    start: Cursor<'_>,
+    before: Cursor<'_>,
+    first: proc_macro2::Span,
+) -> syn::Error {
+    let second = input.span();
+    let base = last_token(start, before).and_then(|(_, text)| text);
+    let fork = input.fork();
+    let _ = fork.parse::<Token![*]>();
+    let exponent = if fork.peek(Ident) || fork.peek(LitInt) || fork.peek(LitFloat) {
+        fork.parse::<proc_macro2::TokenTree>()
+            .ok()
+            .map(|t| t.to_string())
+    } else {
+        None
+    };
+    let (base, exponent) = match (base, exponent) {
+        (Some(b), Some(e)) => (b, e),
+        _ => ("a".to_string(), "b".to_string()),
+    };
+    SpanRange {
+        start: first,
+        end: second,
+    }
+    .error(format!(
+        "`**` is not an operator here: powers are written `^`, as in `{base}^{exponent}`"
+    ))
 }
 
 fn parse_prefix(input: ParseStream<'_>, depth: usize) -> syn::Result<Expr> {

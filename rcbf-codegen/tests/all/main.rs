@@ -2,6 +2,7 @@
 //! `tests/NAME.rs` is the module `NAME`. Run one with `cargo test -p rcbf-codegen --test all NAME::`.
 
 mod determinism;
+mod diagnostics;
 mod errors;
 mod fallback;
 mod large;
