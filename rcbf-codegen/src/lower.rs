@@ -54,7 +54,7 @@ pub struct Lowered {
     pub lyapunov_opts: Option<BoundOpts>,
     /// The declared cost matrix H(x), row-major `m x m` (states and constants only), if any.
     pub cost: Option<Vec<Id>>,
-    /// The warnings of the model (unused parameters and rates, [`crate::unused`]), emitted next to its items.
+    /// The warnings of the model (unused parameters, [`crate::unused`]), emitted next to its items.
     pub warnings: Vec<crate::unused::Warning>,
 }
 
@@ -761,7 +761,7 @@ pub fn lower(decl: ModelDecl) -> Result<Lowered, syn::Error> {
     if let Some(e) = errs.combine() {
         return Err(e);
     }
-    let warnings = crate::unused::warnings(&decl, &sym);
+    let warnings = crate::unused::warnings(&decl);
     Ok(Lowered {
         warnings,
         cost,

@@ -1,13 +1,16 @@
-//! Warnings for a parameter, or a parameter's rate, that the model declares and never uses.
+//! Warnings for a parameter that the model declares and never uses.
 //!
 //! A parameter that no expression names (not `f`, `g`, a barrier, the Lyapunov function, a `bound`) is almost
 //! always a mistake: a term left out, or a name misspelt where it should appear and declared under another.
-//! So is a rate interval `rate in [lo, hi]` on a parameter that no barrier depends on: the rate enters only
-//! through the rate term ∂h/∂θ·θ̇ of a barrier's condition, which is then zero whatever the interval says.
-//! Neither makes the model wrong, so neither is an error: each is a **warning**, at the parameter's name or
-//! at the rate interval, and the model expands as usual. A name that starts with `_` is not warned about
-//! (Rust's convention for a binding kept on purpose): `param _theta in [0, 1]` keeps a parameter in the
-//! model's parameter vector without using it.
+//! It does not make the model wrong, so it is not an error but a **warning**, at the parameter's name, and the
+//! model expands as usual; the message names its rate when it has one. A name that starts with `_` is not
+//! warned about (Rust's convention for a binding kept on purpose): `param _theta in [0, 1]` keeps a parameter
+//! in the model's parameter vector without using it.
+//!
+//! The rate interval of a parameter that *is* used is never warned about, even when no barrier depends on the
+//! parameter (its rate term ∂h/∂θ·θ̇ is then zero): Θ_d also describes how fast the true parameter may vary,
+//! which the closed-loop scenarios and their checks, and the adaptive baselines, read from the model
+//! (`default_rate_box`) whatever the barriers are. The paper's shoulder model is such a case.
 //!
 //! A procedural macro on stable Rust cannot emit a warning itself. The expansion therefore defines, per
 //! warning, a `#[deprecated]` constant whose note is the message, and uses it once with the span of the
@@ -19,13 +22,12 @@
 use crate::ast::{Expr, ExprKind, ModelDecl};
 use proc_macro2::{Span, TokenStream};
 use quote::{format_ident, quote};
-use rcbf_symbolic::{SymModel, Var};
 use std::collections::HashSet;
 
 /// One warning of a model that expands.
 #[derive(Clone, Debug)]
 pub struct Warning {
-    /// Where the compiler points (a single token: the name, or the rate interval's brackets).
+    /// Where the compiler points (the parameter's name).
     pub span: Span,
     /// The name of the deprecated constant (shown in the message after the model's name).
     pub item: String,
@@ -66,41 +68,28 @@ fn used_names(decl: &ModelDecl) -> HashSet<String> {
     used
 }
 
-/// The warnings of a lowered model: unused parameters and rates that no barrier depends on (see the
-/// [module documentation](self)).
-pub fn warnings(decl: &ModelDecl, sym: &SymModel) -> Vec<Warning> {
+/// The warnings of a lowered model: its unused parameters (see the [module documentation](self)).
+pub fn warnings(decl: &ModelDecl) -> Vec<Warning> {
     let used = used_names(decl);
     let mut out = Vec::new();
-    for (i, p) in decl.params.iter().enumerate() {
+    for p in &decl.params {
         let name = p.name.to_string();
         if name.starts_with('_') {
             continue;
         }
         if !used.contains(&name) {
+            let rate = if p.rate.is_some() {
+                " (with its rate)"
+            } else {
+                ""
+            };
             out.push(Warning {
                 span: p.name.span(),
                 item: name.clone(),
                 message: format!(
-                    "the parameter `{name}` is declared but used nowhere (in no `f`, `g`, barrier, \
+                    "the parameter `{name}`{rate} is declared but used nowhere (in no `f`, `g`, barrier, \
                      Lyapunov function or `bound`): use it, remove it, or name it `_{name}` to keep it \
                      unused"
-                ),
-            });
-            continue;
-        }
-        let Some(rate) = &p.rate else { continue };
-        let zero = rate.lo.nearest == 0.0 && rate.hi.nearest == 0.0;
-        let in_a_barrier = sym
-            .barriers
-            .iter()
-            .any(|b| sym.graph.depends_on(b.h, &|v| v == Var::param(i)));
-        if !zero && !in_a_barrier {
-            out.push(Warning {
-                span: rate.span.start,
-                item: format!("{name}_rate"),
-                message: format!(
-                    "the rate interval of `{name}` has no effect: no barrier depends on `{name}`, so its \
-                     rate term ∂h/∂θ·θ̇ is zero; remove `rate in [...]`"
                 ),
             });
         }

@@ -8,6 +8,7 @@ mod zoo {
 
 mod affine;
 mod claims;
+mod clf_weight;
 mod closed_loop;
 mod controller;
 mod derivatives;

@@ -1,6 +1,6 @@
 //! The diagnostics that suggest the fix (issue 18): the missing separator at the end of the entry that lacks
-//! it, `**` for a power, "did you mean", one message per mistake in α, and the warnings for a parameter or a
-//! rate used nowhere. The compiler's view of the same messages is in `rcbf-ui/tests/ui/fail_diagnostics*.rs`.
+//! it, `**` for a power, "did you mean", one message per mistake in α, and the warning for a parameter used
+//! nowhere. The compiler's view of the same messages is in `rcbf-ui/tests/ui/fail_diagnostics*.rs`.
 
 use proc_macro2::TokenStream;
 
@@ -161,32 +161,24 @@ fn expansion(src: &str) -> String {
 }
 
 #[test]
-fn unused_parameters_and_rates_are_warned_about() {
-    // The ACC declaration uses every parameter, and its rate enters the barrier: no warning.
+fn unused_parameters_are_warned_about() {
+    // The ACC declaration uses every parameter: no warning.
     assert!(!expansion(ACC).contains("deprecated"));
     let out = expansion(&acc_with(
         "param f2 in [0.2, 0.3];",
         "param f2 in [0.2, 0.3];\n    param theta in [0, 1], rate in [-1, 1];",
     ));
     assert!(
-        out.contains("the parameter `theta` is declared but used nowhere"),
+        out.contains("the parameter `theta` (with its rate) is declared but used nowhere"),
         "{out}"
     );
-    // A parameter used in f alone, with a rate: the rate has no effect.
+    // A parameter used in f alone, with a rate: the rate describes θ*(t), no warning.
     let out = expansion(&acc_with(
         "param f0 in [0.05, 0.15];",
         "param f0 in [0.05, 0.15], rate in [-1, 1];",
     ));
-    assert!(
-        out.contains("the rate interval of `f0` has no effect"),
-        "{out}"
-    );
-    // A zero rate, or a name starting with `_`, is not warned about.
-    let out = expansion(&acc_with(
-        "param f0 in [0.05, 0.15];",
-        "param f0 in [0.05, 0.15], rate in [0, 0];",
-    ));
     assert!(!out.contains("deprecated"), "{out}");
+    // A name starting with `_` is not warned about.
     let out = expansion(&acc_with(
         "param f2 in [0.2, 0.3];",
         "param f2 in [0.2, 0.3];\n    param _theta in [0, 1], rate in [-1, 1];",

@@ -58,6 +58,7 @@
 //! the crate's `sets.rs`; the error, [`FilterError`], is in the crate's `error.rs`.
 
 mod assemble;
+mod clf_weight;
 mod filter;
 mod step;
 
@@ -159,6 +160,8 @@ pub enum ControlStatus {
 struct Clf {
     method: BarrierMethod,
     weight: f64,
+    /// The weight is still the unscaled default: the first control step scales it (`clf_weight.rs`).
+    unscaled: bool,
 }
 
 /// What [`RobustController`] and [`SafetyFilter`] share (both dereference to it): the model, the rows of its
@@ -237,7 +240,8 @@ impl<M: Model> ControlCore<M> {
                 } else {
                     BarrierMethod::MixedMonotone
                 },
-                weight: 1.0,
+                weight: clf_weight::UNSCALED,
+                unscaled: true,
             }
         });
         let mut h = vec![0.0; m * m];
@@ -552,7 +556,8 @@ impl<M: Model> DerefMut for RobustController<M> {
 
 impl<M: Model> RobustController<M> {
     /// The controller (17) for `model` with its declared boxes, its barriers and, if declared, its Lyapunov
-    /// function (CLF weight $p = 1$), the declared cost ([`Cost::Declared`]) or else $H = I$,
+    /// function (with the CLF weight $p$ scaled at the first step, see [`RobustController::set_clf_weight`]),
+    /// the declared cost ([`Cost::Declared`]) or else $H = I$,
     /// [`Fallback::MaxMargin`] and [`QpSolver::Auto`]. The input box must be finite.
     ///
     /// Errors: [`FilterError::FallbackUnavailable`] for a layout on which the max-margin fallback can never run
@@ -618,6 +623,24 @@ impl<M: Model> RobustController<M> {
 
     /// Set the weight $p > 0$ of $\delta^2$ (an error without a CLF row, or for a weight that is not finite and
     /// positive).
+    ///
+    /// **The default** ([`RobustController::new`]) is scaled from the model at the first control step, so
+    /// that relaxing the CLF row costs more than the input it replaces: $p = 100\,c / (2 G^2)$, where
+    /// $c = \max_j H_{jj} s_j^2$ is the cost of the full input range ($s_j = \max(|\underline u_j|,
+    /// |\overline u_j|)$ of the input box, $H$ the cost at that state) and $G = \max_j |(L_g V)_j|\, s_j$ the
+    /// largest change of $\dot V$ that range can make at the first state $x_0$ (at the centre of the parameter
+    /// box). At $x_0$ the QP meets $100/101 \approx 99\,\%$ of what the CLF row asks; where $|L_g V|\,s$ is
+    /// the fraction $r$ of $G$ it meets $100 r^2 / (1 + 100 r^2)$, half at $r = 0.1$. The scale does not
+    /// depend on the units of the input or of $V$. Until a state with a nonzero $L_g V$ is seen the weight is
+    /// $p = 1$; once scaled (or set here) it stays, whatever the cost or boxes become. Near a target where
+    /// $L_g V$ vanishes any fixed $p$ gives way to the relaxation: an unstable equilibrium is approached to
+    /// within a ball whose size scales as $1/p$.
+    ///
+    /// **Scaling it by hand.** $p$ is in units of $H u^2 / \dot V^2$: a weight comparable to the input's cost
+    /// is $p \approx H s^2 / (2 (|L_g V| s)^2)$ at the states that matter; multiply it for a CLF row that
+    /// should hold closer to the target, divide it for one that may give way to the input's cost. A weight far
+    /// below that scale lets $\delta$ absorb the row: the controller then keeps the barriers but does not
+    /// stabilise.
     pub fn set_clf_weight(&mut self, p: f64) -> Result<(), FilterError> {
         let Some(clf) = self.core.clf.as_mut() else {
             return Err(FilterError::NoLyapunov);
@@ -626,7 +649,39 @@ impl<M: Model> RobustController<M> {
             return Err(FilterError::RobustQp(RobustQpError::InvalidRelax { p }));
         }
         clf.weight = p;
+        clf.unscaled = false;
         self.core.rebuild()
+    }
+
+    /// The default CLF weight scaled at the state `x` (see `set_clf_weight`), once: a no-op after the first
+    /// state with a nonzero $L_g V$ or once the weight was set.
+    fn scale_clf_weight(&mut self, x: &[f64]) -> Result<(), FilterError> {
+        let core = &mut self.core;
+        if !core.clf.is_some_and(|c| c.unscaled) || x.len() != core.model.n_state() {
+            return Ok(());
+        }
+        match &mut core.cost {
+            Cost::State(f) => f(x, &mut core.h),
+            Cost::Declared => {
+                core.model.cost(x, &mut core.h);
+            }
+            Cost::Identity | Cost::Constant(_) => {}
+        }
+        let p = clf_weight::scaled_weight(
+            &core.model,
+            x,
+            core.sets.input_box(),
+            core.sets.param_box(),
+            &core.h,
+        );
+        match (p, core.clf.as_mut()) {
+            (Some(p), Some(clf)) => {
+                clf.weight = p;
+                clf.unscaled = false;
+                core.rebuild()
+            }
+            _ => Ok(()),
+        }
     }
 
     /// Assemble the robust rows at state `x` (also done by [`RobustController::control`]): the MM rows
@@ -647,6 +702,7 @@ impl<M: Model> RobustController<M> {
         reference: &(impl AsSlice + ?Sized),
         u_out: &mut (impl AsSliceMut + ?Sized),
     ) -> Result<ControlStatus, FilterError> {
+        self.scale_clf_weight(x.as_f64_slice())?;
         self.core.step(
             x.as_f64_slice(),
             reference.as_f64_slice(),

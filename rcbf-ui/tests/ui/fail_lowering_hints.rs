@@ -1,8 +1,7 @@
 // Mistakes found once the declaration is read, each reported once with the fix: a name near a declared one
 // ("did you mean"), a function name near a known one, and an alpha that uses a state in place of its
 // argument (one message, at the state, not two). The second model is valid but declares a parameter that it
-// never uses and a rate on a parameter that no barrier depends on: two warnings, at the parameter's name and
-// at the rate interval.
+// never uses: a warning at its name (not for `_kept`, nor for the rate of `k`, which is used).
 rcbf::rcbf_model! {
     pub model Typos {
         state z, vz;
