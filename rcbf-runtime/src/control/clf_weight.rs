@@ -32,10 +32,10 @@
 //! relaxation is the cheaper side again, and the loop settles in a ball around it whose size scales as
 //! $1/p$; [`super::RobustController::set_clf_weight`] with a larger $p$ shrinks it.
 //!
-//! A first state at which $L_g V$ is zero or not finite (the target itself) leaves $p = 1$ for that step and
-//! the scaling to the next. Once scaled, or once set by hand, the weight stays: later changes of the cost or
-//! the boxes do not recompute it. The scaling rebuilds the QP once, in the first step (the only step that
-//! allocates).
+//! The scaling is tried at the first step only: a first state at which $L_g V$ is zero or not finite (the
+//! target itself) keeps $p = 1$. Once scaled, or once set by hand, the weight stays: later changes of the
+//! cost or the boxes do not recompute it. The scaling rebuilds the QP once, in the first step, which is
+//! therefore the one step that allocates.
 
 use crate::model::Model;
 use rcbf_interval::Interval;

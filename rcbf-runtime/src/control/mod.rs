@@ -631,8 +631,9 @@ impl<M: Model> RobustController<M> {
     /// largest change of $\dot V$ that range can make at the first state $x_0$ (at the centre of the parameter
     /// box). At $x_0$ the QP meets $100/101 \approx 99\,\%$ of what the CLF row asks; where $|L_g V|\,s$ is
     /// the fraction $r$ of $G$ it meets $100 r^2 / (1 + 100 r^2)$, half at $r = 0.1$. The scale does not
-    /// depend on the units of the input or of $V$. Until a state with a nonzero $L_g V$ is seen the weight is
-    /// $p = 1$; once scaled (or set here) it stays, whatever the cost or boxes become. Near a target where
+    /// depend on the units of the input or of $V$. A first state where $L_g V$ is zero or not finite (the
+    /// target itself) keeps $p = 1$; once scaled (or set here) the weight stays, whatever the cost or boxes
+    /// become. Near a target where
     /// $L_g V$ vanishes any fixed $p$ gives way to the relaxation: an unstable equilibrium is approached to
     /// within a ball whose size scales as $1/p$.
     ///
@@ -653,8 +654,8 @@ impl<M: Model> RobustController<M> {
         self.core.rebuild()
     }
 
-    /// The default CLF weight scaled at the state `x` (see `set_clf_weight`), once: a no-op after the first
-    /// state with a nonzero $L_g V$ or once the weight was set.
+    /// The default CLF weight scaled at the state `x` (see `set_clf_weight`), at the first step only: a no-op
+    /// afterwards, and once the weight was set.
     fn scale_clf_weight(&mut self, x: &[f64]) -> Result<(), FilterError> {
         let core = &mut self.core;
         if !core.clf.is_some_and(|c| c.unscaled) || x.len() != core.model.n_state() {
@@ -674,13 +675,17 @@ impl<M: Model> RobustController<M> {
             core.sets.param_box(),
             &core.h,
         );
-        match (p, core.clf.as_mut()) {
-            (Some(p), Some(clf)) => {
+        let Some(clf) = core.clf.as_mut() else {
+            return Ok(());
+        };
+        // Tried once: a first state that gives no scale keeps p = 1 (later steps allocate nothing).
+        clf.unscaled = false;
+        match p {
+            Some(p) => {
                 clf.weight = p;
-                clf.unscaled = false;
                 core.rebuild()
             }
-            _ => Ok(()),
+            None => Ok(()),
         }
     }
 
