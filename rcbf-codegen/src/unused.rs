@@ -36,7 +36,7 @@ pub struct Warning {
 }
 
 /// Every name an expression mentions. Iterative.
-fn names_in<'e>(e: &'e Expr, out: &mut HashSet<String>) {
+fn names_in(e: &Expr, out: &mut HashSet<String>) {
     let mut stack = vec![e];
     while let Some(e) = stack.pop() {
         if let ExprKind::Name(id) = &e.kind {
