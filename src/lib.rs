@@ -4,7 +4,7 @@
 //! The crate root holds what a user of a model needs: the [`rcbf_model!`] macro, the [`Model`] trait and the
 //! values it returns, the [`SafetyFilter`] and [`RobustController`] with the [`ControlCore`] they share (their
 //! common settings and accessors), errors and the row and conflict types they report, [`Polytope`],
-//! [`Interval`], and the closed-loop [`simulate`]. Each item has exactly one path. The QP layer underneath ([`solver::RobustQp`], the dense active-set solver
+//! [`Interval`], the closed-loop [`simulate`] and the seeded true-parameter trajectories of [`scenario`]. Each item has exactly one path. The QP layer underneath ([`solver::RobustQp`], the dense active-set solver
 //! [`solver::DenseQp`], the standalone Clarabel QP [`solver::FilterQp`], their limits and tolerances) is in
 //! [`solver`], for code that builds robust QPs without a model. [`bounds`] (the enclosure forms behind
 //! [`BoundForm`]) and [`scalar`] (the `f64` point functions whose values the intervals enclose) are there for
@@ -34,8 +34,12 @@ pub use rcbf_runtime::{Interval, IntervalError, Polytope, PolytopeError};
 // they accept them from.
 pub use rcbf_runtime::{nalgebra, AsSlice, AsSliceMut};
 
-// The closed-loop simulator.
-pub use rcbf_runtime::{simulate, Record, SimConfig, SimError, StepStatus, Trajectory};
+// The closed-loop simulator, and the true-parameter trajectories it checks against Θ and Θ_d.
+pub use rcbf_runtime::scenario;
+pub use rcbf_runtime::{
+    simulate, simulate_with, ParamSets, ParamTrajectory, RateEvidence, Record, SimConfig, SimError,
+    StepStatus, Trajectory,
+};
 
 pub use rcbf_runtime::{bounds, scalar};
 
@@ -60,6 +64,11 @@ pub mod solver {
 /// implies. A controller-only user can drop it (and rayon) with `default-features = false`.
 #[cfg(feature = "verify")]
 pub use rcbf_verify as verify;
+
+/// Pictures of closed-loop runs and the line charts they are drawn with (feature `plot`):
+/// [`Trajectory::plot`] and [`plot::stacked`].
+#[cfg(feature = "plot")]
+pub use rcbf_runtime::plot;
 
 /// Items that generated code names by absolute path (`::rcbf::__private::...`). Not a public API.
 #[doc(hidden)]

@@ -4,15 +4,27 @@
 //!
 //! The scenarios, methods and every choice the paper leaves open are documented in `models/src/paper.rs`.
 //!
+//! The figures are drawn by the runtime's charts (`rcbf_runtime::plot`, the code behind `Trajectory::plot`):
+//! legends right of the data, an input panel, and Greek symbols.
+//!
 //! Run from the repository root: `cargo run --release --example paper`
-
-mod plot;
 
 use std::fmt::Write as _;
 use std::path::Path;
 
-use plot::{Chart, Color, HLine, Series};
 use rcbf_models::paper::{self, Method, PaperScenario, Plant, RunResult};
+use rcbf_runtime::plot::{self, Chart, Color, HLine, Series};
+
+/// Height of one panel of a figure (px).
+const PANEL_HEIGHT: u32 = 360;
+
+/// A scenario's title with the symbols of the paper (the names in `rcbf_models::paper` are ASCII).
+fn title(s: &PaperScenario) -> String {
+    s.title
+        .replace("tau_e", "τₑ")
+        .replace("b_h", "bₕ")
+        .replace("= -", "= −")
+}
 
 fn color(m: Method) -> (Color, bool) {
     match m {
@@ -62,7 +74,7 @@ fn acc_figure(
     let mut speed = series(runs, |r| r.x[0]);
     // The true lead speed v_l*(t) (index 3 in both ACC parameter orders).
     speed.push(Series {
-        label: "lead speed v_l*".into(),
+        label: "lead speed vₗ*".into(),
         points: runs[0]
             .trajectory
             .records
@@ -73,10 +85,12 @@ fn acc_figure(
         dashed: true,
     });
     let h = series(runs, |r| r.h[0]);
+    let force = series(runs, |r| r.u[0]);
     let (hl, no) = (h0(), Vec::new());
+    let title = title(s);
     let charts = [
         Chart {
-            title: s.title,
+            title: &title,
             x_label: "t [s]",
             y_label: "v [m/s]",
             series: &speed,
@@ -84,7 +98,7 @@ fn acc_figure(
             y_range: None,
         },
         Chart {
-            title: "true TTC barrier h(x, theta*) = D - T_c (v - v_l*)",
+            title: "true TTC barrier h(x, θ*) = D − T_c (v − vₗ*)",
             x_label: "t [s]",
             y_label: "h [m]",
             series: &h,
@@ -92,15 +106,23 @@ fn acc_figure(
             y_range: Some((-9.0, 12.0)),
         },
         Chart {
-            title: "h(x, theta*) near 0",
+            title: "h(x, θ*) near 0",
             x_label: "t [s]",
             y_label: "h [m]",
             series: &h,
             hlines: &hl,
             y_range: Some((-0.3, 1.5)),
         },
+        Chart {
+            title: "input: wheel force u",
+            x_label: "t [s]",
+            y_label: "u [N]",
+            series: &force,
+            hlines: &no,
+            y_range: None,
+        },
     ];
-    plot::stacked(&dir.join(s.name), &charts)
+    Ok(plot::stacked(&dir.join(s.name), &charts, PANEL_HEIGHT)?)
 }
 
 fn shoulder_figure(
@@ -110,62 +132,73 @@ fn shoulder_figure(
 ) -> Result<(), Box<dyn std::error::Error>> {
     let phi = series(runs, |r| r.x[0]);
     let h = series(runs, |r| r.h[0]);
+    let damping = series(runs, |r| r.u[0]);
     let lines = vec![HLine {
         y: 1.0,
-        label: "phi_max = phi_e = 1".into(),
+        label: "φ_max = φₑ = 1".into(),
     }];
-    let hl = h0();
+    let (hl, no) = (h0(), Vec::new());
+    let title = title(s);
     let charts = [
         Chart {
-            title: s.title,
+            title: &title,
             x_label: "t [s]",
-            y_label: "phi_1 [rad]",
+            y_label: "φ₁ [rad]",
             series: &phi,
             hlines: &lines,
             y_range: None,
         },
         Chart {
-            title: "phi_1 near phi_max",
+            title: "φ₁ near φ_max",
             x_label: "t [s]",
-            y_label: "phi_1 [rad]",
+            y_label: "φ₁ [rad]",
             series: &phi,
             hlines: &lines,
             y_range: Some((0.98, 1.03)),
         },
         Chart {
-            title: "true barrier h_1(x) (jumps at w_1 = 0: sign(w_1))",
+            title: "true barrier h₁(x) (jumps at w₁ = 0: sign(w₁))",
             x_label: "t [s]",
-            y_label: "h_1",
+            y_label: "h₁",
             series: &h,
             hlines: &hl,
             y_range: Some((-0.03, 0.1)),
         },
+        Chart {
+            title: "input: robot damping of joint 1",
+            x_label: "t [s]",
+            y_label: "b_r₁ [N·m·s/rad]",
+            series: &damping,
+            hlines: &no,
+            y_range: None,
+        },
     ];
-    plot::stacked(&dir.join(s.name), &charts)
+    Ok(plot::stacked(&dir.join(s.name), &charts, PANEL_HEIGHT)?)
 }
 
 fn table(s: &PaperScenario, runs: &[RunResult]) -> String {
     let tracking = match s.plant {
-        Plant::Shoulder { .. } => "RMS phi_1 - phi_e [rad]",
-        _ => "RMS v - v_d [m/s]",
+        Plant::Shoulder { .. } => "RMS φ₁ − φₑ [rad]",
+        _ => "RMS v − v_d [m/s]",
     };
     let mut t = String::new();
-    let _ = writeln!(t, "### {} (`{}`)\n", s.title, s.name);
+    let _ = writeln!(t, "### {} (`{}`)\n", title(s), s.name);
     let _ = writeln!(
         t,
-        "| method | min_t h(x, θ*) | steps h < 0 | {tracking} | mean µs/step | max µs/step | QP failures | fallbacks |"
+        "| method | min_t h(x, θ*) | steps h < 0 | {tracking} | mean µs/step | median µs/step | p99 µs/step | QP failures | fallbacks |"
     );
-    let _ = writeln!(t, "|---|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(t, "|---|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in runs {
         let _ = writeln!(
             t,
-            "| {} | {:.4} | {} | {:.3} | {:.1} | {:.0} | {} | {} |",
+            "| {} | {:.4} | {} | {:.3} | {:.1} | {:.1} | {:.1} | {} | {} |",
             r.method.label(),
             r.min_h,
             r.violation_steps,
             r.tracking_rms,
             r.mean_step_us,
-            r.max_step_us,
+            r.median_step_us,
+            r.p99_step_us,
             r.failures,
             r.fallbacks
         );
@@ -179,7 +212,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut md = String::from(
         "# Reproduction of the paper's §4 (`cargo run --release --example paper`)\n\n\
          min_t h over every RK4 point; steps h < 0 counted at the control instants (T = 10 ms; for the shoulder, \
-         any of the three joints); µs per controller call (wall time, this machine); QP failures: the controller \
+         any of the three joints); µs per controller call (wall time, this machine: the mean, the median and the 99th \
+         percentile, nearest rank; the maximum is left out because on a shared machine it shows OS preemptions of \
+         milliseconds, not the controller); QP failures: the controller \
          returned an error and the simulator applied its fallback (ACC: full braking; shoulder: full damping); \
          fallbacks: the robust rows were infeasible and the controller applied its max-margin input. Scenarios and \
          choices: `models/src/paper.rs`.\n\n",

@@ -260,8 +260,14 @@ pub struct RunResult {
     pub tracking_rms: f64,
     /// Mean wall time of a controller call (µs).
     pub mean_step_us: f64,
-    /// Largest wall time of a controller call (µs).
+    /// Largest wall time of a controller call (µs): on a shared machine, an OS preemption rather than the
+    /// controller.
     pub max_step_us: f64,
+    /// Median wall time of a controller call (µs, nearest rank).
+    pub median_step_us: f64,
+    /// 99th percentile of the wall time of a controller call (µs, nearest rank): the tail without the rare
+    /// preemptions that the maximum shows.
+    pub p99_step_us: f64,
     /// Steps whose controller returned an error (the simulator's fallback input was applied).
     pub failures: usize,
     /// Steps on which the robust controller's rows were infeasible and its max-margin input was applied.
@@ -763,6 +769,13 @@ fn summarise(s: &PaperScenario, method: Method, traj: Trajectory, times: &[f64])
     let tracking_rms = (traj.records.iter().map(|r| err(&r.x).powi(2)).sum::<f64>() / n).sqrt();
     let mean = times.iter().sum::<f64>() / times.len().max(1) as f64;
     let max = times.iter().copied().fold(0.0, f64::max);
+    let mut sorted = times.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    // Nearest rank: the smallest time with at least a fraction q of the calls at or below it.
+    let rank = |q: f64| {
+        let k = (q * sorted.len() as f64).ceil() as usize;
+        sorted.get(k.max(1) - 1).copied().unwrap_or(0.0)
+    };
     RunResult {
         scenario: s.name,
         method,
@@ -771,6 +784,8 @@ fn summarise(s: &PaperScenario, method: Method, traj: Trajectory, times: &[f64])
         tracking_rms,
         mean_step_us: mean * 1e6,
         max_step_us: max * 1e6,
+        median_step_us: rank(0.5) * 1e6,
+        p99_step_us: rank(0.99) * 1e6,
         failures: traj.failures(),
         fallbacks: traj.fallbacks(),
         trajectory: traj,

@@ -2,6 +2,11 @@
 //!
 //! Each scenario keeps θ*(t) inside the parameter box Θ and its derivative inside the rate box Θ_d (almost
 //! everywhere: piecewise-linear profiles have corners). Parameters whose rate box is [0, 0] are constant.
+//!
+//! The library's seeded generators are [`rcbf::scenario`] (the same SplitMix64, [`crate::rng::Rng`] is a
+//! re-export of it). These profiles stay because the paper's runs, the baselines' tests and the examples are
+//! pinned to their values: this `BangBang` reflects on the fly and [`Profile::random`] draws in its own order,
+//! so replacing them by the library's knot-based profiles would change those figures.
 
 use crate::rng::Rng;
 use rcbf::Interval;

@@ -87,7 +87,8 @@
 //! the smallest worst-case barrier margin.
 //!
 //! Both solvers scale the problem to order 1, check their status (anything but an optimum is an error, never an
-//! answer) and re-check every row of the returned $u$ in plain `f64`; [`sim`] runs the closed loop.
+//! answer) and re-check every row of the returned $u$ in plain `f64`; [`sim`] runs the closed loop, checking the
+//! true parameter against $\Theta$ and $\Theta_d$, and [`scenario`] draws true parameters that stay inside them.
 #![warn(missing_docs)]
 
 pub mod args;
@@ -98,8 +99,11 @@ mod dimension;
 mod error;
 mod linalg;
 pub mod model;
+#[cfg(feature = "plot")]
+pub mod plot;
 pub mod polytope;
 pub mod qp;
+pub mod scenario;
 mod sets;
 pub mod sim;
 pub use args::{AsSlice, AsSliceMut};
@@ -121,4 +125,7 @@ pub use qp::{
     RobustSolution, RowKind, RowRef, Rows, DENSE_MAX_ROWS, DENSE_MAX_VARS, DENSE_MAX_WIDE_ROWS,
 };
 pub use rcbf_interval::{scalar, Interval, IntervalError};
-pub use sim::{simulate, Record, SimConfig, SimError, StepStatus, Trajectory};
+pub use sim::{
+    simulate, simulate_with, ParamSets, ParamTrajectory, RateEvidence, Record, SimConfig, SimError,
+    StepStatus, Trajectory,
+};

@@ -7,13 +7,113 @@
 //! $\theta^*$ is evaluated at every RK4 stage time ($t$, $t + h/2$, $t + h/2$, $t + h$), so time-varying
 //! parameters are followed inside a control period. The minimum of every barrier $h_i(x(t), \theta^*(t))$ is
 //! tracked over all integration points (the control instants and the end of every sub-step).
+//!
+//! # The true parameter is checked against $\Theta$ and $\Theta_d$
+//!
+//! A robust controller's guarantee covers only $\theta^*(t) \in \Theta$ with $\dot\theta^*(t) \in \Theta_d$, so a
+//! simulation with a $\theta^*$ outside them proves nothing. The simulator checks every value it samples (at the
+//! control instants and every RK4 stage) against the parameter box, and the rate against the rate box: the
+//! model's declared boxes for [`simulate`], the boxes given in [`ParamSets`] for [`simulate_with`] (for a
+//! controller whose sets were changed; a polytope is checked through its bounding box, a necessary condition
+//! only). A violation stops the run with [`SimError::ParamOutside`] or [`SimError::RateOutside`], naming the
+//! parameter, the time, the value and the box.
+//!
+//! An error rather than a flag on the record, because every value computed after a violation (the states, the
+//! barrier values, `min_h`) is outside what the controller promises: a flag would leave a trajectory that
+//! looks like evidence and is none unless every caller remembers to read it. A trajectory that leaves the boxes
+//! on purpose (to show what happens outside them) is simulated with [`simulate_with`] and wider [`ParamSets`].
+//!
+//! - **Values** are compared exactly: `lo <= θ_i <= hi`, no tolerance.
+//! - **Rates reported by the trajectory** ([`ParamTrajectory::rate`], which [`crate::scenario::Scenario`]
+//!   implements) are compared exactly at every sampled time.
+//! - **Difference quotients** check the rate of any trajectory, closures included: between consecutive
+//!   sampled times $t_0 < t_1$ at least a quarter of a sub-step apart (the stage times $t$, $t + h/2$, $t + h$;
+//!   the end of a period and the next control instant are the same instant up to the rounding of the time, and
+//!   are not compared), the quotient $(\theta_i(t_1) - \theta_i(t_0))/(t_1 - t_0)$ is enclosed in outward-rounded
+//!   arithmetic with each of the two values widened by $e_i = 2^{-40}\,\max(|\underline\theta_i|,
+//!   |\overline\theta_i|)$, the rounding error a value computed in floating point may carry (about 4000 ulps of
+//!   the box's magnitude), and a violation is reported when that enclosure misses $\Theta_{d,i}$. For an absolutely
+//!   continuous $\theta_i$ with $\dot\theta_i \in \Theta_{d,i}$ almost everywhere,
+//!   $\theta_i(t_1) - \theta_i(t_0) = \int_{t_0}^{t_1} \dot\theta_i \in (t_1 - t_0)\,\Theta_{d,i}$, so a reported
+//!   quotient proves that the trajectory the values come from (up to $e_i$) leaves $\Theta_d$ between $t_0$ and
+//!   $t_1$, or jumps. The converse is weaker: a rate that leaves $\Theta_d$ and comes back between two samples, or
+//!   exceeds it by less than $2e_i/(t_1 - t_0)$, is not seen. What the simulation computes depends on $\theta^*$
+//!   only through the sampled values, and when every quotient is inside $\Theta_d$ the linear interpolant of the
+//!   samples is a trajectory inside $\Theta$ (a box is convex) with its rate inside $\Theta_d$ that produces the
+//!   same run.
 
 use std::fmt;
 use std::io::{self, Write};
 use std::path::Path;
 
+use rcbf_interval::Interval;
+
 use crate::dimension::DimensionError;
 use crate::model::Model;
+
+/// A true-parameter trajectory $\theta^*(t)$ for [`simulate_with`]: its values and, when it knows them, its
+/// rates. Every closure `FnMut(f64, &mut [f64])` is one (without rates); [`crate::scenario::Scenario`]
+/// implements it with its exact rates.
+pub trait ParamTrajectory {
+    /// Writes $\theta^*(t)$ into `out` (length `n_param`).
+    fn theta(&mut self, t: f64, out: &mut [f64]);
+    /// Writes $\dot\theta^*(t)$ into `out` and returns `true`, or returns `false` when the trajectory does not
+    /// know its rate (the default; the simulator then checks difference quotients only).
+    fn rate(&mut self, t: f64, out: &mut [f64]) -> bool {
+        let _ = (t, out);
+        false
+    }
+}
+
+/// A closure `theta_star(t, out)` is a trajectory without rates (write its argument types,
+/// `|t: f64, out: &mut [f64]|`, where the compiler cannot infer them).
+impl<T: FnMut(f64, &mut [f64])> ParamTrajectory for T {
+    fn theta(&mut self, t: f64, out: &mut [f64]) {
+        self(t, out);
+    }
+}
+
+/// The boxes $\Theta$ and $\Theta_d$ that the simulated $\theta^*(t)$ must stay in (module documentation).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ParamSets<'a> {
+    /// $\Theta$, one interval per parameter (an infinite end checks nothing on that side).
+    pub theta: &'a [Interval],
+    /// $\Theta_d$, one interval per parameter.
+    pub rate: &'a [Interval],
+}
+
+impl<'a> ParamSets<'a> {
+    /// The model's declared boxes, what [`simulate`] checks.
+    pub fn declared<M: Model + ?Sized>(model: &'a M) -> ParamSets<'a> {
+        ParamSets {
+            theta: model.default_param_box(),
+            rate: model.default_rate_box(),
+        }
+    }
+}
+
+/// How a rate violation was found ([`SimError::RateOutside`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RateEvidence {
+    /// The trajectory's own rate ([`ParamTrajectory::rate`]) at the time of the error.
+    Reported,
+    /// The difference quotient between the sample at `since` and the one at the time of the error.
+    Quotient {
+        /// The earlier sample's time.
+        since: f64,
+    },
+}
+
+impl fmt::Display for RateEvidence {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RateEvidence::Reported => write!(f, "its reported rate"),
+            RateEvidence::Quotient { since } => {
+                write!(f, "the difference quotient since t = {since}")
+            }
+        }
+    }
+}
 
 /// Timing of a closed-loop simulation.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -194,6 +294,32 @@ pub enum SimError {
         /// What is wrong.
         message: String,
     },
+    /// $\theta^*(t)$ left the parameter box $\Theta$ (module documentation).
+    #[error("theta* leaves the parameter box at t = {t}: {param} = {value:e} is not in {bound}")]
+    ParamOutside {
+        /// The parameter, by name.
+        param: String,
+        /// The sampled time.
+        t: f64,
+        /// Its value.
+        value: f64,
+        /// Its interval of $\Theta$.
+        bound: Interval,
+    },
+    /// The rate of $\theta^*(t)$ left the rate box $\Theta_d$ (module documentation).
+    #[error("the rate of theta* leaves the rate box at t = {t}: {param} changes at {rate} by {evidence}, not in {bound}")]
+    RateOutside {
+        /// The parameter, by name.
+        param: String,
+        /// The sampled time.
+        t: f64,
+        /// The rate: a point for a reported rate, the widened enclosure of a difference quotient.
+        rate: Interval,
+        /// Its interval of $\Theta_d$.
+        bound: Interval,
+        /// How it was found.
+        evidence: RateEvidence,
+    },
 }
 
 fn validate_config(cfg: &SimConfig) -> Result<(), SimError> {
@@ -218,6 +344,111 @@ fn validate_config(cfg: &SimConfig) -> Result<(), SimError> {
 
 fn first_non_finite(v: &[f64]) -> Option<usize> {
     v.iter().position(|x| !x.is_finite())
+}
+
+/// Samples θ*(t) and checks it against the boxes (module documentation).
+struct ThetaCheck<'a, P: ?Sized> {
+    source: &'a mut P,
+    sets: ParamSets<'a>,
+    names: &'a [&'static str],
+    /// The last sample that a quotient starts from.
+    prev: Option<f64>,
+    prev_theta: Vec<f64>,
+    rate: Vec<f64>,
+    /// Samples closer than this are the same instant up to the rounding of the time.
+    min_gap: f64,
+}
+
+impl<P: ParamTrajectory + ?Sized> ThetaCheck<'_, P> {
+    fn name(&self, i: usize) -> String {
+        match self.names.get(i) {
+            Some(n) => format!("{n} (theta[{i}])"),
+            None => format!("theta[{i}]"),
+        }
+    }
+
+    fn sample(&mut self, t: f64, theta: &mut [f64]) -> Result<(), SimError> {
+        self.source.theta(t, theta);
+        if let Some(i) = first_non_finite(theta) {
+            return Err(SimError::NonFinite {
+                what: format!("theta[{i}]"),
+                t,
+            });
+        }
+        for (i, (&v, &b)) in theta.iter().zip(self.sets.theta).enumerate() {
+            if !b.contains(v) {
+                return Err(SimError::ParamOutside {
+                    param: self.name(i),
+                    t,
+                    value: v,
+                    bound: b,
+                });
+            }
+        }
+        if self.source.rate(t, &mut self.rate) {
+            for (i, (&r, &b)) in self.rate.iter().zip(self.sets.rate).enumerate() {
+                if !b.contains(r) {
+                    return Err(SimError::RateOutside {
+                        param: self.name(i),
+                        t,
+                        rate: Interval::point(r),
+                        bound: b,
+                        evidence: RateEvidence::Reported,
+                    });
+                }
+            }
+        }
+        match self.prev {
+            Some(t0) if t - t0 < self.min_gap => return Ok(()),
+            Some(t0) => {
+                let p = Interval::point;
+                let dt = p(t) - p(t0);
+                for i in 0..theta.len() {
+                    let b = self.sets.theta[i];
+                    let e = ROUNDING_ALLOWANCE * b.lo.abs().max(b.hi.abs());
+                    let e = if e.is_finite() { e } else { 0.0 };
+                    let d = p(theta[i]) - p(self.prev_theta[i]);
+                    let widened = Interval::new(d.lo - 2.0 * e, d.hi + 2.0 * e);
+                    let q = widened / dt;
+                    let r = self.sets.rate[i];
+                    if q.lo > r.hi || q.hi < r.lo {
+                        return Err(SimError::RateOutside {
+                            param: self.name(i),
+                            t,
+                            rate: q,
+                            bound: r,
+                            evidence: RateEvidence::Quotient { since: t0 },
+                        });
+                    }
+                }
+            }
+            None => {}
+        }
+        self.prev = Some(t);
+        self.prev_theta.copy_from_slice(theta);
+        Ok(())
+    }
+}
+
+/// The absolute error allowed each sampled value in a difference quotient, relative to its box's magnitude.
+const ROUNDING_ALLOWANCE: f64 = 1.0 / (1u64 << 40) as f64;
+
+fn validate_sets(sets: &ParamSets<'_>, p: usize) -> Result<(), SimError> {
+    DimensionError::check("parameter box", p, sets.theta.len())?;
+    DimensionError::check("rate box", p, sets.rate.len())?;
+    for (which, b) in sets
+        .theta
+        .iter()
+        .map(|b| ("parameter", b))
+        .chain(sets.rate.iter().map(|b| ("rate", b)))
+    {
+        if !(b.lo <= b.hi) {
+            return Err(SimError::InvalidConfig {
+                message: format!("the {which} box has the interval {b}, which is empty"),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Per-run work buffers of the integrator.
@@ -248,7 +479,9 @@ impl Work {
 
 /// Simulates the closed loop of `model` from `x0` (see the module documentation).
 ///
-/// * `theta_star(t, theta)` writes the true parameter at time `t` (length `n_param`);
+/// * `theta_star(t, theta)` writes the true parameter at time `t` (length `n_param`); it must stay in the
+///   model's declared parameter box with its rate in the declared rate box (checked at every sample, module
+///   documentation; [`simulate_with`] takes other boxes and trajectories that know their rates);
 /// * `controller(t, x, u)` writes the input at the control instant `t` for the state `x` (length `n_input`;
 ///   `u` is pre-filled with `fallback`) and returns `Ok(status)` with `()` or a
 ///   [`crate::control::ControlStatus`] (recorded as [`StepStatus::Ok`] or [`StepStatus::Fallback`]). On
@@ -258,20 +491,53 @@ impl Work {
 ///
 /// Errors: [`SimError::InvalidConfig`] for a bad `cfg`, [`SimError::Dimension`] for wrong lengths of `x0` or
 /// `fallback`, [`SimError::NonFinite`] for a non-finite `x0` or `fallback`, or when the state, $\theta^*$ or a
-/// barrier value becomes non-finite (the error names the value and the time; the run stops there).
-// Index loops over several parallel slices (x, stages) read more clearly than zipped iterators here.
-#[allow(clippy::needless_range_loop)]
+/// barrier value becomes non-finite (the error names the value and the time; the run stops there), and
+/// [`SimError::ParamOutside`] or [`SimError::RateOutside`] when $\theta^*$ leaves the declared boxes.
 pub fn simulate<M, T, C, S, E>(
     model: &M,
     x0: &[f64],
     mut theta_star: T,
-    mut controller: C,
+    controller: C,
     fallback: &[f64],
     cfg: &SimConfig,
 ) -> Result<Trajectory, SimError>
 where
     M: Model + ?Sized,
     T: FnMut(f64, &mut [f64]),
+    C: FnMut(f64, &[f64], &mut [f64]) -> Result<S, E>,
+    S: Into<StepStatus>,
+    E: fmt::Display,
+{
+    simulate_with(
+        model,
+        x0,
+        &mut theta_star,
+        ParamSets::declared(model),
+        controller,
+        fallback,
+        cfg,
+    )
+}
+
+/// [`simulate`] with a [`ParamTrajectory`] (such as a [`crate::scenario::Scenario`], whose rates are then
+/// checked exactly as well) and the boxes `sets` it must stay in ([`ParamSets::declared`] for the model's own).
+///
+/// Errors: those of [`simulate`], [`SimError::Dimension`] for boxes of the wrong length and
+/// [`SimError::InvalidConfig`] for an empty interval in them.
+// Index loops over several parallel slices (x, stages) read more clearly than zipped iterators here.
+#[allow(clippy::needless_range_loop)]
+pub fn simulate_with<M, P, C, S, E>(
+    model: &M,
+    x0: &[f64],
+    theta_star: &mut P,
+    sets: ParamSets<'_>,
+    mut controller: C,
+    fallback: &[f64],
+    cfg: &SimConfig,
+) -> Result<Trajectory, SimError>
+where
+    M: Model + ?Sized,
+    P: ParamTrajectory + ?Sized,
     C: FnMut(f64, &[f64], &mut [f64]) -> Result<S, E>,
     S: Into<StepStatus>,
     E: fmt::Display,
@@ -285,6 +551,7 @@ where
     );
     DimensionError::check("x0", n, x0.len())?;
     DimensionError::check("fallback", m, fallback.len())?;
+    validate_sets(&sets, p)?;
     if let Some(i) = first_non_finite(x0) {
         return Err(SimError::NonFinite {
             what: format!("x0[{i}]"),
@@ -323,17 +590,17 @@ where
     let mut min_h = vec![f64::INFINITY; nb];
     let mut records = Vec::with_capacity(n_steps_hint);
 
-    // Evaluates θ*(t) into w.theta, checking it.
-    let mut eval_theta = |t: f64, theta: &mut [f64]| -> Result<(), SimError> {
-        theta_star(t, theta);
-        match first_non_finite(theta) {
-            Some(i) => Err(SimError::NonFinite {
-                what: format!("theta[{i}]"),
-                t,
-            }),
-            None => Ok(()),
-        }
+    // Samples θ*(t) into w.theta, checking it against the boxes.
+    let mut check = ThetaCheck {
+        source: theta_star,
+        sets,
+        names: model.param_names(),
+        prev: None,
+        prev_theta: vec![0.0; p],
+        rate: vec![0.0; p],
+        min_gap: 0.25 * h_step,
     };
+    let mut eval_theta = |t: f64, theta: &mut [f64]| check.sample(t, theta);
     let barrier = |i: usize, x: &[f64], theta: &[f64], t: f64| -> Result<f64, SimError> {
         let h = model.barrier(i, x, theta);
         if h.is_finite() {

@@ -6,4 +6,5 @@ mod fuzz;
 mod polytope;
 mod qp;
 mod qp_robust;
+mod scenario;
 mod sim;

@@ -1,15 +1,14 @@
-//! Line charts for the paper-reproduction example, written as PNG and SVG with `plotters`.
+//! The drawing: ranges, clipping, ticks and the panels, shared by [`super::stacked`] and
+//! [`crate::Trajectory::plot`].
 //!
 //! No system fonts are used: DejaVu Sans is bundled (`assets/fonts/`, licence beside it) and registered with
-//! plotters' `ab_glyph` support, so the charts render on a machine that has only the Rust toolchain. The SVG files
-//! contain the text as `<text font-family="sans-serif">` elements, drawn by the viewer's own sans-serif font.
+//! plotters' `ab_glyph` support as its "sans-serif", so the pictures render on a machine that has only the Rust
+//! toolchain, with the Greek letters and subscripts of the labels. The SVG files contain the text as `<text>`
+//! elements, drawn by the viewer's own sans-serif font.
 //!
 //! Nothing here panics on bad data: non-finite points are left out (the line has a gap there), empty or
-//! all-NaN data give an empty chart with a default range, and every failure (an unwritable path, an invalid
-//! `y_range`) comes back as an error naming the file.
-
-// Not every caller uses every palette entry or both chart kinds.
-#![allow(dead_code)]
+//! all-NaN data give an empty chart with a default range, a panic inside plotters is caught, and every failure
+//! (an unwritable path, an invalid `y_range`) comes back as a [`PlotError`] naming the file.
 
 use std::error::Error;
 use std::ffi::OsString;
@@ -19,7 +18,7 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use plotters::backend::{BitMapBackend, DrawingBackend, SVGBackend};
-use plotters::chart::{ChartBuilder, SeriesLabelPosition};
+use plotters::chart::ChartBuilder;
 use plotters::coord::ranged1d::Ranged;
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
@@ -30,118 +29,29 @@ use plotters::style::{
     Color as _, FontStyle, IntoFont, RGBColor, ShapeStyle, TextStyle, BLACK, WHITE,
 };
 
-/// One line of a chart.
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct Series {
-    pub(crate) label: String,
-    pub(crate) points: Vec<(f64, f64)>,
-    pub(crate) color: Color,
-    pub(crate) dashed: bool,
-}
+use super::{Chart, PlotError};
 
-/// Palette entries: C0-C6 are the Okabe-Ito colour-blind-safe colours (C6, yellow, is pale on white: use it last).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub(crate) enum Color {
-    /// Blue #0072B2.
-    C0,
-    /// Vermillion #D55E00.
-    C1,
-    /// Bluish green #009E73.
-    C2,
-    /// Orange #E69F00.
-    C3,
-    /// Sky blue #56B4E9.
-    C4,
-    /// Reddish purple #CC79A7.
-    C5,
-    /// Yellow #F0E442.
-    C6,
-    Black,
-    /// Grey #999999.
-    Grey,
-}
-
-impl Color {
-    fn rgb(self) -> RGBColor {
-        match self {
-            Color::C0 => RGBColor(0x00, 0x72, 0xB2),
-            Color::C1 => RGBColor(0xD5, 0x5E, 0x00),
-            Color::C2 => RGBColor(0x00, 0x9E, 0x73),
-            Color::C3 => RGBColor(0xE6, 0x9F, 0x00),
-            Color::C4 => RGBColor(0x56, 0xB4, 0xE9),
-            Color::C5 => RGBColor(0xCC, 0x79, 0xA7),
-            Color::C6 => RGBColor(0xF0, 0xE4, 0x42),
-            Color::Black => RGBColor(0x00, 0x00, 0x00),
-            Color::Grey => RGBColor(0x99, 0x99, 0x99),
-        }
-    }
-}
-
-/// A horizontal reference line (e.g. h = 0, phi_max).
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct HLine {
-    pub(crate) y: f64,
-    pub(crate) label: String,
-}
-
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Chart<'a> {
-    pub(crate) title: &'a str,
-    pub(crate) x_label: &'a str,
-    pub(crate) y_label: &'a str,
-    pub(crate) series: &'a [Series],
-    pub(crate) hlines: &'a [HLine],
-    /// Optional y range; None = fit the data (with a 5 % margin), always including the hlines.
-    pub(crate) y_range: Option<(f64, f64)>,
-}
-
-/// Writes `<stem>.png` (1000 x 560) and `<stem>.svg`. Errors are returned as a boxed error with the path.
-pub(crate) fn line_chart(stem: &Path, chart: &Chart<'_>) -> Result<(), Box<dyn Error>> {
-    write_figure(stem, std::slice::from_ref(chart), (WIDTH, 560), false)
-}
-
-/// Several charts stacked vertically in one figure (shared x axis label on the last), e.g. the paper's Fig. 1 with
-/// speed and barrier panels: writes `<stem>.png` (1000 x 360*n) and `<stem>.svg`.
-///
-/// The panels share one x range (that of all their data) so that they line up.
-pub(crate) fn stacked(stem: &Path, charts: &[Chart<'_>]) -> Result<(), Box<dyn Error>> {
-    if charts.is_empty() {
-        return Err(format!("{}: no charts to stack", stem.display()).into());
-    }
-    if charts.len() > MAX_PANELS {
-        return Err(format!(
-            "{}: {} charts to stack, at most {MAX_PANELS} fit in one figure",
-            stem.display(),
-            charts.len()
-        )
-        .into());
-    }
-    // `charts.len() <= MAX_PANELS`, so this fits in a u32.
-    let height = 360 * charts.len() as u32;
-    write_figure(stem, charts, (WIDTH, height), true)
-}
-
-const WIDTH: u32 = 1000;
 const Y_TICKS: usize = 8;
 const TICK_FONT: (&str, u32) = ("sans-serif", 14);
-const MAX_PANELS: usize = 16;
 /// Used when there is no finite data at all.
 const DEFAULT_RANGE: (f64, f64) = (0.0, 1.0);
 /// A fitted range narrower than this, relative to its magnitude, is widened (an explicit one is refused): closer to
 /// the f64 resolution of its end points, plotters puts several ticks on the same value and the labels repeat.
 const MIN_RELATIVE_SPAN: f64 = 1e-9;
 
-static FONT_BYTES: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+static FONT_BYTES: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
 
 /// Registers the bundled font as plotters' "sans-serif" (the family its captions, labels and legends use).
-fn register_font() -> Result<(), String> {
-    static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
-    REGISTERED
-        .get_or_init(|| {
-            plotters::style::register_font("sans-serif", FontStyle::Normal, FONT_BYTES)
-                .map_err(|_| "the bundled font DejaVuSans.ttf could not be parsed".to_string())
-        })
-        .clone()
+fn register_font() -> Result<(), PlotError> {
+    static REGISTERED: OnceLock<bool> = OnceLock::new();
+    let ok = *REGISTERED.get_or_init(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT_BYTES).is_ok()
+    });
+    if ok {
+        Ok(())
+    } else {
+        Err(PlotError::Font)
+    }
 }
 
 /// A chart with its ranges fixed and its lines cut into the drawable pieces.
@@ -163,16 +73,20 @@ struct Line {
     runs: Vec<Vec<(f64, f64)>>,
 }
 
-fn write_figure(
+/// Draws the charts stacked in one figure of `size` pixels into `<stem>.png` and `<stem>.svg`.
+pub(super) fn write_figure(
     stem: &Path,
     charts: &[Chart<'_>],
     size: (u32, u32),
     shared_x: bool,
-) -> Result<(), Box<dyn Error>> {
+) -> Result<(), PlotError> {
     let png = with_suffix(stem, ".png");
     let svg = with_suffix(stem, ".svg");
-    register_font().map_err(|e| format!("{}: {e}", png.display()))?;
-    let panels = prepare(charts, shared_x).map_err(|e| format!("{}: {e}", png.display()))?;
+    register_font()?;
+    let panels = prepare(charts, shared_x).map_err(|reason| PlotError::Data {
+        path: png.display().to_string(),
+        reason,
+    })?;
 
     guarded(&png, || {
         render(BitMapBackend::new(&png, size).into_drawing_area(), &panels)
@@ -184,7 +98,10 @@ fn write_figure(
             &panels,
         )
     })?;
-    std::fs::write(&svg, text).map_err(|e| format!("{}: {e}", svg.display()))?;
+    std::fs::write(&svg, text).map_err(|e| PlotError::Draw {
+        path: svg.display().to_string(),
+        reason: e.to_string(),
+    })?;
     Ok(())
 }
 
@@ -199,15 +116,16 @@ fn with_suffix(stem: &Path, suffix: &str) -> PathBuf {
 fn guarded<E: std::fmt::Display>(
     path: &Path,
     f: impl FnOnce() -> Result<(), E>,
-) -> Result<(), String> {
-    match panic::catch_unwind(AssertUnwindSafe(f)) {
-        Ok(Ok(())) => Ok(()),
-        Ok(Err(e)) => Err(format!("{}: {e}", path.display())),
-        Err(_) => Err(format!(
-            "{}: plotters panicked while drawing",
-            path.display()
-        )),
-    }
+) -> Result<(), PlotError> {
+    let reason = match panic::catch_unwind(AssertUnwindSafe(f)) {
+        Ok(Ok(())) => return Ok(()),
+        Ok(Err(e)) => e.to_string(),
+        Err(_) => "plotters panicked while drawing".to_string(),
+    };
+    Err(PlotError::Draw {
+        path: path.display().to_string(),
+        reason,
+    })
 }
 
 fn prepare(charts: &[Chart<'_>], shared_x: bool) -> Result<Vec<Panel>, String> {
@@ -470,11 +388,83 @@ where
         }
     }
     let y_label_area = widest.clamp(20, 400) + 45;
+    // The legends sit right of the plotting areas, never over the data: one column as wide as the widest label
+    // of all panels (so that the panels line up), or none when no line is labelled.
+    let legend_font = TextStyle::from(LEGEND_FONT.into_font());
+    let mut legend = 0;
+    for panel in panels {
+        for label in panel
+            .lines
+            .iter()
+            .map(|l| &l.label)
+            .filter(|l| !l.is_empty())
+        {
+            legend = legend.max(root.estimate_text_size(label, &legend_font)?.0);
+        }
+    }
+    let (width, _) = root.dim_in_pixel();
+    let legend_width = if legend == 0 {
+        0
+    } else {
+        (legend + LEGEND_SAMPLE + 3 * LEGEND_PAD).min(width / 2)
+    };
     let areas = root.split_evenly((panels.len(), 1));
     for (area, panel) in areas.iter().zip(panels) {
-        draw_panel(area, panel, y_label_area)?;
+        let (chart_area, legend_area) = if legend_width == 0 {
+            (area.clone(), None)
+        } else {
+            let (w, _) = area.dim_in_pixel();
+            let (a, b) = area.split_horizontally(w - legend_width);
+            (a, Some(b))
+        };
+        draw_panel(&chart_area, panel, y_label_area)?;
+        if let Some(legend_area) = legend_area {
+            draw_legend(&legend_area, panel)?;
+        }
     }
     root.present()?;
+    Ok(())
+}
+
+const LEGEND_FONT: (&str, u32) = ("sans-serif", 14);
+/// Length of the line sample in front of a legend label (px).
+const LEGEND_SAMPLE: u32 = 28;
+const LEGEND_PAD: u32 = 8;
+const LEGEND_ROW: i32 = 20;
+
+/// The legend of a panel in the column right of its plotting area: a line sample (dashed where the line is) and
+/// the label, one row per labelled line, starting level with the top of the plotting area.
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    panel: &Panel,
+) -> Result<(), Box<dyn Error + 'static>>
+where
+    DB::ErrorType: 'static,
+{
+    let font = LEGEND_FONT.into_font().color(&BLACK);
+    // Below the caption, where the plotting area starts (margin 12 and a 22 px caption with its gap).
+    let mut y = if panel.title.is_empty() { 20 } else { 52 };
+    let x0 = LEGEND_PAD as i32;
+    let sample = LEGEND_SAMPLE as i32;
+    for line in panel.lines.iter().filter(|l| !l.label.is_empty()) {
+        let style = ShapeStyle::from(line.color).stroke_width(2);
+        if line.dashed {
+            let third = sample / 3;
+            area.draw(&PathElement::new([(x0, y), (x0 + third, y)], style))?;
+            area.draw(&PathElement::new(
+                [(x0 + 2 * third, y), (x0 + sample, y)],
+                style,
+            ))?;
+        } else {
+            area.draw(&PathElement::new([(x0, y), (x0 + sample, y)], style))?;
+        }
+        area.draw(&Text::new(
+            line.label.clone(),
+            (x0 + sample + LEGEND_PAD as i32, y - 8),
+            font.clone(),
+        ))?;
+        y += LEGEND_ROW;
+    }
     Ok(())
 }
 
@@ -535,7 +525,6 @@ where
         }
     }
 
-    let mut labelled = false;
     for line in &panel.lines {
         let style = ShapeStyle::from(line.color).stroke_width(2);
         for run in &line.runs {
@@ -547,28 +536,6 @@ where
                 chart.draw_series(LineSeries::new(run.iter().copied(), style))?;
             }
         }
-        if !line.label.is_empty() {
-            // An empty series that carries the legend entry, so that a line with no drawable points still has one.
-            let gap = if line.dashed { 6 } else { 0 };
-            chart
-                .draw_series(LineSeries::new(std::iter::empty::<(f64, f64)>(), style))?
-                .label(line.label.as_str())
-                .legend(move |(x, y)| {
-                    EmptyElement::at((x, y))
-                        + PathElement::new([(0, 0), (10 - gap / 2, 0)], style)
-                        + PathElement::new([(10 + gap / 2, 0), (20, 0)], style)
-                });
-            labelled = true;
-        }
-    }
-    if labelled {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK.mix(0.3))
-            .label_font(("sans-serif", 14))
-            .draw()?;
     }
     Ok(())
 }
