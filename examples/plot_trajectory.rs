@@ -24,7 +24,7 @@ rcbf::rcbf_model! {
         state phi, omega;                                   // angle (rad), angular rate (rad/s)
         input tau in [-2.0, 2.0];                           // torque per inertia (rad/s²)
         param beta in [0.2, 0.6], rate in [-0.1, 0.1];      // damping (1/s), drifting
-        param kappa in [8.0, 10.0], rate in [-0.5, 0.5];    // stiffness (1/s²), drifting
+        param kappa in [1.0, 2.0], rate in [-0.2, 0.2];     // stiffness (1/s²), drifting
         const phi_max = 0.5;                                // angle limit (rad)
         const lambda = 0.2;                                 // weight of the rate in the barrier (s)
         const gamma = 2.0;                                  // decay rate of the barrier (1/s)

@@ -533,9 +533,52 @@ where
             } else if line.dashed {
                 chart.draw_series(DashedLineSeries::new(run.iter().copied(), 10, 6, style))?;
             } else {
-                chart.draw_series(LineSeries::new(run.iter().copied(), style))?;
+                let to_px = |p: &(f64, f64)| chart.backend_coord(p);
+                for piece in smooth_pieces(run, to_px) {
+                    chart.draw_series(LineSeries::new(piece, style))?;
+                }
             }
         }
     }
     Ok(())
+}
+
+/// The pieces of a solid polyline that the bitmap backend can stroke: points that fall on the pixel of the
+/// previous one are dropped (a zero-length segment has no direction), and the line is cut where it turns back
+/// by more than 140°. plotters strokes a wide polyline as one polygon with mitred corners, and the miter of a
+/// nearly reversing corner (a chattering input) reaches far outside the data, across the panels below; each
+/// piece ends at the corner instead, which looks the same at this width.
+fn smooth_pieces(
+    run: &[(f64, f64)],
+    to_px: impl Fn(&(f64, f64)) -> (i32, i32),
+) -> Vec<Vec<(f64, f64)>> {
+    let mut pieces = Vec::new();
+    let mut piece: Vec<(f64, f64)> = Vec::new();
+    let mut px: Vec<(i32, i32)> = Vec::new();
+    for p in run {
+        let q = to_px(p);
+        if px.last() == Some(&q) {
+            continue;
+        }
+        if let [.., a, b] = px.as_slice() {
+            let u = (f64::from(b.0 - a.0), f64::from(b.1 - a.1));
+            let v = (f64::from(q.0 - b.0), f64::from(q.1 - b.1));
+            let cos = (u.0 * v.0 + u.1 * v.1) / (u.0.hypot(u.1) * v.0.hypot(v.1));
+            if cos < -0.766 {
+                // The corner at the last point: it ends this piece and starts the next.
+                let corner = piece[piece.len() - 1];
+                pieces.push(std::mem::take(&mut piece));
+                piece.push(corner);
+                let last = px[px.len() - 1];
+                px.clear();
+                px.push(last);
+            }
+        }
+        piece.push(*p);
+        px.push(q);
+    }
+    if piece.len() > 1 {
+        pieces.push(piece);
+    }
+    pieces
 }
