@@ -267,7 +267,7 @@ enum Segment {
 
 fn segment(ts: &[f64], t: f64) -> Segment {
     // Not `t < ts[0]`: a NaN time reads as before the start (the first value, finite).
-    if !(t >= ts[0]) {
+    if t.is_nan() || t < ts[0] {
         return Segment::Before;
     }
     // The last knot at or before t.
@@ -570,7 +570,7 @@ impl Linear {
     /// slope's enclosure lies in the rate interval (flat after 64 tries).
     fn push(&mut self, t1: f64, x1: f64) {
         let (t0, x0) = self.last();
-        if !(t1 > t0) || self.full() {
+        if t1.is_nan() || t1 <= t0 || self.full() {
             return;
         }
         let mut x1 = x1.clamp(self.b.lo, self.b.hi);
@@ -614,7 +614,8 @@ impl Linear {
         // Each pass adds a knot or flips the slope at an end; the knot budget bounds the loop.
         for _ in 0..2 * MAX_KNOTS {
             let (t, x) = self.last();
-            if !(t < t_end) || self.full() {
+            // The loop is bounded either way: a NaN end (not reachable from the validated horizon) stops it.
+            if t_end.is_nan() || t >= t_end || self.full() {
                 break;
             }
             if s == 0.0 {

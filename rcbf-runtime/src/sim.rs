@@ -403,12 +403,12 @@ impl<P: ParamTrajectory + ?Sized> ThetaCheck<'_, P> {
             Some(t0) => {
                 let p = Interval::point;
                 let dt = p(t) - p(t0);
-                for i in 0..theta.len() {
+                for (i, &v) in theta.iter().enumerate() {
                     let b = self.sets.theta[i];
                     let e = ROUNDING_ALLOWANCE * b.lo.abs().max(b.hi.abs());
                     let e = if e.is_finite() { e } else { 0.0 };
-                    let d = p(theta[i]) - p(self.prev_theta[i]);
-                    let widened = Interval::new(d.lo - 2.0 * e, d.hi + 2.0 * e);
+                    // Each value may be off by e: the difference by 2e (added in outward-rounded arithmetic).
+                    let widened = p(v) - p(self.prev_theta[i]) + Interval::new(-2.0 * e, 2.0 * e);
                     let q = widened / dt;
                     let r = self.sets.rate[i];
                     if q.lo > r.hi || q.hi < r.lo {
@@ -442,7 +442,7 @@ fn validate_sets(sets: &ParamSets<'_>, p: usize) -> Result<(), SimError> {
         .map(|b| ("parameter", b))
         .chain(sets.rate.iter().map(|b| ("rate", b)))
     {
-        if !(b.lo <= b.hi) {
+        if b.is_nan() || b.lo > b.hi {
             return Err(SimError::InvalidConfig {
                 message: format!("the {which} box has the interval {b}, which is empty"),
             });
