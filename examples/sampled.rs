@@ -16,16 +16,13 @@
 //! Run from the repository root: `cargo run --release --example sampled` (`-- --runs N` for fewer runs); the
 //! test profile (`cargo run --example sampled`) gives the same numbers, more slowly.
 
-#[path = "paper/plot.rs"]
-mod plot;
-
 use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
-use plot::{Chart, Color, HLine, Series};
 use rayon::prelude::*;
 use rcbf::{simulate, Model, SimConfig, Trajectory};
+use rcbf_runtime::plot::{self, Chart, Color, HLine, Series};
 use rcbf_models::sampled::{setup, trajectory, Family, Method, Outcome, Setup, Timing, U_MAX};
 use rcbf_models::{AccKnownMass, AccKnownMassAffine, AccUnknownMass, AccUnknownMassAffine};
 
@@ -264,7 +261,7 @@ fn figure(rows: &[Row], dir: &Path) -> Result<String, Box<dyn std::error::Error>
             y_range: Some((-0.25, 1.5)),
         })
         .collect();
-    plot::stacked(&dir.join("sampled_h"), &charts)?;
+    plot::stacked(&dir.join("sampled_h"), &charts, 360)?;
     Ok(caption)
 }
 

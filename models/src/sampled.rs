@@ -2,7 +2,7 @@
 //! [`rcbf::ControlCore::set_sample_period`]): the adaptive cruise control with known and with unknown mass under
 //! the QP (17) with rCBF-MM + rCLF-MM and with rCBF-L + rCLF-L, and the oracle CBF, at a control period T with
 //! the rows at the sampled state only (continuous-time rows, the default) or over the whole period (tightened).
-//! `models/tests/sampled.rs` asserts what these runs show and `examples/sampled.rs` tabulates their cost
+//! `models/tests/all/sampled.rs` asserts what these runs show and `examples/sampled.rs` tabulates their cost
 //! (docs/sampled.md).
 //!
 //! # Draws

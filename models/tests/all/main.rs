@@ -1,8 +1,9 @@
 //! The models crate's tests, in one binary (one link instead of four): the baselines against the robust
-//! filters (`baselines`), the derivation reports (`derivation`), the declared regions (`region`) and the
-//! snapshots of the generated code (`snapshots`).
+//! filters (`baselines`), the derivation reports (`derivation`), the declared regions (`region`), the
+//! sampled-data campaigns (`sampled`) and the snapshots of the generated code (`snapshots`).
 
 mod baselines;
 mod derivation;
 mod region;
+mod sampled;
 mod snapshots;

@@ -23,7 +23,7 @@
 //!
 //! The costs of the tightening (closest approach, tracking error, fallback steps) are tabulated by
 //! `examples/sampled.rs` (docs/sampled.md). The numbers are printed:
-//! `cargo test -p rcbf-models --test sampled -- --nocapture`.
+//! `cargo test -p rcbf-models --test all sampled:: -- --nocapture`.
 
 use rcbf_models::baselines::scenario_rate;
 use rcbf_models::sampled::{oracle, setup, trajectory, Family, Method, Outcome, Timing};
