@@ -22,9 +22,9 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 use rcbf::{simulate, Model, SimConfig, Trajectory};
-use rcbf_runtime::plot::{self, Chart, Color, HLine, Series};
 use rcbf_models::sampled::{setup, trajectory, Family, Method, Outcome, Setup, Timing, U_MAX};
 use rcbf_models::{AccKnownMass, AccKnownMassAffine, AccUnknownMass, AccUnknownMassAffine};
+use rcbf_runtime::plot::{self, Chart, Color, HLine, Series};
 
 const DURATION: f64 = 10.0;
 const TIMINGS: [Timing; 2] = [

@@ -65,16 +65,16 @@ pub mod solver {
 #[cfg(feature = "verify")]
 pub use rcbf_verify as verify;
 
+/// Pictures of closed-loop runs and the line charts they are drawn with (feature `plot`):
+/// [`Trajectory::plot`] and [`plot::stacked`].
+#[cfg(feature = "plot")]
+pub use rcbf_runtime::plot;
 /// Tests of a model's generated code against numbers (the crate `rcbf-testing`, behind the default feature
 /// `testing`): derivatives against finite differences, every enclosure against sampling with no tolerance, the
 /// affine split against the point functions, in one call, [`testing::check`], for a user's `#[test]`. A
 /// controller-only user can drop it with `default-features = false`.
 #[cfg(feature = "testing")]
 pub use rcbf_testing as testing;
-/// Pictures of closed-loop runs and the line charts they are drawn with (feature `plot`):
-/// [`Trajectory::plot`] and [`plot::stacked`].
-#[cfg(feature = "plot")]
-pub use rcbf_runtime::plot;
 
 /// Items that generated code names by absolute path (`::rcbf::__private::...`). Not a public API.
 #[doc(hidden)]

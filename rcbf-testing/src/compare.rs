@@ -51,7 +51,22 @@ impl Sink {
         } else {
             &s.max_at
         };
-        let outcome: Option<(f64, Vec<f64>, String)> = match judge(e, s) {
+        // A point value outside `e` is a failure only where the point's real value is provably outside too.
+        // The point functions run in f64: along a chain of a few dozen operations their value can differ
+        // from the real value of the declared expression by several ulps (the ACC's q at a vertex of Θ: 10
+        // ulps), so an enclosure that is tight at a vertex — a Jacobian form of an expression affine in θ is —
+        // can be sound and still miss the f64 value. The natural enclosure over the single point contains the
+        // real value (outward rounding); when it also contains the f64 value (so that it agrees with the point
+        // function) and meets `e`, the kit cannot show that `e` misses the real value: the miss is counted in
+        // `Line::rounding`, not failed. A miss by more than the point's own rounding is a failure.
+        let mut rounding = |v: f64, at: &[f64]| {
+            let p = point_natural(at);
+            p.is_finite() && p.lo <= v && v <= p.hi && p.lo <= e.hi && e.lo <= p.hi
+        };
+        let mut rounded = 0;
+        let verdict = judge(e, s, &mut rounding, &mut rounded);
+        acc.line.rounding += rounded;
+        let outcome: Option<(f64, Vec<f64>, String)> = match verdict {
             Verdict::Ok => None,
             Verdict::Outside(v, at) => Some((
                 v,

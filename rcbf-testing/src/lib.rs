@@ -51,8 +51,16 @@
 //! - **the affine split** ([`Check::Affine`], `method = affine`): reproduces ḣ + α(h) (V̇ + α_V(V)) at random
 //!   θ, θ̇ and u.
 //!
-//! An enclosure that is inverted, or that leaves out a value seen, is a failure. One with a NaN or infinite
-//! end is a failure unless the model says the quantity is singular there: a value seen is not finite, or the
+//! An enclosure that is inverted, or that leaves out a value seen, is a failure — with one exception that the
+//! report counts: the point functions run in f64 and, along a long chain of operations, their value can be a
+//! few ulps from the real value of the declared expression, which is what an enclosure must contain. Where a
+//! value seen lies outside an enclosure but the natural enclosure over that single point (outward-rounded:
+//! it contains the real value) contains the f64 value and meets the enclosure, the kit cannot show that the
+//! enclosure misses the real value, and counts the point in [`Line::rounding`] instead of failing. So the kit
+//! refutes an enclosure only where it can prove it wrong; a bound that is off by less than the point's own
+//! rounding is beyond what f64 sampling can see.
+//!
+//! An enclosure with a NaN or infinite end is a failure unless the model says the quantity is singular there: a value seen is not finite, or the
 //! natural enclosure over the single point where the quantity's smallest or largest value was seen is not
 //! finite (then it is counted in [`Line::unbounded`]). A finite enclosure where a value seen is NaN is a
 //! failure.

@@ -147,6 +147,11 @@ pub struct Line {
     /// Enclosures that were not finite where the model says the quantity is singular (a point value that is
     /// not finite, or a natural enclosure over a single point that is not): accepted, and counted here.
     pub unbounded: usize,
+    /// Extreme values seen outside an enclosure by no more than the point value's own rounding: the natural
+    /// enclosure over that single point (outward-rounded, so it contains the real value) contains the f64
+    /// value and meets the enclosure, so the real value may be inside. Accepted, and counted here; a miss by
+    /// more is a failure.
+    pub rounding: usize,
     /// The largest error relative to its tolerance (1 is the tolerance) for the derivative, consistency and
     /// affine checks, with where it was.
     pub worst: Option<(f64, String)>,
@@ -164,6 +169,7 @@ impl Line {
             failures: 0,
             skipped: Vec::new(),
             unbounded: 0,
+            rounding: 0,
             worst: None,
             tightness: Vec::new(),
         }
@@ -206,6 +212,13 @@ impl fmt::Display for Line {
         }
         if self.unbounded > 0 {
             write!(f, ", {} unbounded where singular", self.unbounded)?;
+        }
+        if self.rounding > 0 {
+            write!(
+                f,
+                ", {} outside by the point's rounding only",
+                self.rounding
+            )?;
         }
         for (why, n) in &self.skipped {
             write!(f, ", {n} skipped ({why})")?;

@@ -191,8 +191,15 @@ pub(crate) enum Verdict {
     NanInside(Vec<f64>),
 }
 
-/// The comparison, with no tolerance.
-pub(crate) fn judge(e: Interval, s: &Seen) -> Verdict {
+/// The comparison, with no tolerance. An extreme value seen outside `e` is passed to `rounding` (the value and
+/// its point), which says whether the miss is one of the point value's own rounding (see
+/// `compare::Sink::enclosure`); such misses are counted in `rounded` and are not a verdict.
+pub(crate) fn judge(
+    e: Interval,
+    s: &Seen,
+    rounding: &mut dyn FnMut(f64, &[f64]) -> bool,
+    rounded: &mut usize,
+) -> Verdict {
     if e.lo > e.hi {
         return Verdict::Inverted;
     }
@@ -200,10 +207,16 @@ pub(crate) fn judge(e: Interval, s: &Seen) -> Verdict {
         return Verdict::NonFinite;
     }
     if s.min < e.lo {
-        return Verdict::Outside(s.min, s.min_at.clone());
+        if !rounding(s.min, &s.min_at) {
+            return Verdict::Outside(s.min, s.min_at.clone());
+        }
+        *rounded += 1;
     }
     if s.max > e.hi {
-        return Verdict::Outside(s.max, s.max_at.clone());
+        if !rounding(s.max, &s.max_at) {
+            return Verdict::Outside(s.max, s.max_at.clone());
+        }
+        *rounded += 1;
     }
     if !e.is_finite() {
         return Verdict::NonFinite;

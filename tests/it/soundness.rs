@@ -52,6 +52,10 @@ fn check(model: &dyn Model, draws: usize, seed: u64) {
             "{}: non-finite enclosures: {l}",
             model.name()
         );
+        // Misses by the point function's own rounding only (the kit's documentation): shown, not failed.
+        if l.rounding > 0 {
+            println!("{}: {l}", model.name());
+        }
         if l.check == Check::Soundness {
             assert!(l.boxes >= draws && l.points >= draws, "{l}");
             soundness += 1;

@@ -1,6 +1,8 @@
 //! The kit catches what it should, on a hand-written model: h = a·x with a ∈ [1, 2], x ∈ [0.5, 1], ẋ = u,
 //! α(h) = h. Correct, it passes; with an enclosure of h one ulp too narrow at one vertex, a wrong ∂h/∂a, or
-//! an inverted enclosure of L_g h, it fails, naming the quantity, the state and the point.
+//! an inverted enclosure of L_g h, it fails, naming the quantity, the state and the point. A point function
+//! that is a rounding away from the real value, where a tight and sound enclosure misses the f64 value, passes
+//! with the misses counted.
 
 use rcbf::{
     BarrierEnclosure, BarrierMethod, BarrierPoint, Bounding, Interval, LyapunovEnclosure,
@@ -20,6 +22,11 @@ enum Bug {
     Inverted,
     /// Correct, but without a declared region.
     NoRegion,
+    /// Correct, with the point function of h evaluated as (a·x·3)/3 in f64: the declared expression's real
+    /// value is a·x, the f64 value can be an ulp away from it. The natural form follows that chain, outward
+    /// rounded (so it contains both); the other forms of q and L_g h are the tight product, which is sound and
+    /// can miss the f64 value at a vertex.
+    PointRounding,
 }
 
 struct Hand(Bug);
@@ -48,6 +55,26 @@ static INPUT: [Interval; 1] = [Interval::new(-1.0, 1.0)];
 static REGION: [Interval; 1] = [Interval::new(0.5, 1.0)];
 
 impl Hand {
+    /// The point value of h.
+    fn h(&self, a: f64, x: f64) -> f64 {
+        if self.0 == Bug::PointRounding {
+            a * x * 3.0 / 3.0
+        } else {
+            a * x
+        }
+    }
+
+    /// An enclosure of h over a ∈ `a`: the point function's chain outward-rounded where it differs from the
+    /// product (`natural`), the tight product otherwise.
+    fn h_box(&self, a: Interval, x: f64, natural: bool) -> Interval {
+        if self.0 == Bug::PointRounding && natural {
+            let three = Interval::point(3.0);
+            a * Interval::point(x) * three / three
+        } else {
+            tight_product(a, x)
+        }
+    }
+
     fn dh(&self, x: f64) -> f64 {
         if self.0 == Bug::WrongDerivative {
             1.01 * x
@@ -95,7 +122,7 @@ impl Model for Hand {
         out[0] = 1.0;
     }
     fn barrier(&self, _i: usize, x: &[f64], theta: &[f64]) -> f64 {
-        theta[0] * x[0]
+        self.h(theta[0], x[0])
     }
     fn barrier_point(
         &self,
@@ -106,7 +133,7 @@ impl Model for Hand {
         lg_h: &mut [f64],
         dh_dtheta: &mut [f64],
     ) -> BarrierPoint {
-        let h = theta[0] * x[0];
+        let h = self.h(theta[0], x[0]);
         lg_h[0] = theta[0];
         dh_dtheta[0] = self.dh(x[0]);
         let rate_term = dh_dtheta[0] * theta_dot[0];
@@ -155,7 +182,8 @@ impl Model for Hand {
         dh_dtheta: &mut [Interval],
     ) -> BarrierEnclosure {
         let xi = Interval::point(x[0]);
-        let h0 = tight_product(boxes.theta[0], x[0]);
+        // h, α(h) and L_f h + α(h) are natural enclosures whatever the bounding (as in generated code).
+        let h0 = self.h_box(boxes.theta[0], x[0], true);
         let mut h = h0;
         if self.0 == Bug::Narrow {
             h.hi = h.hi.next_down();
@@ -195,7 +223,8 @@ impl Model for Hand {
         } else {
             xi
         };
-        tight_product(boxes.theta[0], x[0]) + dh * boxes.theta_dot[0]
+        let natural = bounding.form == rcbf::BoundForm::Natural;
+        self.h_box(boxes.theta[0], x[0], natural) + dh * boxes.theta_dot[0]
     }
     fn lyapunov(&self, _x: &[f64], _theta: &[f64]) -> Option<f64> {
         None
@@ -325,4 +354,23 @@ fn no_state_box_is_a_setup_error() {
         &Config::default().states(&[(0.5, 1.0)]).samples(500),
     );
     r.assert_ok();
+}
+
+#[test]
+fn a_miss_by_the_point_values_rounding_only_passes_and_is_counted() {
+    let report = run(Bug::PointRounding);
+    println!("{report}");
+    report.assert_ok();
+    let q = report.line("lin: q", Check::Soundness).expect("checked");
+    assert!(
+        q.rounding > 0,
+        "the tight forms must miss the f64 value at some vertex: {q}"
+    );
+    assert!(
+        q.to_string().contains("by the point's rounding only"),
+        "{q}"
+    );
+    // The natural outputs follow the point function's chain: they contain every f64 value.
+    let h = report.line("lin: h", Check::Soundness).expect("checked");
+    assert_eq!(h.rounding, 0, "{h}");
 }
