@@ -93,7 +93,8 @@ fn invocation_that_does_not_parse() {
         } => {
             assert_eq!(declared, ["Alpha", "Beta"]);
             assert_eq!(unreadable.len(), 1);
-            let at = src.rfind("input u;").expect("the second model");
+            // The missing `;` is reported at the end of the item that lacks it, `state x`.
+            let at = src.rfind("state x\n").expect("the second model");
             let line = src[..at].matches('\n').count() + 1;
             assert_eq!(unreadable[0].line, line, "{}", unreadable[0]);
         }
