@@ -237,7 +237,7 @@ fn figure(rows: &[Row], dir: &Path) -> Result<String, Box<dyn std::error::Error>
         .iter()
         .map(|(m, seed, _)| {
             format!(
-                "known-mass ACC, T = 100 ms, {} (run {seed}): h(x(t), theta*(t)) near 0",
+                "known mass, T = 100 ms, {} (run {seed}): h(x(t), θ*(t))",
                 match m {
                     Method::Mm => "QP (17) rCBF-MM",
                     _ => "oracle CBF",
