@@ -145,58 +145,59 @@ pub struct Setup {
 /// The draws of run `seed` (see the module documentation); `period` = the rows the start must meet (`None`:
 /// the continuous-time rows).
 pub fn setup(family: Family, seed: u64, horizon: f64, period: Option<f64>) -> Setup {
-    let mut rng = Rng::new(seed.wrapping_mul(0x1000_0000_01B3) ^ (family.tag() << 56) ^ 0x16);
+    let rng = Rng::new(seed.wrapping_mul(0x1000_0000_01B3) ^ (family.tag() << 56) ^ 0x16);
     let kind = KINDS[(seed % KINDS.len() as u64) as usize];
-    let mut rng_l = rng.clone();
+    let rng_l = rng.clone();
     match family {
-        Family::Known => {
-            let (mm, l) = (AccKnownMass::default(), AccKnownMassAffine::default());
-            let path_mm = ThetaPath::random(
-                &mut rng,
-                mm.default_param_box(),
-                mm.default_rate_box(),
-                kind,
-                horizon,
-            );
-            let path_l = ThetaPath::random(
-                &mut rng_l,
-                l.default_param_box(),
-                l.default_rate_box(),
-                kind,
-                horizon,
-            );
-            let (x0, h0) = start(&mut rng, family.tc(), (mm, l), period);
-            Setup {
-                path_mm,
-                path_l,
-                x0,
-                h0,
-            }
-        }
-        Family::Unknown => {
-            let (mm, l) = (AccUnknownMass::default(), AccUnknownMassAffine::default());
-            let path_mm = ThetaPath::random(
-                &mut rng,
-                mm.default_param_box(),
-                mm.default_rate_box(),
-                kind,
-                horizon,
-            );
-            let path_l = ThetaPath::random(
-                &mut rng_l,
-                l.default_param_box(),
-                l.default_rate_box(),
-                kind,
-                horizon,
-            );
-            let (x0, h0) = start(&mut rng, family.tc(), (mm, l), period);
-            Setup {
-                path_mm,
-                path_l,
-                x0,
-                h0,
-            }
-        }
+        Family::Known => draws(
+            (rng, rng_l),
+            kind,
+            horizon,
+            family.tc(),
+            (AccKnownMass::default(), AccKnownMassAffine::default()),
+            period,
+        ),
+        Family::Unknown => draws(
+            (rng, rng_l),
+            kind,
+            horizon,
+            family.tc(),
+            (AccUnknownMass::default(), AccUnknownMassAffine::default()),
+            period,
+        ),
+    }
+}
+
+/// The θ*(t) of both models (each from its own copy of the run's generator, so that they are the same path
+/// when the boxes are) and the start, for one family's pair of models.
+fn draws<A: Model, B: Model>(
+    (mut rng, mut rng_l): (Rng, Rng),
+    kind: Kind,
+    horizon: f64,
+    tc: f64,
+    (mm, l): (A, B),
+    period: Option<f64>,
+) -> Setup {
+    let path_mm = ThetaPath::random(
+        &mut rng,
+        mm.default_param_box(),
+        mm.default_rate_box(),
+        kind,
+        horizon,
+    );
+    let path_l = ThetaPath::random(
+        &mut rng_l,
+        l.default_param_box(),
+        l.default_rate_box(),
+        kind,
+        horizon,
+    );
+    let (x0, h0) = start(&mut rng, tc, (mm, l), period);
+    Setup {
+        path_mm,
+        path_l,
+        x0,
+        h0,
     }
 }
 
