@@ -12,8 +12,8 @@ use rcbf::Model;
 use rcbf_models::synthetic::SyntheticP16;
 use rcbf_models::zoo::BoundZoo;
 use rcbf_models::{
-    AccKnownMass, AccKnownMassAffine, AccUnknownMass, AccUnknownMassPacejka, Funnel, Shoulder,
-    ShoulderAffine,
+    AccKnownMass, AccKnownMassAffine, AccUnknownMass, AccUnknownMassAffine, AccUnknownMassPacejka,
+    Funnel, Shoulder, ShoulderAffine,
 };
 
 fn main() {
@@ -43,6 +43,11 @@ fn acc_known_mass_affine() {
 #[divan::bench(sample_count = 3, sample_size = 1)]
 fn acc_unknown_mass() {
     run(&AccUnknownMass::default(), None);
+}
+
+#[divan::bench(sample_count = 3, sample_size = 1)]
+fn acc_unknown_mass_affine() {
+    run(&AccUnknownMassAffine::default(), None);
 }
 
 #[divan::bench(sample_count = 3, sample_size = 1)]

@@ -133,3 +133,63 @@ fn a_check_is_deterministic_for_its_seed() {
     assert_eq!(a, run(21));
     assert_ne!(a, run(22), "another seed, other points");
 }
+
+/// The kit's tightness agrees with the project's own measurement (tests/it/forms.rs): the friction term on
+/// ξ ∈ ±π·10⁻⁶, where it is monotone, so that its true range is the values at the two ends. With a single box
+/// (as many samples as points per box, the first box being the declared one) the kit's ratio per form must be
+/// each form's width divided by that range, computed here directly; and the figures are those forms.rs
+/// asserts: the natural extension about twice the range, the remainder and tightest forms within 1 %.
+#[test]
+fn the_tightness_of_a_form_agrees_with_a_direct_computation() {
+    let z = BoundZoo::default();
+    let mut theta: Vec<(f64, f64)> = z
+        .default_param_box()
+        .iter()
+        .map(|iv| (iv.lo, iv.hi))
+        .collect();
+    let xi = std::f64::consts::PI * 1e-6;
+    theta[0] = (-xi, xi);
+    let (a, b) = (z.clone(), z.clone());
+    let config = Config::default()
+        .states(&[(0.0, 30.0), (-5.0, 5.0)])
+        .params(&theta)
+        .samples(64)
+        .points_per_box(64)
+        .bound(
+            "friction",
+            move |x, t| a.friction(x, t),
+            move |x, t, f| b.friction_enclosure(x, t, f),
+        );
+    let report = check(&z, &config);
+    report.assert_ok();
+    let line = report
+        .line("bound: friction", Check::Soundness)
+        .expect("checked");
+    assert_eq!(line.boxes, 1, "{line}");
+    // friction does not depend on the state; the ends of ξ with the other parameters at any value of their
+    // boxes (it depends on ξ alone).
+    let x = [0.0, 0.0];
+    let mut lo: Vec<f64> = theta.iter().map(|&(l, _)| l).collect();
+    let mut hi = lo.clone();
+    lo[0] = -xi;
+    hi[0] = xi;
+    let range = (z.friction(&x, &hi) - z.friction(&x, &lo)).abs();
+    let bx: Vec<Interval> = theta.iter().map(|&(l, h)| Interval::new(l, h)).collect();
+    assert_eq!(line.tightness.len(), BoundForm::ALL.len(), "{line}");
+    for (t, form) in line.tightness.iter().zip(BoundForm::ALL) {
+        assert_eq!(t.form, format!("{form:?}"));
+        let direct = z.friction_enclosure(&x, &bx, form).expect("finite").width() / range;
+        println!("{form:?}: kit {:.6}, direct {direct:.6}", t.median);
+        assert_eq!(t.boxes, 1);
+        assert!(
+            (t.median - direct).abs() <= 1e-9 * direct && t.worst == t.median,
+            "{form:?}: kit {} against {direct}",
+            t.median
+        );
+        match form {
+            BoundForm::Natural => assert!((1.9..=2.1).contains(&direct), "{direct}"),
+            BoundForm::Remainder | BoundForm::Tightest => assert!(direct <= 1.01, "{direct}"),
+            _ => {}
+        }
+    }
+}
