@@ -11,6 +11,11 @@
 //!
 //! * `acc_clf_cbf`: the known-mass ACC, rCLF-MM + rCBF-MM and rCLF-L + rCBF-L, QP (17).
 //! * `acc_filter`: the same ACC, safety filter (10) with the MM row.
+//! * `acc_clf_cbf_{mm,l}_binding`, `acc_filter_mm_binding`: the same on a sweep near the boundary where the
+//!   barrier row is active at the answer at least at half of the states, and `acc_clf_cbf_mm_inactive` far from
+//!   it where it is active nowhere: checked before timing (a row's margin at the answer within 1e-6 of 0), so
+//!   that the figures say which workload they time. Per-call medians: the same command with
+//!   `-- --sample-size 1` (one call per sample, so that a preemption spoils one sample, not a hundred calls).
 //! * `shoulder_clf_cbf`: the three-joint shoulder exoskeleton (three inputs, three barriers, three
 //!   parameters), rCLF-MM + rCBF-MM and rCLF-L + rCBF-L, QP (17) with H = I and p = 1; the sweep keeps the states
 //!   of a grid in |φ_i| ≤ 0.8, |w_i| ≤ 1.5 where the QP is feasible (see the model's docs for where it is not).
@@ -48,21 +53,56 @@ fn acc_states() -> Vec<[f64; 2]> {
         .collect()
 }
 
-/// Times `step` over the sweep `states` after checking that every state is solved.
+/// What a sweep must be, checked before timing: where a barrier row is active at the answer (its margin
+/// within 1e-6 of 0, [`binds`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Active {
+    /// Not checked (a mix, as in a closed loop).
+    Any,
+    /// At least half of the states: the workload where the filter changes the input.
+    AtLeastHalf,
+    /// At none of the states.
+    Nowhere,
+}
+
+impl Active {
+    fn check(self, active: usize, of: usize, what: &str) {
+        match self {
+            Active::Any => {}
+            Active::AtLeastHalf => assert!(
+                2 * active >= of,
+                "{what}: a barrier row is active at {active} of {of} states, not at least half"
+            ),
+            Active::Nowhere => assert_eq!(active, 0, "{what}: a barrier row is active"),
+        }
+    }
+}
+
+/// Whether a barrier row of the last step is active at `u`: its margin within 1e-6 of 0.
+fn binds<M: Model>(c: &rcbf::ControlCore<M>, u: &[f64]) -> bool {
+    (0..c.model().n_barrier()).any(|i| c.margin(i, u).is_ok_and(|m| m.abs() <= 1e-6))
+}
+
+/// Times `step` over the sweep `states` after checking that every state is solved and that the barrier rows
+/// are active where `active` says.
 fn run_sweep<M: Model, const N: usize>(
     bencher: Bencher,
     mut c: RobustController<M>,
     states: Vec<[f64; N]>,
+    active: Active,
 ) {
     let m = c.model().n_input();
     let reference = vec![0.0; m];
     let mut u = vec![0.0; m];
+    let mut n_active = 0;
     for x in &states {
         let st = c
             .control(x, &reference, &mut u)
             .expect("every state solves");
         assert_eq!(st, ControlStatus::Solved, "at {x:?}");
+        n_active += usize::from(binds(&c, &u));
     }
+    active.check(n_active, states.len(), c.model().name());
     let mut k = 0;
     bencher.bench_local(|| {
         let x = &states[k];
@@ -89,6 +129,7 @@ fn acc_clf_cbf_mm(bencher: Bencher, solver: QpSolver) {
         bencher,
         acc_controller(AccKnownMass::default(), solver),
         acc_states(),
+        Active::Any,
     );
 }
 
@@ -99,6 +140,53 @@ fn acc_clf_cbf_l(bencher: Bencher, solver: QpSolver) {
         bencher,
         acc_controller(AccKnownMassAffine::default(), solver),
         acc_states(),
+        Active::Any,
+    );
+}
+
+/// Speeds 10–20 m/s at robust margins of 50–90 m: the barrier row inactive everywhere (checked).
+fn acc_free_states() -> Vec<[f64; 2]> {
+    (0..256)
+        .map(|k| {
+            let s = k as f64 / 256.0;
+            let v = 10.0 + 10.0 * s;
+            let h = 50.0 + 40.0 * (7.0 * s).sin().abs();
+            [v, 1.8 * (v - 10.0) + h]
+        })
+        .collect()
+}
+
+/// ACC, rCLF-MM + rCBF-MM, on the sweep near the boundary (`acc_binding_states`): the barrier row active at
+/// the answer at least at half of the states (checked; at all of them in fact).
+#[divan::bench(args = SOLVERS, sample_size = 100)]
+fn acc_clf_cbf_mm_binding(bencher: Bencher, solver: QpSolver) {
+    run_sweep(
+        bencher,
+        acc_controller(AccKnownMass::default(), solver),
+        acc_binding_states(),
+        Active::AtLeastHalf,
+    );
+}
+
+/// ACC, rCLF-L + rCBF-L, on the sweep near the boundary.
+#[divan::bench(args = SOLVERS, sample_size = 100)]
+fn acc_clf_cbf_l_binding(bencher: Bencher, solver: QpSolver) {
+    run_sweep(
+        bencher,
+        acc_controller(AccKnownMassAffine::default(), solver),
+        acc_binding_states(),
+        Active::AtLeastHalf,
+    );
+}
+
+/// ACC, rCLF-MM + rCBF-MM, far from the boundary: the barrier row inactive at every state (checked).
+#[divan::bench(args = SOLVERS, sample_size = 100)]
+fn acc_clf_cbf_mm_inactive(bencher: Bencher, solver: QpSolver) {
+    run_sweep(
+        bencher,
+        acc_controller(AccKnownMass::default(), solver),
+        acc_free_states(),
+        Active::Nowhere,
     );
 }
 
@@ -115,6 +203,32 @@ fn acc_filter_mm(bencher: Bencher, solver: QpSolver) {
         k = (k + 1) % states.len();
         black_box(&mut f)
             .filter(black_box(x), black_box(&[1000.0]), black_box(&mut u[..]))
+            .unwrap()
+    });
+}
+
+/// ACC safety filter (10), rCBF-MM, nominal input 3000 N (hard acceleration) on the sweep near the boundary:
+/// the filter changes the input, its row active at the answer, at least at half of the states (checked).
+#[divan::bench(args = SOLVERS, sample_size = 100)]
+fn acc_filter_mm_binding(bencher: Bencher, solver: QpSolver) {
+    let mut f = SafetyFilter::new(AccKnownMass::default()).unwrap();
+    f.set_solver(solver).unwrap();
+    let states = acc_binding_states();
+    let nominal = [3000.0];
+    let mut u = [0.0];
+    let mut n_active = 0;
+    for x in &states {
+        let st = f.filter(x, &nominal, &mut u).expect("every state solves");
+        assert_eq!(st, ControlStatus::Solved, "at {x:?}");
+        n_active += usize::from(binds(&f, &u));
+    }
+    Active::AtLeastHalf.check(n_active, states.len(), "ACC filter");
+    let mut k = 0;
+    bencher.bench_local(|| {
+        let x = &states[k];
+        k = (k + 1) % states.len();
+        black_box(&mut f)
+            .filter(black_box(x), black_box(&nominal), black_box(&mut u[..]))
             .unwrap()
     });
 }
@@ -155,12 +269,12 @@ fn acc_binding_states() -> Vec<[f64; 2]> {
 fn acc_sampled<M: Model>(bencher: Bencher, model: M, rows: Rows, binding: bool) {
     let mut c = acc_controller(model, QpSolver::Dense);
     c.set_sample_period(rows.period()).unwrap();
-    let states = if binding {
-        acc_binding_states()
+    let (states, active) = if binding {
+        (acc_binding_states(), Active::AtLeastHalf)
     } else {
-        acc_states()
+        (acc_states(), Active::Any)
     };
-    run_sweep(bencher, c, states);
+    run_sweep(bencher, c, states, active);
 }
 
 /// ACC, rCLF-MM + rCBF-MM, dense solver, free states: the rows at the sample or over the period.
@@ -216,7 +330,7 @@ fn shoulder<M: Model>(bencher: Bencher, model: M, solver: QpSolver) {
     let mut c = RobustController::new(model).unwrap();
     c.set_solver(solver).unwrap();
     let states = shoulder_states(&mut c);
-    run_sweep(bencher, c, states);
+    run_sweep(bencher, c, states, Active::Any);
 }
 
 /// Shoulder exoskeleton, rCLF-MM + rCBF-MM (three barriers, three inputs).
@@ -243,7 +357,7 @@ fn synthetic_states() -> Vec<[f64; 2]> {
 fn synthetic<M: Model>(bencher: Bencher, model: M) {
     let mut c = RobustController::new(model).unwrap();
     c.set_solver(QpSolver::Dense).unwrap();
-    run_sweep(bencher, c, synthetic_states());
+    run_sweep(bencher, c, synthetic_states(), Active::Any);
 }
 
 /// The synthetic family, rCLF-MM + rCBF-MM, dense solver, against the number of parameters p.
