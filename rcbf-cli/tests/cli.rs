@@ -1,7 +1,7 @@
 //! The `rcbf` command on the paper's ACC models (`models/src/acc.rs`): `expand` and `derive` (text and LaTeX)
 //! succeed and print what is expected; a missing file, a file without a declaration and bad arguments are
-//! errors with a message and a failing exit code; help, version and the command line of `verify` (which is not
-//! built yet); and the binary on a copy of a model outside the repository.
+//! errors with a message and a failing exit code; help, version, the command lines of `verify` and `check` and
+//! their exit statuses; and the binary on a copy of a model outside the repository.
 
 use std::process::{Command, Output};
 

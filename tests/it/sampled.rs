@@ -10,7 +10,7 @@
 //!   the state) and the single integrator below.
 //! * The single integrator `ẋ = a + 0.2 sin(3x) + u`, `h = 1 − x`, `α(h) = 15h` (α·T = 1.5 at T = 100 ms),
 //!   the drift at its worst corner a = 1 and a nominal input that pushes into the wall: with the rows at the
-//!   samples the true h dips to about −0.18 (asserted below −0.1, so that the test can fail); with the period
+//!   samples the true h dips to −0.169 (MM) and −0.146 (L) (asserted below −0.1, so that the test can fail); with the period
 //!   set, h ≥ 0 at every integration point and every step is solved (no fallback), for MM and L rows.
 
 use rcbf::{
