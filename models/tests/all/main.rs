@@ -4,6 +4,7 @@
 
 mod baselines;
 mod derivation;
+mod joint_eval;
 mod region;
 mod sampled;
 mod snapshots;
