@@ -10,7 +10,8 @@ use std::path::PathBuf;
 use rcbf_models::zoo::BoundZoo;
 use rcbf_models::{
     AccKnownMass, AccKnownMassAffine, AccUnknownMass, AccUnknownMassAffine, AccUnknownMassPacejka,
-    Funnel, Shoulder, ShoulderAffine,
+    Altitude, CompassBoat, Funnel, GradeBraking, InvertedPendulum, Shoulder, ShoulderAffine,
+    UnicycleObstacle,
 };
 
 /// The compiled constant of each model of `models/src` (a new model must be added here).
@@ -21,10 +22,15 @@ fn compiled() -> BTreeMap<&'static str, &'static str> {
         ("AccUnknownMass", AccUnknownMass::DERIVATION),
         ("AccUnknownMassAffine", AccUnknownMassAffine::DERIVATION),
         ("AccUnknownMassPacejka", AccUnknownMassPacejka::DERIVATION),
+        ("Altitude", Altitude::DERIVATION),
         ("BoundZoo", BoundZoo::DERIVATION),
+        ("CompassBoat", CompassBoat::DERIVATION),
         ("Funnel", Funnel::DERIVATION),
+        ("GradeBraking", GradeBraking::DERIVATION),
+        ("InvertedPendulum", InvertedPendulum::DERIVATION),
         ("Shoulder", Shoulder::DERIVATION),
         ("ShoulderAffine", ShoulderAffine::DERIVATION),
+        ("UnicycleObstacle", UnicycleObstacle::DERIVATION),
     ])
 }
 
