@@ -17,8 +17,8 @@ use std::time::Instant;
 
 use rcbf::Model;
 use rcbf_models::joint_eval::{
-    closed_loop, evaluate, for_each_case, oracle_states, today, Case, CaseVisitor, JointRow,
-    TodayRow, JOINT_ROW_AVAILABLE,
+    closed_loop, evaluate, for_each_case, joint, not_contained, oracle_states, today, Case,
+    CaseVisitor, JointRow, TodayRow, JOINT_ROW_AVAILABLE,
 };
 
 struct Table {
@@ -36,7 +36,7 @@ impl CaseVisitor for Table {
         let r = evaluate(&mut row, &grid, &oracle);
         let lp = closed_loop(&case, today, self.runs, self.seed).expect("closed loop");
         println!(
-            "| {} | today | {} | {} | {:.3} ({}/{}) | {:.3} ({}/{}) | {} | {} | {}/{} ({} runs) | {} ({} clean) | {:.3e} | {:.1} s |",
+            "| {} | today | {} | {} | {:.3} ({}/{}) | {:.3} ({}/{}) | {} | {} | – | {}/{} ({} runs) | {} ({} clean) | {:.3e} | {:.1} s |",
             case.name,
             r.states,
             grid.len(),
@@ -60,10 +60,13 @@ impl CaseVisitor for Table {
             println!("|   {} runs with errors: {} |", lp.errors.0, lp.errors.1);
         }
         if JOINT_ROW_AVAILABLE {
-            let mut joint = JointRow::new(case.model.clone()).expect("joint filter");
-            let j = evaluate(&mut joint, &grid, &oracle);
+            let mut joint_row = JointRow::new(case.model.clone()).expect("joint filter");
+            let j = evaluate(&mut joint_row, &grid, &oracle);
+            let mut today_row = TodayRow::new(case.model.clone()).expect("today's filter");
+            let lost = not_contained(&mut today_row, &mut joint_row, &grid, &oracle);
+            let jl = closed_loop(&case, joint, self.runs, self.seed).expect("closed loop");
             println!(
-                "| {} | joint | {} | {} | {:.3} ({}/{}) | {:.3} ({}/{}) | {} | {} | | | | |",
+                "| {} | joint | {} | {} | {:.3} ({}/{}) | {:.3} ({}/{}) | {} | {} | {lost} | {}/{} ({} runs) | {} ({} clean) | {:.3e} | |",
                 case.name,
                 j.states,
                 grid.len(),
@@ -75,6 +78,12 @@ impl CaseVisitor for Table {
                 j.robust_states,
                 j.unsound,
                 j.missed_states,
+                jl.fallback_steps,
+                jl.steps,
+                jl.runs_with_fallback,
+                jl.violations,
+                jl.clean_violations,
+                jl.clean_min_h,
             );
         }
     }
@@ -97,7 +106,7 @@ fn main() {
         "{} states per model (seed {}), {} closed-loop runs per model",
         table.states, table.seed, table.runs
     );
-    println!("| model | row | states | inputs per state | true robust set admitted | robust states (margin >= 0.05) admitting | unsound pairs | missed states | fallback steps | violations | clean min h | oracle time |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| model | row | states | inputs per state | true robust set admitted | robust states (margin >= 0.05) admitting | unsound pairs | missed states | pairs of today's set not admitted | fallback steps | violations | clean min h | oracle time |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for_each_case(&mut table);
 }

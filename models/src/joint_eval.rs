@@ -385,6 +385,25 @@ pub fn evaluate(
     r
 }
 
+/// The pairs of the oracle's states and the grid that `inner` admits and `outer` does not: 0 iff `outer`'s
+/// admitted set contains `inner`'s on the sample (the joint row against today's: ⊇).
+pub fn not_contained(
+    inner: &mut dyn RowUnderTest,
+    outer: &mut dyn RowUnderTest,
+    grid: &[Vec<f64>],
+    states: &[StateOracle],
+) -> usize {
+    let mut n = 0;
+    for s in states {
+        for u in grid {
+            if inner.margin(&s.x, u) >= 0.0 && outer.margin(&s.x, u) < 0.0 {
+                n += 1;
+            }
+        }
+    }
+    n
+}
+
 /// What [`closed_loop`] measured.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct LoopReport {
@@ -413,6 +432,14 @@ pub type Configure<M> = fn(M) -> Result<SafetyFilter<M>, FilterError>;
 
 /// Today's configuration: the filter with the model's declared sets, rCBF-MM rows, max-margin fallback.
 pub fn today<M: Model>(model: M) -> Result<SafetyFilter<M>, FilterError> {
+    SafetyFilter::new(model)
+}
+
+/// The configuration with the joint row of issue 17. When the library's joint row is merged, this builds the
+/// filter whose barrier rows are the joint rows (with whatever setting the library gives them) and
+/// [`JOINT_ROW_AVAILABLE`] becomes `true`; until then it is [`today`]'s configuration, and the reports do not
+/// print its figures.
+pub fn joint<M: Model>(model: M) -> Result<SafetyFilter<M>, FilterError> {
     SafetyFilter::new(model)
 }
 
