@@ -43,6 +43,11 @@ pub use rcbf_runtime::{
 
 pub use rcbf_runtime::{bounds, scalar};
 
+/// Many states at once, for a verifier, a campaign or a sweep: the robust rows of every barrier
+/// ([`RowBatch`](batch::RowBatch)) and the controller's answer ([`StepBatch`](batch::StepBatch)) at $N$ states,
+/// structure of arrays, a status per state, bit for bit those of single calls, on one thread or several.
+pub use rcbf_runtime::batch;
+
 /// The QP layer under [`SafetyFilter`] and [`RobustController`]: the robust QP in $(u, \delta)$
 /// ([`RobustQp`](solver::RobustQp)), the dense Goldfarb–Idnani solver ([`DenseQp`](solver::DenseQp)), the
 /// paper's shared-split Clarabel QP ([`FilterQp`](solver::FilterQp)), the rows they take ([`Rows`](solver::Rows)

@@ -3,11 +3,19 @@
 //! A counting global allocator (this test binary only) counts every `alloc`, `alloc_zeroed` and `realloc` of
 //! the current thread. After one warm-up step, 2000 control steps of each controller must allocate nothing:
 //! the robust rows, the generated enclosures, the QP data, the dense solver and the verification all work in
-//! buffers allocated at construction. The same holds when the vectors are nalgebra's (borrowed in place).
+//! buffers allocated at construction. The same holds when the vectors are nalgebra's (borrowed in place), and
+//! for the batch API (`rcbf::batch`) after a first call of the same size; its parallel calls allocate only to
+//! start their threads, the same number of times for 2000 states as for 16 000.
+//!
+//! The per-thread count sees only the calling thread; the parallel batch's threads are counted by a global
+//! count, which the tests of this binary keep clean by running one at a time (`serial`).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Mutex, MutexGuard};
 
+use rcbf::batch::{RowBatch, StepBatch};
 use rcbf::nalgebra::{DVector, Vector1, Vector2};
 use rcbf::{ControlStatus, Cost, Model, QpSolver, RobustController, SafetyFilter};
 use rcbf_models::{AccKnownMass, AccKnownMassAffine, Shoulder, ShoulderAffine};
@@ -18,9 +26,19 @@ thread_local! {
     static COUNT: Cell<u64> = const { Cell::new(0) };
 }
 
+/// Every allocation of every thread.
+static ALL: AtomicU64 = AtomicU64::new(0);
+
 fn bump() {
     // `try_with`: the thread-local may already be gone while the thread shuts down.
     let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+    ALL.fetch_add(1, Ordering::Relaxed);
+}
+
+/// Held by every test of this binary, so that the global count of one sees no other test's allocations.
+fn serial() -> MutexGuard<'static, ()> {
+    static SERIAL: Mutex<()> = Mutex::new(());
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 // SAFETY: every method forwards to the system allocator unchanged; counting has no effect on the memory.
@@ -88,6 +106,7 @@ fn acc_states() -> Vec<Vec<f64>> {
 
 #[test]
 fn control_steps_with_the_dense_solver_do_not_allocate() {
+    let _serial = serial();
     let states = acc_states();
     let mut mm = RobustController::new(AccKnownMass::default()).unwrap();
     mm.set_cost(Cost::Constant(vec![2.0 / (1650.0f64 * 1650.0)]))
@@ -149,6 +168,7 @@ fn control_steps_with_the_dense_solver_do_not_allocate() {
 
 #[test]
 fn control_steps_over_a_sample_period_do_not_allocate() {
+    let _serial = serial();
     // The rows over the period (issue 16): the enclosure of the states, the rows over it and the rounds of
     // the step work in buffers allocated when the period is set.
     let states = acc_states();
@@ -184,6 +204,7 @@ fn control_steps_over_a_sample_period_do_not_allocate() {
 
 #[test]
 fn control_steps_with_nalgebra_vectors_do_not_allocate() {
+    let _serial = serial();
     // The state, the reference and the answer as nalgebra vectors and views: borrowed in place, like slices.
     let states: Vec<Vector2<f64>> = acc_states()
         .iter()
@@ -210,9 +231,95 @@ fn control_steps_with_nalgebra_vectors_do_not_allocate() {
 
 #[test]
 fn the_counter_counts() {
+    let _serial = serial();
     // The test above can fail: a step that allocates is seen.
     let before = allocations();
     let v: Vec<u8> = Vec::with_capacity(16);
     drop(v);
     assert_eq!(allocations() - before, 1);
+}
+
+/// The ACC states of `acc_states`, `reps` times over, state after state.
+fn flat_states(reps: usize) -> Vec<f64> {
+    let xs = acc_states();
+    (0..reps)
+        .flat_map(|_| xs.iter().flatten().copied())
+        .collect()
+}
+
+#[test]
+fn batches_do_not_allocate_after_warm_up() {
+    let _serial = serial();
+    let xs = flat_states(1);
+    // The rows: the filter (MM) and the controller (L, with its CLF row).
+    let mut f = SafetyFilter::new(AccKnownMass::default()).unwrap();
+    let mut l = RobustController::new(AccKnownMassAffine::default()).unwrap();
+    let mut rows = RowBatch::new();
+    rows.evaluate(&mut f, &xs).unwrap();
+    let before = allocations();
+    rows.evaluate(&mut f, &xs).unwrap();
+    assert_eq!(allocations() - before, 0, "MM rows");
+    assert!(rows.statuses().iter().all(|s| s.is_ok()));
+    rows.evaluate(&mut l, &xs).unwrap();
+    let before = allocations();
+    rows.evaluate(&mut l, &xs).unwrap();
+    // A shorter batch reuses the same buffers.
+    rows.evaluate(&mut l, &xs[..200]).unwrap();
+    assert_eq!(allocations() - before, 0, "L rows");
+
+    // The steps: the controller (MM, the dense solver, the default CLF weight scaled at the first run) and
+    // the filter with a nominal input per state.
+    let mut c = RobustController::new(AccKnownMass::default()).unwrap();
+    c.set_cost(Cost::Constant(vec![2.0 / (1650.0f64 * 1650.0)]))
+        .unwrap();
+    c.set_solver(QpSolver::Dense).unwrap();
+    let mut steps = StepBatch::new();
+    steps.run(&mut c, &xs, &[0.0]).unwrap();
+    let before = allocations();
+    steps.run(&mut c, &xs, &[0.0]).unwrap();
+    assert_eq!(allocations() - before, 0, "controller steps");
+    let solved = steps
+        .statuses()
+        .iter()
+        .filter(|s| matches!(s, Ok(ControlStatus::Solved)))
+        .count();
+    assert!(solved > steps.len() / 2, "too few solved steps ({solved})");
+    let nominal: Vec<f64> = (0..steps.len()).map(|k| (k % 7) as f64 * 500.0).collect();
+    steps.run(&mut f, &xs, &nominal).unwrap();
+    let before = allocations();
+    steps.run(&mut f, &xs, &nominal).unwrap();
+    assert_eq!(allocations() - before, 0, "filter steps");
+}
+
+#[test]
+fn parallel_batches_allocate_per_thread_not_per_state() {
+    let _serial = serial();
+    let (small, large) = (flat_states(1), flat_states(8));
+    let mut workers: Vec<_> = (0..2)
+        .map(|_| SafetyFilter::new(AccKnownMass::default()).unwrap())
+        .collect();
+    let mut rows = RowBatch::new();
+    let mut steps = StepBatch::new();
+    // Warm-up at the larger size: the buffers are sized for both.
+    rows.evaluate_parallel(&mut workers, &large).unwrap();
+    steps.run_parallel(&mut workers, &large, &[1000.0]).unwrap();
+    let mut count = |xs: &[f64]| {
+        let before = ALL.load(Ordering::SeqCst);
+        rows.evaluate_parallel(&mut workers, xs).unwrap();
+        steps.run_parallel(&mut workers, xs, &[1000.0]).unwrap();
+        ALL.load(Ordering::SeqCst) - before
+    };
+    let (a, b) = (count(&small), count(&large));
+    println!(
+        "allocations of two parallel calls on two threads: {a} (2000 states), {b} (16000 states)"
+    );
+    assert_eq!(a, b, "allocations grow with the number of states");
+    // One thread: nothing at all.
+    let mut one = [SafetyFilter::new(AccKnownMass::default()).unwrap()];
+    rows.evaluate_parallel(&mut one, &large).unwrap();
+    steps.run_parallel(&mut one, &large, &[1000.0]).unwrap();
+    let before = ALL.load(Ordering::SeqCst);
+    rows.evaluate_parallel(&mut one, &large).unwrap();
+    steps.run_parallel(&mut one, &large, &[1000.0]).unwrap();
+    assert_eq!(ALL.load(Ordering::SeqCst) - before, 0, "one controller");
 }

@@ -108,6 +108,9 @@ mod sets;
 pub mod sim;
 pub use args::{AsSlice, AsSliceMut};
 pub use bounds::{BoundForm, EnclosureError};
+/// Many states at once: the rows and the controller's answers for $N$ states, on one thread or several
+/// (the module [`control::batch`]).
+pub use control::batch;
 pub use control::{
     ControlCore, ControlStatus, Cost, CostFn, Fallback, RobustController, SafetyFilter,
 };

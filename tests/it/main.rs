@@ -7,6 +7,7 @@ mod zoo {
 }
 
 mod affine;
+mod batch;
 mod claims;
 mod clf_weight;
 mod closed_loop;

@@ -68,6 +68,8 @@
 //! * `step.rs`: the rows to an input — the control step, its fallback, the conflict report
 //!   ([`ControlCore::describe_conflict`]) and the margins ([`ControlCore::margin`]).
 //! * `filter.rs`: [`SafetyFilter`].
+//! * `batch.rs`: many states at once ([`batch`]), the rows and the answers of single steps in arrays, on
+//!   one thread or several.
 //! * `sampled.rs`: the sample period ([`ControlCore::set_sample_period`]), the enclosure over the period, the
 //!   rows over it and the step that chooses the input box of the enclosure.
 //!
@@ -75,6 +77,7 @@
 //! the crate's `sets.rs`; the error, [`FilterError`], is in the crate's `error.rs`.
 
 mod assemble;
+pub mod batch;
 mod clf_weight;
 mod filter;
 mod sampled;

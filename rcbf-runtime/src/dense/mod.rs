@@ -246,6 +246,13 @@ impl DenseQp {
         (self.cap_n, self.cap_r)
     }
 
+    /// Forgets the warm start: the next [`DenseQp::solve`] adds its rows in the order of a first solve (the
+    /// most violated first), not the rows active at the last optimum first. Its answer is then a function of
+    /// the data alone, whatever was solved before (the batch API needs that to be deterministic).
+    pub fn forget_warm_start(&mut self) {
+        self.was_active.iter_mut().for_each(|a| *a = false);
+    }
+
     /// Sets $G$ (`n x n`, row-major, symmetric positive definite; only the lower triangle is read) and $c$
     /// (length `n`), factorises $G$ and computes the unconstrained minimiser. The warm-start memory is kept
     /// when `n` is unchanged.

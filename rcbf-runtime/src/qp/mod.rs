@@ -344,6 +344,14 @@ impl RobustQp {
         self.st.m
     }
 
+    /// Forgets the dense solver's warm start ([`DenseQp::forget_warm_start`](crate::dense::DenseQp)): the
+    /// next solve is the one a newly built QP would make on the same data. (Clarabel keeps no warm start.)
+    pub fn forget_warm_start(&mut self) {
+        if let Some(d) = self.dense.as_mut() {
+            d.qp.forget_warm_start();
+        }
+    }
+
     /// Number of variables and of constraints of the Clarabel problem.
     pub fn size(&self) -> (usize, usize) {
         self.clarabel.size()
