@@ -75,8 +75,10 @@
 //! [`StepBatch::run_parallel`] start their threads with [`std::thread::scope`] at every call: spawning a
 //! thread allocates (its stack and handle), a fixed number of allocations per thread and call (four on
 //! Linux with two controllers, `tests/alloc.rs` prints them), none per state (also tested); with one
-//! controller no thread is started and nothing is allocated. A persistent pool would avoid that at the price of a dependency or of synchronisation
-//! code; at the sizes where threads pay (thousands of states, BENCHMARKS.md) a spawn is a few percent.
+//! controller no thread is started and nothing is allocated. A persistent pool would avoid that at the
+//! price of a dependency or of synchronisation code; on 4096 ACC states the two-thread calls execute 3
+//! more instructions per state than the one-thread calls (0.1 %, callgrind), so the spawn is not what
+//! decides whether threads pay.
 //!
 //! # Threads
 //!
@@ -96,9 +98,13 @@
 //! out of it: the sets, the boxes, the boundings, the QP's layout and work space are built once per controller,
 //! and the per-state part is the generated enclosure or split at $x_k$ and the QP at $x_k$, both of which
 //! depend on the state. Writing the rows straight into the arrays instead of through the controller's rows
-//! would save a copy of $m + 1$ numbers per MM row and duplicate the assembly and its checks; measured on the
-//! ACC, the loop costs within a few percent of the single calls it makes (BENCHMARKS.md, "Batches"), so it was
-//! not worth a second assembly to keep in step with the first.
+//! would save a copy of $m + 1$ numbers per MM row and duplicate the assembly and its checks. Measured in
+//! instructions (callgrind, `benches/batch.rs`, BENCHMARKS.md "Batches"), on the ACC: an rCBF-MM row costs
+//! 3 385 instructions per state in a batch against 3 234 for `assemble` in a loop (+4.7 %: the copy into
+//! the arrays and the status); a full step 15 345 against 15 265 for `control` after `forget_warm_start` in a
+//! loop (+0.5 %), and forgetting the warm start costs 0.3 % (15 222 warm). An element-wise copy and a status
+//! written only when it changes were tried and measured worse (3 431, 3 412), so the loop stays as simple as
+//! it is.
 
 use std::thread;
 
