@@ -459,3 +459,29 @@ fn errors_of_the_whole_batch() {
     steps.run(&mut f, &[], &[0.0]).unwrap();
     assert!(steps.is_empty());
 }
+
+#[test]
+fn the_rows_over_a_sample_period_are_those_of_single_calls() {
+    // With a sample period the rows are formed over the states of the period (for the whole input box in
+    // `assemble`, for the box the step narrows to in `control`): the batch passes that through unchanged.
+    let xs = acc_states();
+    let make = || {
+        let mut c = acc_controller(AccKnownMass::default(), QpSolver::Dense, Some(2e-2));
+        c.set_sample_period(Some(0.01)).unwrap();
+        c
+    };
+    let mut c = make();
+    let mut rows = RowBatch::new();
+    rows.evaluate(&mut c, &xs).unwrap();
+    assert!(rows_match_single(&rows, &mut make(), &xs) > 0);
+    steps_case(make, &xs, &[0.0]);
+    let make_l = || {
+        let mut c = acc_controller(AccKnownMassAffine::default(), QpSolver::Dense, Some(2e-2));
+        c.set_sample_period(Some(0.1)).unwrap();
+        c
+    };
+    let mut c = make_l();
+    rows.evaluate(&mut c, &xs).unwrap();
+    assert!(rows_match_single(&rows, &mut make_l(), &xs) > 0);
+    steps_case(make_l, &xs, &[0.0]);
+}
