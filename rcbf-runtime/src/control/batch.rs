@@ -32,7 +32,8 @@
 //! every check are therefore those of the single step, unchanged (outward-rounded enclosures, the finiteness
 //! checks with the parameters responsible, the verified QP answer, the fallback), and a change to the single
 //! step reaches the batch without a line here. The facade's test `batch` compares both bit for bit on the
-//! ACC models and the shoulder, with the dense solver and with Clarabel.
+//! ACC models and the shoulder, with the dense solver and with Clarabel, and with the rows over a sample
+//! period.
 //!
 //! **History-free, so deterministic.** A controller carries two things from step to step that change an
 //! answer: the dense solver's warm start (the rows active at the last optimum are tried first, which can
@@ -69,16 +70,15 @@
 //!
 //! # Allocation
 //!
-//! The buffers grow to the largest batch seen and are reused: after a first call of the same size (the
-//! warm-up), a call on one thread allocates nothing (`tests/alloc.rs`), except for the message of a state's
-//! error (as in the single step, the error path formats its message). [`RowBatch::evaluate_parallel`] and
-//! [`StepBatch::run_parallel`] start their threads with [`std::thread::scope`] at every call: spawning a
-//! thread allocates (its stack and handle), a fixed number of allocations per thread and call (four on
-//! Linux with two controllers, `tests/alloc.rs` prints them), none per state (also tested); with one
-//! controller no thread is started and nothing is allocated. A persistent pool would avoid that at the
-//! price of a dependency or of synchronisation code; on 4096 ACC states the two-thread calls execute 3
-//! more instructions per state than the one-thread calls (0.1 %, callgrind), so the spawn is not what
-//! decides whether threads pay.
+//! The buffers grow to the largest batch seen and are reused: after a first call of the same size or larger (the
+//! warm-up), a call on one thread allocates nothing (`tests/alloc.rs`), except for the message of a state's error
+//! (as in the single step, the error path formats its message). [`RowBatch::evaluate_parallel`] and
+//! [`StepBatch::run_parallel`] start their threads with [`std::thread::scope`] at every call: spawning a thread
+//! allocates (its stack and handle), a fixed number of allocations per thread and call (four on Linux with two
+//! controllers, `tests/alloc.rs` prints them), none per state (also tested); with one controller no thread is
+//! started and nothing is allocated. A persistent pool would avoid that at the price of a dependency or of
+//! synchronisation code; on 4096 ACC states the two-thread calls execute 3 more instructions per state than the
+//! one-thread calls (0.1 %, callgrind), so the spawn is not what decides whether threads pay.
 //!
 //! # Threads
 //!
@@ -102,9 +102,9 @@
 //! instructions (callgrind, `benches/batch.rs`, BENCHMARKS.md "Batches"), on the ACC: an rCBF-MM row costs
 //! 3 385 instructions per state in a batch against 3 234 for `assemble` in a loop (+4.7 %: the copy into
 //! the arrays and the status); a full step 15 345 against 15 265 for `control` after `forget_warm_start` in a
-//! loop (+0.5 %), and forgetting the warm start costs 0.3 % (15 222 warm). An element-wise copy and a status
-//! written only when it changes were tried and measured worse (3 431, 3 412), so the loop stays as simple as
-//! it is.
+//! loop (+0.5 %), and forgetting the warm start costs 0.3 % (15 222 warm). Writing the status only when it
+//! changes was tried and measured worse (3 412; with element-wise copies instead of `copy_from_slice`,
+//! 3 431), so the loop stays as simple as it is.
 
 use std::thread;
 
