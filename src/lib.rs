@@ -24,7 +24,8 @@ pub use rcbf_runtime::{
 // `RowRef`, `input_set()`'s `InputSet`, `FilterError::RobustQp`).
 pub use rcbf_runtime::{
     AffineRow, ControlCore, ControlStatus, Cost, CostFn, DimensionError, Fallback, FilterError,
-    InputSet, QpSolver, RobustController, RobustQpError, RobustRow, RowKind, RowRef, SafetyFilter,
+    InputSet, JointRow, QpSolver, RobustController, RobustQpError, RobustRow, RowKind, RowRef,
+    SafetyFilter,
 };
 
 // Sets and intervals.
@@ -41,7 +42,7 @@ pub use rcbf_runtime::{
     StepStatus, Trajectory,
 };
 
-pub use rcbf_runtime::{bounds, scalar};
+pub use rcbf_runtime::{bounds, joint, scalar};
 
 /// The QP layer under [`SafetyFilter`] and [`RobustController`]: the robust QP in $(u, \delta)$
 /// ([`RobustQp`](solver::RobustQp)), the dense Goldfarb–Idnani solver ([`DenseQp`](solver::DenseQp)), the
@@ -80,7 +81,7 @@ pub use rcbf_testing as testing;
 #[doc(hidden)]
 pub mod __private {
     pub use rcbf_runtime::{
-        bounds, scalar, BarrierEnclosure, BarrierMethod, BarrierPoint, BoundForm, Bounding,
+        bounds, joint, scalar, BarrierEnclosure, BarrierMethod, BarrierPoint, BoundForm, Bounding,
         EnclosureError, Interval, LyapunovEnclosure, LyapunovPoint, Model, ParamBoxes,
     };
 }

@@ -63,6 +63,28 @@ fn form_set(g: &mut Graph, qs: Vec<Id>, zvars: Vec<Var>, n_param: usize) -> Form
     }
 }
 
+/// The form set of the joint bound for a barrier whose quantities are all exact: [q, L_g h...] (the barrier's
+/// rewritten nodes) with their Jacobian over z and their singular places.
+fn joint_set(g: &mut Graph, qs: &[Id], zvars: Vec<Var>) -> FormSet {
+    let qs: Vec<Id> = std::iter::once(qs[0])
+        .chain(qs[3..].iter().copied())
+        .collect();
+    let jac = rcbf_symbolic::jacobian(g, &qs, &zvars, Limits::default());
+    let uncertain = |v: Var| matches!(v.kind, VarKind::Param | VarKind::Rate);
+    let kinks = qs
+        .iter()
+        .map(|&q| rcbf_symbolic::kinks(g, q, &uncertain))
+        .collect();
+    let exact = vec![false; qs.len()];
+    FormSet {
+        qs,
+        zvars,
+        jac,
+        kinks,
+        exact,
+    }
+}
+
 /// What is generated for one barrier, besides its derived quantities.
 pub struct BarrierPlan {
     /// Over z = (θ, θ̇): q = L_f h + α(h) + ∂h/∂θ·θ̇ (joint), L_f h + α(h) and the rate term (separate), and
@@ -70,6 +92,19 @@ pub struct BarrierPlan {
     pub forms: FormSet,
     /// The split (7), for `method = affine`.
     pub affine: Option<AffineSplit>,
+    /// The joint bound of the row in u (`Model::barrier_joint`), when some L_g h entry depends on θ (else it
+    /// cannot beat the separate row) and the barrier is not `method = affine`: where its quantities are read.
+    pub joint: Option<JointPlan>,
+}
+
+/// Where `Model::barrier_joint` reads q and the L_g h entries.
+pub enum JointPlan {
+    /// From the barrier's own form set (`forms`), whose helpers already exist: q is quantity 0, L_g h the
+    /// quantities 3.. .
+    Forms,
+    /// From a form set of its own over z = (θ, θ̇), [q, L_g h...], with the Jacobian always derived (the
+    /// barrier's quantities are all exact, so its form set has no Jacobian).
+    Own(FormSet),
 }
 
 impl BarrierPlan {
@@ -168,7 +203,26 @@ pub fn plan(mut l: Lowered) -> Result<Plan, syn::Error> {
         let mut qs = vec![q, bd.lf_h_alpha, bd.rate_term];
         qs.extend(&bd.lg_h);
         let forms = form_set(&mut l.sym.graph, qs, zvars_b.clone(), p);
-        barriers.push(BarrierPlan { forms, affine });
+        let uncertain = |v: Var| matches!(v.kind, VarKind::Param | VarKind::Rate);
+        let lg_uncertain = forms.qs[3..]
+            .iter()
+            .any(|&e| l.sym.graph.depends_on(e, &uncertain));
+        let joint = if affine.is_some() || !lg_uncertain {
+            None
+        } else if !forms.all_exact() && !forms.zvars.is_empty() {
+            Some(JointPlan::Forms)
+        } else {
+            Some(JointPlan::Own(joint_set(
+                &mut l.sym.graph,
+                &forms.qs,
+                zvars_b.clone(),
+            )))
+        };
+        barriers.push(BarrierPlan {
+            forms,
+            affine,
+            joint,
+        });
     }
     let mut bounds = Vec::new();
     for &(e, _) in &l.bounds {

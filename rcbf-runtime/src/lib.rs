@@ -97,6 +97,7 @@ pub mod control;
 pub mod dense;
 mod dimension;
 mod error;
+pub mod joint;
 mod linalg;
 pub mod model;
 #[cfg(feature = "plot")]
@@ -109,7 +110,7 @@ pub mod sim;
 pub use args::{AsSlice, AsSliceMut};
 pub use bounds::{BoundForm, EnclosureError};
 pub use control::{
-    ControlCore, ControlStatus, Cost, CostFn, Fallback, RobustController, SafetyFilter,
+    ControlCore, ControlStatus, Cost, CostFn, Fallback, JointRow, RobustController, SafetyFilter,
 };
 pub use dense::{DenseError, DenseQp, DenseStatus};
 pub use dimension::DimensionError;

@@ -262,6 +262,28 @@ pub trait Model {
         lg_h: &mut [Interval],
     ) -> Interval;
 
+    /// The data of the joint bound of barrier `i`'s row in $u$ over $Z = \Theta \times \Theta_d$ (`boxes`) at
+    /// the state `x` ([`crate::joint`]): writes `center` (length $1 + m$: the enclosures of $q$ and of each
+    /// $L_g h$ entry at the centre $z^0$ of $Z$, [`crate::joint::centre`]) and `cols` (length $2p(1 + m)$,
+    /// row-major by coordinate $j$ of $z = (\theta, \dot\theta)$: the enclosures of $\partial q/\partial z_j$
+    /// and $\partial L_g h/\partial z_j$ over the mixed-centred box $B_j$, zero for a coordinate of zero
+    /// width), and returns `true`. Returns `false` (and the slices are meaningless) when no joint bound is
+    /// available: the default (a hand-written model), a barrier whose $L_g h$ does not depend on $\theta$ (the
+    /// joint bound cannot beat the row of [`Model::barrier_row`] there), a barrier declared `method = affine`,
+    /// a singular place of $q$ or of an $L_g h$ entry that may lie in $Z$ (the mean-value theorem needs them
+    /// continuous with bounded derivatives), or a value that is not finite.
+    fn barrier_joint(
+        &self,
+        i: usize,
+        x: &[f64],
+        boxes: ParamBoxes<'_>,
+        center: &mut [Interval],
+        cols: &mut [Interval],
+    ) -> bool {
+        let _ = (i, x, boxes, center, cols);
+        false
+    }
+
     /// Whether this model implements the state-box methods below ([`Model::f_box`], [`Model::g_box`],
     /// [`Model::barrier_box`], [`Model::barrier_row_box`], [`Model::barrier_affine_box`]). Every model that
     /// `rcbf_model!` generates does; a hand-written model that keeps the defaults does not, and then those

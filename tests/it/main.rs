@@ -15,6 +15,7 @@ mod derivatives;
 mod differential;
 mod errors;
 mod forms;
+mod joint;
 mod many_barriers;
 mod nalgebra_args;
 mod sampled;

@@ -18,7 +18,7 @@ mod dag;
 mod forms;
 mod state_box;
 
-use crate::analyse::{BarrierPlan, FormSet, Plan};
+use crate::analyse::{BarrierPlan, FormSet, JointPlan, Plan};
 use crate::ast::{ConstDecl, ModelDecl};
 use dag::{f64_lit, usize_lit, Emitter, Mode, StateKind};
 pub(crate) use forms::form_tokens;
@@ -249,6 +249,17 @@ fn helpers_impl(plan: &Plan, em: &Emitter<'_>, bound_helpers: Vec<TokenStream>) 
         .iter()
         .enumerate()
         .map(|(i, bp)| generic.form_helpers(&format!("__rcbf_b{i}"), &bp.forms))
+        .chain(
+            plan.barriers
+                .iter()
+                .enumerate()
+                .filter_map(|(i, bp)| match &bp.joint {
+                    Some(JointPlan::Own(fs)) => {
+                        Some(generic.form_helpers(&format!("__rcbf_j{i}"), fs))
+                    }
+                    _ => None,
+                }),
+        )
         .chain(bound_helpers);
     quote! {
         #[allow(unused_variables, unused_parens, unused_mut, clippy::all, clippy::pedantic, clippy::nursery)]
@@ -270,6 +281,7 @@ fn model_impl(plan: &Plan, em: &Emitter<'_>) -> TokenStream {
     let barrier_bounding = barrier_bounding_fn(plan);
     let barrier_enclosure = barrier_enclosure_fn(plan, em);
     let barrier_row = barrier_row_fn(plan, em);
+    let barrier_joint = barrier_joint_fn(plan, em);
     let lyapunov = lyapunov_fns(plan, em);
     let state_box = state_box::methods(plan, &em.with_state(StateKind::Box));
     quote! {
@@ -285,6 +297,7 @@ fn model_impl(plan: &Plan, em: &Emitter<'_>) -> TokenStream {
             #barrier_bounding
             #barrier_enclosure
             #barrier_row
+            #barrier_joint
             #state_box
             #lyapunov
         }
@@ -742,6 +755,91 @@ fn barrier_row_fn(plan: &Plan, em: &Emitter<'_>) -> TokenStream {
             match __rcbf_i {
                 #(#arms)*
                 _ => ::rcbf::__private::Interval::ENTIRE,
+            }
+        }
+    }
+}
+
+/// One arm of `barrier_joint`: the singular places of q and of each L_g h entry tested over Z (on the natural
+/// pass of the form set, skipped when there are none), then `joint::joint_columns` over the form set's
+/// helpers.
+fn barrier_joint_arm(em: &Emitter<'_>, i: usize, bp: &BarrierPlan) -> Option<TokenStream> {
+    let m = em.decl.inputs.len();
+    let (prefix, fs, idx): (String, &FormSet, Vec<usize>) = match bp.joint.as_ref()? {
+        JointPlan::Forms => (
+            format!("__rcbf_b{i}"),
+            &bp.forms,
+            std::iter::once(0).chain(3..3 + m).collect(),
+        ),
+        JointPlan::Own(fs) => (format!("__rcbf_j{i}"), fs, (0..=m).collect()),
+    };
+    let il = usize_lit(i);
+    let p = em.decl.params.len();
+    let kinks = em.kink_flags(fs);
+    let used: Vec<TokenStream> = idx.iter().map(|&k| kinks[k].clone()).collect();
+    let any_kink = idx.iter().any(|&k| !fs.kinks[k].is_empty());
+    let (st_r, test) = if any_kink {
+        let (st, _) = em.block(&fs.qs, Mode::Interval);
+        (st, quote!(if #(#used)||* { return false; }))
+    } else {
+        (TokenStream::new(), TokenStream::new())
+    };
+    let (qn, cn) = (
+        format_ident!("{}_q", prefix),
+        format_ident!("{}_jcol", prefix),
+    );
+    let th = (0..p).map(|j| {
+        let j = usize_lit(j);
+        quote!(__rcbf_theta[#j])
+    });
+    let rt = (0..p).map(|j| {
+        let j = usize_lit(j);
+        quote!(__rcbf_theta_dot[#j])
+    });
+    let (dl, kl) = (usize_lit(fs.zvars.len()), usize_lit(fs.qs.len()));
+    let idx_l = idx.iter().map(|&k| usize_lit(k));
+    let iv = quote!(::rcbf::__private::Interval);
+    Some(quote!(#il => {
+        #st_r
+        #test
+        let __rcbf_zb: [#iv; #dl] = [#(#th,)* #(#rt),*];
+        let (mut __rcbf_c, mut __rcbf_v) = ([#iv::ZERO; #dl], [#iv::ZERO; #kl]);
+        ::rcbf::__private::joint::joint_columns(
+            &__rcbf_zb,
+            &[#(#idx_l),*],
+            &mut __rcbf_c,
+            &mut __rcbf_v,
+            |__rcbf_b: &[#iv], __rcbf_o: &mut [#iv]| self.#qn(__rcbf_x, __rcbf_b, __rcbf_o),
+            |__rcbf_b: &[#iv], __rcbf_j: usize, __rcbf_o: &mut [#iv]| self.#cn(__rcbf_x, __rcbf_b, __rcbf_j, __rcbf_o),
+            __rcbf_center,
+            __rcbf_cols,
+        )
+    }))
+}
+
+/// `barrier_joint`: the data of the joint bound for the barriers that have one (`false` for the others).
+fn barrier_joint_fn(plan: &Plan, em: &Emitter<'_>) -> TokenStream {
+    let arms: Vec<TokenStream> = plan
+        .barriers
+        .iter()
+        .enumerate()
+        .filter_map(|(i, bp)| barrier_joint_arm(em, i, bp))
+        .collect();
+    if arms.is_empty() {
+        return TokenStream::new();
+    }
+    quote! {
+        fn barrier_joint(
+            &self,
+            __rcbf_i: usize,
+            __rcbf_x: &[f64],
+            ::rcbf::__private::ParamBoxes { theta: __rcbf_theta, theta_dot: __rcbf_theta_dot }: ::rcbf::__private::ParamBoxes<'_>,
+            __rcbf_center: &mut [::rcbf::__private::Interval],
+            __rcbf_cols: &mut [::rcbf::__private::Interval],
+        ) -> bool {
+            match __rcbf_i {
+                #(#arms)*
+                _ => false,
             }
         }
     }

@@ -77,10 +77,12 @@
 mod assemble;
 mod clf_weight;
 mod filter;
+mod joint;
 mod sampled;
 mod step;
 
 pub use filter::SafetyFilter;
+pub use joint::JointRow;
 
 use std::fmt;
 use std::ops::{Deref, DerefMut};
@@ -216,6 +218,10 @@ pub struct ControlCore<M: Model> {
     status: Option<ControlStatus>,
     /// The sample period and the work space of the rows over it (`None`: rows at the sampled state).
     sampled: Option<sampled::Sampled>,
+    /// Per barrier, how its row is bounded jointly with the input (`joint.rs`), and the work space (`None`
+    /// while every joint row is off).
+    joint_cfg: Vec<joint::JointRow>,
+    joint_work: Option<joint::JointWork>,
 }
 
 impl<M: Model> fmt::Debug for ControlCore<M> {
@@ -321,6 +327,8 @@ impl<M: Model> ControlCore<M> {
             delta: 0.0,
             status: None,
             sampled: None,
+            joint_cfg: vec![joint::JointRow::OFF; nb],
+            joint_work: None,
         };
         core.check_fallback()?;
         Ok(core)
@@ -342,6 +350,18 @@ impl<M: Model> ControlCore<M> {
         sets: &Sets,
         solver: QpSolver,
     ) -> Result<RobustQp, FilterError> {
+        Self::make_qp_with(methods, clf, m, sets, solver, 0)
+    }
+
+    /// [`ControlCore::make_qp`] with `extra` more MM barrier rows (the joint row's cuts, `joint.rs`).
+    fn make_qp_with(
+        methods: &[BarrierMethod],
+        clf: Option<Clf>,
+        m: usize,
+        sets: &Sets,
+        solver: QpSolver,
+        extra: usize,
+    ) -> Result<RobustQp, FilterError> {
         let (theta, rate) = (sets.param_set(), sets.rate_set());
         let n_l = methods
             .iter()
@@ -350,7 +370,7 @@ impl<M: Model> ControlCore<M> {
         let layout = RobustQpLayout {
             n_input: m,
             input_set: sets.input_set().clone(),
-            mm_barriers: methods.len() - n_l,
+            mm_barriers: methods.len() - n_l + extra,
             mm_clfs: usize::from(
                 matches!(clf, Some(c) if c.method == BarrierMethod::MixedMonotone),
             ),
@@ -373,6 +393,7 @@ impl<M: Model> ControlCore<M> {
             &self.sets,
             self.solver,
         )?;
+        self.rebuild_joint()?;
         self.check_fallback()
     }
 

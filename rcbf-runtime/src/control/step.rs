@@ -107,7 +107,9 @@ impl<M: Model> ControlCore<M> {
             return self.sampled_step(x, reference, u_out);
         }
         self.assemble(x)?;
-        if self.solve_rows(reference, u_out)? {
+        let solved = self.solve_rows(reference, u_out)?;
+        // The joint rows (joint.rs): only where a joint barrier's row binds or nothing is feasible.
+        if self.joint_step(x, reference, u_out, solved)? {
             return Ok(ControlStatus::Solved);
         }
         self.infeasible_step(reference, u_out)
