@@ -147,6 +147,45 @@ fn control_steps_with_the_dense_solver_do_not_allocate() {
     );
 }
 
+/// The joint row (issue 17) on binding states of a unicycle heading at an uncertain obstacle: the cells, the
+/// cuts and the second QP work in the buffers `set_joint` allocated.
+#[test]
+fn control_steps_with_the_joint_row_do_not_allocate() {
+    use rcbf::JointRow;
+    use rcbf_models::zoo::ObstacleUnicycle;
+    let states: Vec<Vec<f64>> = (0..2000)
+        .map(|k| {
+            let s = k as f64 / 2000.0;
+            vec![
+                0.6 * s,
+                0.25 * (9.0 * s).sin() - 0.05,
+                0.3 * (13.0 * s).cos(),
+            ]
+        })
+        .collect();
+    let mut f = SafetyFilter::new(ObstacleUnicycle::default()).unwrap();
+    f.set_joint(
+        0,
+        JointRow {
+            rounds: 4,
+            cells: 8,
+        },
+    )
+    .unwrap();
+    f.set_solver(QpSolver::Dense).unwrap();
+    let mut u = [0.0];
+    f.filter(&states[0], &[0.0], &mut u).unwrap();
+    let before = allocations();
+    let mut solved = 0;
+    for x in &states {
+        if f.filter(x, &[0.0], &mut u).unwrap() == ControlStatus::Solved {
+            solved += 1;
+        }
+    }
+    assert_eq!(allocations() - before, 0, "joint row");
+    assert!(solved > 100, "too few solved steps ({solved})");
+}
+
 #[test]
 fn control_steps_over_a_sample_period_do_not_allocate() {
     // The rows over the period (issue 16): the enclosure of the states, the rows over it and the rounds of

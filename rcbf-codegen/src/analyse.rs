@@ -92,8 +92,9 @@ pub struct BarrierPlan {
     pub forms: FormSet,
     /// The split (7), for `method = affine`.
     pub affine: Option<AffineSplit>,
-    /// The joint bound of the row in u (`Model::barrier_joint`), when some L_g h entry depends on θ (else it
-    /// cannot beat the separate row) and the barrier is not `method = affine`: where its quantities are read.
+    /// The joint bound of the row in u (`Model::barrier_joint`), when an uncertain variable is shared by two of
+    /// q and the L_g h entries (else it cannot beat the separate row) and the barrier is not `method = affine`:
+    /// where its quantities are read.
     pub joint: Option<JointPlan>,
 }
 
@@ -203,11 +204,20 @@ pub fn plan(mut l: Lowered) -> Result<Plan, syn::Error> {
         let mut qs = vec![q, bd.lf_h_alpha, bd.rate_term];
         qs.extend(&bd.lg_h);
         let forms = form_set(&mut l.sym.graph, qs, zvars_b.clone(), p);
-        let uncertain = |v: Var| matches!(v.kind, VarKind::Param | VarKind::Rate);
-        let lg_uncertain = forms.qs[3..]
-            .iter()
-            .any(|&e| l.sym.graph.depends_on(e, &uncertain));
-        let joint = if affine.is_some() || !lg_uncertain {
+        // The joint bound can beat the separate row only where an uncertain variable is shared by two of q,
+        // L_g h_1, ..., L_g h_m (the separate row bounds each of them on its own, by every form; with no
+        // shared variable the minimum of their sum is the sum of their minima).
+        let joint_qs: Vec<Id> = std::iter::once(forms.qs[0])
+            .chain(forms.qs[3..].iter().copied())
+            .collect();
+        let shared = zvars_b.iter().any(|&v| {
+            joint_qs
+                .iter()
+                .filter(|&&e| l.sym.graph.depends_on(e, &|w| w == v))
+                .count()
+                >= 2
+        });
+        let joint = if affine.is_some() || !shared {
             None
         } else if !forms.all_exact() && !forms.zvars.is_empty() {
             Some(JointPlan::Forms)

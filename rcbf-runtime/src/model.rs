@@ -268,8 +268,9 @@ pub trait Model {
     /// row-major by coordinate $j$ of $z = (\theta, \dot\theta)$: the enclosures of $\partial q/\partial z_j$
     /// and $\partial L_g h/\partial z_j$ over the mixed-centred box $B_j$, zero for a coordinate of zero
     /// width), and returns `true`. Returns `false` (and the slices are meaningless) when no joint bound is
-    /// available: the default (a hand-written model), a barrier whose $L_g h$ does not depend on $\theta$ (the
-    /// joint bound cannot beat the row of [`Model::barrier_row`] there), a barrier declared `method = affine`,
+    /// available: the default (a hand-written model), a barrier in which no uncertain variable is shared by two
+    /// of $q, (L_g h)_1, \dots, (L_g h)_m$ (then the minimum of $q + L_g h\,u$ is the sum of the minima, and the
+    /// joint bound cannot beat the row of [`Model::barrier_row`]), a barrier declared `method = affine`,
     /// a singular place of $q$ or of an $L_g h$ entry that may lie in $Z$ (the mean-value theorem needs them
     /// continuous with bounded derivatives), or a value that is not finite.
     fn barrier_joint(

@@ -7,43 +7,14 @@ use rcbf::{ControlStatus, Fallback, Interval, JointRow, Model, SafetyFilter};
 use rcbf_models::rng::Rng;
 use rcbf_models::zoo::BoundZoo;
 
-rcbf::rcbf_model! {
-    /// A unicycle at constant speed steered by its turn rate towards an obstacle whose position is uncertain;
-    /// the barrier keeps a look-ahead point out of the obstacle's disc, so L_g h (the effect of steering)
-    /// straddles 0 when the robot heads at the obstacle's box.
-    pub model Unicycle {
-        state px, py, psi;
-        input w in [-2.0, 2.0];
-        param ox in [1.8, 2.2];
-        param oy in [-0.3, 0.1];
-        const speed = 1.0;
-        const l = 0.5;
-        const r = 0.6;
-        f = [speed*cos(psi), speed*sin(psi), 0];
-        g = [[0], [0], [1]];
-        barrier obstacle = (px + l*cos(psi) - ox)^2 + (py + l*sin(psi) - oy)^2 - r^2, alpha(h) = 2*h;
-    }
-}
-
-rcbf::rcbf_model! {
-    /// An uncertain input gain b that also scales the drift, with a drifting offset a: q and L_g h share b.
-    pub model Gain {
-        state x;
-        input u in [-1.0, 1.0];
-        param b in [0.5, 1.5];
-        param a in [-0.2, 0.2], rate in [-0.1, 0.1];
-        f = [-b*x + a + sin(b*x)];
-        g = [[b*(1 + x^2/4)]];
-        barrier wall = 1 - x^2 + a*x/4, alpha(h) = h;
-    }
-}
+use rcbf_models::zoo::{ObstacleUnicycle as Unicycle, SharedGain as Gain};
 
 /// The states of each model at which the tests run.
 fn states(model: &dyn Model, rng: &mut Rng, n: usize) -> Vec<Vec<f64>> {
     (0..n)
         .map(|_| match model.name() {
             // Heading roughly at the obstacle, 0.9 to 1.6 m before it.
-            "Unicycle" => vec![
+            "ObstacleUnicycle" => vec![
                 rng.uniform(0.0, 0.6),
                 rng.uniform(-0.3, 0.2),
                 rng.uniform(-0.3, 0.3),
@@ -274,7 +245,8 @@ fn set_joint_rejects_bad_settings() {
 }
 
 /// The paper's models: their barriers' L_g h does not depend on θ (the shoulder, the known-mass ACC) or shares
-/// no parameter with q (the unknown-mass ACC), so the joint row cannot beat today's and is not generated.
+/// no parameter with q (the unknown-mass ACC: 1/m enters L_g h only), so the joint row cannot beat today's and
+/// no joint data are generated.
 #[test]
 fn paper_models_have_no_joint_data() {
     use rcbf::ParamBoxes;
@@ -283,6 +255,9 @@ fn paper_models_have_no_joint_data() {
     let acc = rcbf_models::AccKnownMass::default();
     let b = ParamBoxes::new(acc.default_param_box(), acc.default_rate_box());
     assert!(!acc.barrier_joint(0, &[10.0, 30.0], b, &mut c, &mut cols));
+    let um = rcbf_models::AccUnknownMass::default();
+    let b = ParamBoxes::new(um.default_param_box(), um.default_rate_box());
+    assert!(!um.barrier_joint(0, &[10.0, 30.0], b, &mut c, &mut cols));
     let sh = rcbf_models::Shoulder::default();
     let b = ParamBoxes::new(sh.default_param_box(), sh.default_rate_box());
     assert!(!sh.barrier_joint(0, &[0.0; 6], b, &mut c, &mut cols));
