@@ -336,3 +336,26 @@ fn interval_sin() -> Interval {
 fn interval_exp() -> Interval {
     black_box(Interval::new(-0.5, 1.5)).exp()
 }
+
+/// Magic-formula friction, ξ ∈ [0.05, 0.15] (issue 17): the tightest form on the whole box (3.36 of the true
+/// width), and the subdivisions of `rcbf::joint` that bring it within 1.10: the remainder form on 3 equal cells
+/// along ξ (`subdivide_uniform`, 1.06) and the default form on 8 cells chosen by `subdivide` (1.03; its probes
+/// of every coordinate and the widest-cell-first bisection included).
+#[divan::bench(args = ["tightest_whole", "remainder_3_uniform", "default_8_auto"], sample_size = 1000)]
+fn zoo_friction_0_05_0_15(bencher: Bencher, how: &str) {
+    let z = BoundZoo::default();
+    let mut bx = z.default_param_box().to_vec();
+    bx[0] = Interval::new(0.05, 0.15);
+    let x = [0.0, 0.0];
+    let enc = |form: BoundForm| {
+        let (z, x) = (&z, &x);
+        move |b: &[Interval]| z.friction_enclosure(x, b, form).unwrap_or(Interval::NAN)
+    };
+    bencher.bench_local(|| match how {
+        "tightest_whole" => enc(BoundForm::Tightest)(black_box(&bx)),
+        "remainder_3_uniform" => {
+            rcbf::joint::subdivide_uniform(black_box(&bx), 0, 3, enc(BoundForm::Remainder))
+        }
+        _ => rcbf::joint::subdivide(black_box(&bx), 8, enc(BoundForm::Default)),
+    });
+}

@@ -26,6 +26,14 @@
 //!   barrier row active at 27 of the 256 states, 32 with the rows over 100 ms) and on a sweep close to the
 //!   boundary (`binding`: margins of 0.3–2 m at 10–14 m/s, the barrier row active at every state; every state of
 //!   both sweeps is solved with the rows over either period).
+//! * `unicycle_filter_{binding,free}` (issue 17): the safety filter on `rcbf_models::zoo::ObstacleUnicycle`
+//!   (one input, two parameters, the obstacle's position, that q and L_g h share), with today's row only
+//!   (`(0, 1)`), and with the joint row (`ControlCore::set_joint`) at (rounds, cells) = (4, 1), (4, 4), (4, 16)
+//!   (`JointRow::ON`) and (8, 16);
+//!   `binding`: 256 states heading at the obstacle where today's row is active or infeasible (so the joint
+//!   loop runs at every step), `free`: 256 states far from it where no row is active (so the joint row costs
+//!   nothing but the check). Fallback steps are part of the timing (they are part of the workload: the joint
+//!   row turns some of them into solved steps).
 //! * `synthetic_mm`: the synthetic family of `models/build.rs` with p = 1, 4, 16, 64 uncertain parameters,
 //!   rCLF-MM + rCBF-MM, dense solver: the cost of the step against p.
 
@@ -369,4 +377,58 @@ fn synthetic_mm<const P: usize>(bencher: Bencher) {
         16 => synthetic(bencher, SyntheticP16::default()),
         _ => synthetic(bencher, SyntheticP64::default()),
     }
+}
+
+/// The settings of the joint row timed by `unicycle_filter_*`: (rounds, cells), (0, 1) is off.
+const JOINT: [(usize, usize); 5] = [(0, 1), (4, 1), (4, 4), (4, 16), (8, 16)];
+
+fn unicycle(bencher: Bencher, joint: (usize, usize), binding: bool) {
+    use rcbf::JointRow;
+    use rcbf_models::zoo::ObstacleUnicycle;
+    let mut f = SafetyFilter::new(ObstacleUnicycle::default()).unwrap();
+    f.set_solver(QpSolver::Dense).unwrap();
+    if joint.0 > 0 {
+        f.set_joint(
+            0,
+            JointRow {
+                rounds: joint.0,
+                cells: joint.1,
+            },
+        )
+        .unwrap();
+    }
+    // The workload, checked: a grid heading at the obstacle filtered to the states where today's row is
+    // active (or no input exists) for `binding`, and to those where it is not for the free sweep (far away).
+    let mut today = SafetyFilter::new(ObstacleUnicycle::default()).unwrap();
+    let mut u = [0.0];
+    let mut states: Vec<[f64; 3]> = Vec::new();
+    for k in 0..4096 {
+        let s = k as f64 / 4096.0;
+        let px = if binding { 0.6 * s } else { -3.0 + 0.6 * s };
+        let x = [px, 0.25 * (9.0 * s).sin() - 0.05, 0.3 * (13.0 * s).cos()];
+        let st = today.filter(&x, &[0.0], &mut u).unwrap();
+        let active = st != ControlStatus::Solved || binds(&today, &u);
+        if active == binding && states.len() < 256 {
+            states.push(x);
+        }
+    }
+    assert_eq!(states.len(), 256, "too few states for the sweep");
+    let mut k = 0;
+    bencher.bench_local(|| {
+        let x = &states[k];
+        k = (k + 1) % states.len();
+        black_box(&mut f)
+            .filter(black_box(x), black_box(&[0.0]), black_box(&mut u[..]))
+            .unwrap()
+    });
+}
+
+#[divan::bench(args = JOINT, sample_size = 100)]
+fn unicycle_filter_binding(bencher: Bencher, joint: (usize, usize)) {
+    unicycle(bencher, joint, true);
+}
+
+#[divan::bench(args = JOINT, sample_size = 100)]
+fn unicycle_filter_free(bencher: Bencher, joint: (usize, usize)) {
+    unicycle(bencher, joint, false);
 }

@@ -303,3 +303,80 @@ fn subdivided_friction_is_within_ten_percent() {
     assert!(ratio(uniform) <= 1.10, "{}", ratio(uniform));
     assert!(ratio(auto) <= 1.10, "{}", ratio(auto));
 }
+
+/// The fraction of the (sampled) robust input set that each setting admits, at 1000 states each, on a grid of
+/// 41 inputs: the admitted set of the joint row contains today's at every grid point, and where the sampled
+/// robust margin max_u min_θ is at least 0.05, the joint row (`JointRow::ON`: 16 cells) admits some grid input
+/// at ≥ 95 % of the states. The sampled minimum over θ is at least the true one, so the "robust" grid points are a superset of
+/// the true ones and the fractions are lower bounds of the true fractions.
+fn fractions<M: Model + Clone>(model: M, seed: u64) -> [f64; 5] {
+    let mut rng = Rng::new(seed);
+    let mut filters: Vec<SafetyFilter<M>> = (0..4)
+        .map(|_| SafetyFilter::new(model.clone()).unwrap())
+        .collect();
+    for (f, cells) in filters[1..].iter_mut().zip([1, 4, 16]) {
+        f.set_joint(0, JointRow { rounds: 4, cells }).unwrap();
+    }
+    let ub = model.default_input_box()[0];
+    let (mut robust, mut admitted) = (0usize, [0usize; 4]);
+    let (mut margin_states, mut margin_hit) = (0usize, 0usize);
+    for x in states(&model, &mut rng, 1000) {
+        let mut best = f64::NEG_INFINITY;
+        let mut hit = false;
+        for k in 0..=40 {
+            let u = [ub.lo + (ub.hi - ub.lo) * f64::from(k) / 40.0];
+            let truth = sampled_min(&model, &x, &u, &mut rng, 16);
+            best = best.max(truth);
+            let marg: Vec<f64> = filters
+                .iter_mut()
+                .map(|f| f.row_margin(0, &x, &u).unwrap())
+                .collect();
+            assert!(marg[1..].iter().all(|&m| m >= marg[0]));
+            for (a, m) in admitted.iter_mut().zip(&marg) {
+                if *m >= 0.0 {
+                    assert!(truth >= 0.0, "admitted but not robust at {x:?}, {u:?}");
+                    *a += 1;
+                }
+            }
+            robust += usize::from(truth >= 0.0);
+            hit |= marg[3] >= 0.0;
+        }
+        if best >= 0.05 {
+            margin_states += 1;
+            margin_hit += usize::from(hit);
+        }
+    }
+    let f = |a: usize| a as f64 / robust.max(1) as f64;
+    let hit = margin_hit as f64 / margin_states.max(1) as f64;
+    eprintln!(
+        "{}: of {robust} robust grid inputs, today admits {:.3}, joint 1 cell {:.3}, 4 cells {:.3}, 16 cells \
+         {:.3}; states with a robust margin >= 0.05: {margin_states}, of which 16 cells admit an input at {:.3}",
+        model.name(),
+        f(admitted[0]),
+        f(admitted[1]),
+        f(admitted[2]),
+        f(admitted[3]),
+        hit
+    );
+    [
+        f(admitted[0]),
+        f(admitted[1]),
+        f(admitted[2]),
+        f(admitted[3]),
+        hit,
+    ]
+}
+
+#[test]
+fn admitted_fractions_on_the_unicycle() {
+    let [today, one, four, sixteen, hit] = fractions(Unicycle::default(), 5);
+    assert!(one >= today && four > today && sixteen >= four);
+    assert!(hit >= 0.95, "{hit}");
+}
+
+#[test]
+fn admitted_fractions_on_the_gain_model() {
+    let [today, one, four, sixteen, hit] = fractions(Gain::default(), 6);
+    assert!(one >= today && four >= one && sixteen >= four);
+    assert!(hit >= 0.95, "{hit}");
+}

@@ -59,10 +59,10 @@ impl JointRow {
         rounds: 0,
         cells: 1,
     };
-    /// The recommended setting, measured (docs/method.md, "The joint row"): 4 rounds, 4 cells.
+    /// The recommended setting, measured (docs/method.md, "The joint row"): 4 rounds, 16 cells.
     pub const ON: JointRow = JointRow {
         rounds: 4,
-        cells: 4,
+        cells: 16,
     };
     /// The most cells per barrier.
     pub const MAX_CELLS: usize = 64;
