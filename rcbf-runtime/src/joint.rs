@@ -13,10 +13,10 @@
 //! $$F(z, u) = F(z^0, u) + \sum_j \partial_j F(\xi_j, u)\,(z_j - z^0_j), \qquad \xi_j \in B_j,$$
 //!
 //! and $\partial_j F(\xi, u) = \partial_j q(\xi) + \sum_k \partial_j (L_g h)_k(\xi)\,u_k \in
-//! G_j(u) = [\partial_j q](B_j) + \sum_k [\partial_j (L_g h)_k](B_j)\,u_k$, an interval whose ends are concave
+//! G_j(u) = \[\partial_j q\](B_j) + \sum_k \[\partial_j (L_g h)_k\](B_j)\,u_k$, an interval whose ends are concave
 //! (lower) and convex (upper) piecewise-linear functions of $u$. Hence, for every $u$,
 //!
-//! $$m(u) \ge L(u) = \underline{\Big([F](z^0, u) + \sum_j G_j(u)\,(Z_j - z^0_j)\Big)},$$
+//! $$m(u) \ge L(u) = \underline{\Big(\[F\](z^0, u) + \sum_j G_j(u)\,(Z_j - z^0_j)\Big)},$$
 //!
 //! evaluated in outward-rounded interval arithmetic ([`lower_bound`]). $L$ is concave in $u$ (real
 //! arithmetic: a sum of minima of affine functions), so $\{u : L(u) \ge 0\}$ is convex, and it is an
@@ -116,7 +116,7 @@ where
     true
 }
 
-/// The interval $[F](z^0, u) + \sum_j G_j(u)(Z_j - z^0_j)$ of the module docs, outward-rounded: its lower end
+/// The interval $\[F\](z^0, u) + \sum_j G_j(u)(Z_j - z^0_j)$ of the module docs, outward-rounded: its lower end
 /// is [`lower_bound`]. `center` ($1 + m$), `cols` ($d(1+m)$), `dz` (d, from [`offset`]), `u` (m).
 pub fn enclosure(center: &[Interval], cols: &[Interval], dz: &[Interval], u: &[f64]) -> Interval {
     let w = center.len();
