@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use std::fs;
 use std::path::PathBuf;
 
-use rcbf_models::zoo::BoundZoo;
+use rcbf_models::zoo::{BoundZoo, ObstacleUnicycle, SharedGain};
 use rcbf_models::{
     AccKnownMass, AccKnownMassAffine, AccUnknownMass, AccUnknownMassAffine, AccUnknownMassPacejka,
     Funnel, Shoulder, ShoulderAffine,
@@ -23,6 +23,8 @@ fn compiled() -> BTreeMap<&'static str, &'static str> {
         ("AccUnknownMassPacejka", AccUnknownMassPacejka::DERIVATION),
         ("BoundZoo", BoundZoo::DERIVATION),
         ("Funnel", Funnel::DERIVATION),
+        ("ObstacleUnicycle", ObstacleUnicycle::DERIVATION),
+        ("SharedGain", SharedGain::DERIVATION),
         ("Shoulder", Shoulder::DERIVATION),
         ("ShoulderAffine", ShoulderAffine::DERIVATION),
     ])
