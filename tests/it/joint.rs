@@ -380,3 +380,60 @@ fn admitted_fractions_on_the_gain_model() {
     assert!(one >= today && four >= one && sixteen >= four);
     assert!(hit >= 0.95, "{hit}");
 }
+
+/// The closed loop of the unicycle heading at the obstacle with the nominal input 0 (keep the heading), for 25
+/// constant true positions θ* on a grid of Θ: the joint row has fewer fallback steps than today's row, and
+/// neither run leaves the true safe set h(x, θ*) ≥ 0 at a step where the rows were met (the steps before the
+/// first fallback of a run).
+#[test]
+fn closed_loop_unicycle_has_fewer_fallbacks() {
+    let model = Unicycle::default();
+    let cfg = rcbf::SimConfig {
+        control_period: 0.01,
+        substeps: 2,
+        duration: 2.5,
+    };
+    let t = model.default_param_box().to_vec();
+    let mut falls = [0usize; 2];
+    for i in 0..5 {
+        for j in 0..5 {
+            let th = [
+                t[0].lo + (t[0].hi - t[0].lo) * f64::from(i) / 4.0,
+                t[1].lo + (t[1].hi - t[1].lo) * f64::from(j) / 4.0,
+            ];
+            for (k, joint) in [false, true].into_iter().enumerate() {
+                let mut f = SafetyFilter::new(model.clone()).unwrap();
+                if joint {
+                    f.set_joint(0, JointRow::ON).unwrap();
+                }
+                let traj = rcbf::simulate(
+                    &model,
+                    &[-0.8, -0.05, 0.0],
+                    |_, out: &mut [f64]| out.copy_from_slice(&th),
+                    |_, x: &[f64], u: &mut [f64]| f.filter(x, &[0.0], u),
+                    &[0.0],
+                    &cfg,
+                )
+                .unwrap();
+                falls[k] += traj.fallbacks();
+                // Safe while the rows are met: up to the first fallback, h(x, θ*) ≥ 0 at every record.
+                for r in &traj.records {
+                    if !matches!(r.status, rcbf::StepStatus::Ok) {
+                        break;
+                    }
+                    assert!(
+                        r.h[0] >= -1e-9,
+                        "joint {joint}, θ* {th:?}: h = {} at t = {}",
+                        r.h[0],
+                        r.t
+                    );
+                }
+            }
+        }
+    }
+    eprintln!(
+        "unicycle closed loop: {} fallback steps today, {} with the joint row",
+        falls[0], falls[1]
+    );
+    assert!(falls[1] < falls[0], "{falls:?}");
+}
