@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use std::fs;
 use std::path::PathBuf;
 
-use rcbf_models::zoo::BoundZoo;
+use rcbf_models::zoo::{BoundZoo, ObstacleUnicycle, SharedGain};
 use rcbf_models::{
     AccKnownMass, AccKnownMassAffine, AccUnknownMass, AccUnknownMassAffine, AccUnknownMassPacejka,
     Altitude, CompassBoat, Funnel, GradeBraking, InvertedPendulum, Shoulder, ShoulderAffine,
@@ -28,6 +28,8 @@ fn compiled() -> BTreeMap<&'static str, &'static str> {
         ("Funnel", Funnel::DERIVATION),
         ("GradeBraking", GradeBraking::DERIVATION),
         ("InvertedPendulum", InvertedPendulum::DERIVATION),
+        ("ObstacleUnicycle", ObstacleUnicycle::DERIVATION),
+        ("SharedGain", SharedGain::DERIVATION),
         ("Shoulder", Shoulder::DERIVATION),
         ("ShoulderAffine", ShoulderAffine::DERIVATION),
         ("UnicycleObstacle", UnicycleObstacle::DERIVATION),
