@@ -99,21 +99,18 @@ impl<M: Model> RowUnderTest for TodayRow<M> {
 
 /// Whether [`joint_row_margin`] computes the joint row of issue 17 (`true`) or still today's row (`false`).
 /// Reports print the joint row's figures only when this is `true`.
-pub const JOINT_ROW_AVAILABLE: bool = false;
+pub const JOINT_ROW_AVAILABLE: bool = true;
 
-/// The margin of barrier `barrier` of the joint rCBF-MM row at `(x, u)`. When the runtime's
-/// `ControlCore::row_margin(barrier, x, u)` (the joint row, built by the library) is merged, this function's
-/// body becomes `filter.row_margin(barrier, x, u)` and [`JOINT_ROW_AVAILABLE`] becomes `true`. Until then it
-/// computes today's row (assemble at x, then [`rcbf::ControlCore::margin`]), so that the adapter, its tests and
-/// the reports are exercised; its figures are today's and are not reported as the joint row's.
+/// The margin of barrier `barrier` certified at `(x, u)` by the rows of `filter` as configured: the runtime's
+/// [`rcbf::ControlCore::row_margin`], the larger of today's row and, where the filter's joint row is on
+/// ([`joint`]), the joint bound over its cells.
 pub fn joint_row_margin<M: Model>(
     filter: &mut SafetyFilter<M>,
     barrier: usize,
     x: &[f64],
     u: &[f64],
 ) -> Result<f64, FilterError> {
-    filter.assemble(x)?;
-    filter.margin(barrier, u)
+    filter.row_margin(barrier, x, u)
 }
 
 /// The joint rows of every barrier through [`joint_row_margin`].
@@ -122,10 +119,10 @@ pub struct JointRow<M: Model> {
 }
 
 impl<M: Model> JointRow<M> {
-    /// The rows of a filter built with the model's declared sets.
+    /// The rows of the filter [`joint`] builds (the model's declared sets, the joint row on every barrier).
     pub fn new(model: M) -> Result<Self, FilterError> {
         Ok(JointRow {
-            filter: SafetyFilter::new(model)?,
+            filter: joint(model)?,
         })
     }
 }
@@ -435,12 +432,15 @@ pub fn today<M: Model>(model: M) -> Result<SafetyFilter<M>, FilterError> {
     SafetyFilter::new(model)
 }
 
-/// The configuration with the joint row of issue 17. When the library's joint row is merged, this builds the
-/// filter whose barrier rows are the joint rows (with whatever setting the library gives them) and
-/// [`JOINT_ROW_AVAILABLE`] becomes `true`; until then it is [`today`]'s configuration, and the reports do not
-/// print its figures.
+/// The configuration with the joint row of issue 17: [`today`]'s filter with the library's recommended joint
+/// setting ([`rcbf::JointRow::ON`]) on every barrier. A barrier without joint data (no parameter shared by
+/// $q$ and $L_g h$, or declared `method = affine`) keeps today's row, as `set_joint` documents.
 pub fn joint<M: Model>(model: M) -> Result<SafetyFilter<M>, FilterError> {
-    SafetyFilter::new(model)
+    let mut f = SafetyFilter::new(model)?;
+    for i in 0..f.model().n_barrier() {
+        f.set_joint(i, rcbf::JointRow::ON)?;
+    }
+    Ok(f)
 }
 
 /// A start of the closed loop: drawn by the case, kept when inside the sampled robust safe set with margin

@@ -7,8 +7,12 @@
 //! - today's rCBF-MM row is sound against the oracle at every sampled (x, u) of every case: no admitted input
 //!   has a negative oracle margin (exactly: the oracle's values are ḣ + α(h) at actual θ, so a negative one
 //!   refutes the row);
-//! - the joint-row adapter agrees with today's row while it still computes it;
-//! - the closed loop under adversarial θ*(t): no violation of the true safe set while the rows are met;
+//! - the joint row (the library's `JointRow::ON` on every barrier) is sound against the oracle at every
+//!   sampled pair, admits every pair today's row admits, and at the states whose estimated true margin is at
+//!   least 0.05 it admits a robust input of the grid at >= 95 % of them (issue 17), on every case;
+//! - the closed loop under adversarial θ*(t), with today's row and with the joint row: no violation of the
+//!   true safe set while the rows are met, and the joint row never falls back more often than today's, and
+//!   less often in total;
 //! - the measured figures are printed (`cargo test -p rcbf-models --test all joint_eval -- --nocapture`).
 //!
 //! The states per case here (`STATES`) are fewer than the report's 1000 (examples/joint_eval.rs,
@@ -18,8 +22,8 @@
 use rcbf::testing::{check, Config};
 use rcbf::{Interval, Model};
 use rcbf_models::joint_eval::{
-    closed_loop, evaluate, for_each_case, joint_row_margin, oracle_states, today, Case,
-    CaseVisitor, RowUnderTest, TodayRow, JOINT_ROW_AVAILABLE,
+    closed_loop, evaluate, for_each_case, joint, joint_row_margin, oracle_states, today, Case,
+    CaseVisitor, JointRow, RowUnderTest, TodayRow, JOINT_ROW_AVAILABLE,
 };
 use rcbf_models::oracle::ThetaSamples;
 use rcbf_models::{Altitude, CompassBoat, GradeBraking, InvertedPendulum, UnicycleObstacle};
@@ -167,7 +171,8 @@ fn the_oracle_finds_a_known_minimum() {
     }
 }
 
-/// The static measurement of every case with today's row: soundness asserted, figures printed.
+/// The static measurement of every case with today's row and with the joint row: soundness of both, the
+/// joint row's gain and its 95 % asserted, figures printed.
 struct Soundness {
     failures: Vec<String>,
 }
@@ -200,11 +205,42 @@ impl CaseVisitor for Soundness {
             self.failures
                 .push(format!("{}: nothing robust was sampled: {r:?}", case.name));
         }
+        let mut jrow = JointRow::new(case.model.clone()).unwrap();
+        let j = evaluate(&mut jrow, &grid, &states);
+        println!(
+            "{}: the joint row admits {:.3} of the true robust set ({}/{}), a robust input at {:.3} of the states with margin >= 0.05 ({}/{}); unsound pairs {}",
+            case.name,
+            j.fraction_admitted(),
+            j.admitted_robust,
+            j.robust_pairs,
+            j.fraction_robust_states(),
+            j.robust_states_admitting,
+            j.robust_states,
+            j.unsound
+        );
+        if j.unsound > 0 {
+            self.failures.push(format!(
+                "{}: the joint row admits {} pairs with a negative oracle margin, worst {:?}",
+                case.name, j.unsound, j.worst_unsound
+            ));
+        }
+        if j.admitted_robust < r.admitted_robust {
+            self.failures.push(format!(
+                "{}: the joint row admits fewer robust pairs ({}) than today's ({})",
+                case.name, j.admitted_robust, r.admitted_robust
+            ));
+        }
+        if j.fraction_robust_states() < 0.95 {
+            self.failures.push(format!(
+                "{}: the joint row admits a robust input at only {}/{} of the states with margin >= 0.05",
+                case.name, j.robust_states_admitting, j.robust_states
+            ));
+        }
     }
 }
 
 #[test]
-fn todays_row_is_sound_against_the_oracle_at_every_sampled_pair() {
+fn todays_and_the_joint_row_are_sound_and_the_joint_row_admits_95_percent() {
     let mut v = Soundness {
         failures: Vec::new(),
     };
@@ -212,8 +248,8 @@ fn todays_row_is_sound_against_the_oracle_at_every_sampled_pair() {
     assert!(v.failures.is_empty(), "{:#?}", v.failures);
 }
 
-/// The adapter of the joint row against today's row: equal while it computes today's; once the joint row is
-/// merged, the joint row must admit everything today's admits (⊇) at every sampled pair.
+/// The adapter of the joint row against today's row: the joint row must admit everything today's admits (⊇)
+/// at every sampled pair (and equal today's if the adapter still computed today's row).
 struct Adapter {
     failures: Vec<String>,
 }
@@ -222,7 +258,7 @@ impl CaseVisitor for Adapter {
     fn visit<M: Model + Clone>(&mut self, case: Case<M>) {
         let grid = case.u_grid();
         let mut today_row = TodayRow::new(case.model.clone()).unwrap();
-        let mut filter = rcbf::SafetyFilter::new(case.model.clone()).unwrap();
+        let mut filter = joint(case.model.clone()).unwrap();
         let mut rng = rcbf_models::rng::Rng::new(23);
         for k in 0..40 {
             let x = case.sample_state(&mut rng, k);
@@ -262,11 +298,37 @@ fn the_joint_row_adapter_agrees_with_todays_row() {
 
 struct Loops {
     failures: Vec<String>,
+    today_fallbacks: usize,
+    joint_fallbacks: usize,
 }
 
 impl CaseVisitor for Loops {
     fn visit<M: Model + Clone>(&mut self, case: Case<M>) {
         let r = closed_loop(&case, today, RUNS, 900).unwrap();
+        let j = closed_loop(&case, joint, RUNS, 900).unwrap();
+        println!(
+            "{}: joint row: {} fallback steps in {} runs (today {} in {}), {} runs with h < 0 ({} while the rows were met), clean min h {:.3e}",
+            case.name,
+            j.fallback_steps,
+            j.runs_with_fallback,
+            r.fallback_steps,
+            r.runs_with_fallback,
+            j.violations,
+            j.clean_violations,
+            j.clean_min_h
+        );
+        if j.clean_violations > 0 || j.errors.0 > 0 {
+            self.failures
+                .push(format!("{} (joint row): {j:?}", case.name));
+        }
+        if j.fallback_steps > r.fallback_steps {
+            self.failures.push(format!(
+                "{}: the joint row falls back more often ({}) than today's ({})",
+                case.name, j.fallback_steps, r.fallback_steps
+            ));
+        }
+        self.today_fallbacks += r.fallback_steps;
+        self.joint_fallbacks += j.fallback_steps;
         println!(
             "{}: {} runs, {} steps, {} fallback steps in {} runs, {} runs with h < 0 ({} while the rows were met), min h {:.3e} (clean {:.3e})",
             case.name,
@@ -289,9 +351,17 @@ impl CaseVisitor for Loops {
 fn the_closed_loops_stay_safe_while_the_rows_are_met() {
     let mut v = Loops {
         failures: Vec::new(),
+        today_fallbacks: 0,
+        joint_fallbacks: 0,
     };
     for_each_case(&mut v);
     assert!(v.failures.is_empty(), "{:#?}", v.failures);
+    assert!(
+        v.joint_fallbacks < v.today_fallbacks,
+        "the joint row does not fall back less often: {} against today's {}",
+        v.joint_fallbacks,
+        v.today_fallbacks
+    );
 }
 
 #[test]
