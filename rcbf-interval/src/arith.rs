@@ -2,7 +2,8 @@
 //! operations `abs`, `sign`, `min`, `max`.
 
 use crate::round::{
-    add_both, add_dn, add_up, div_both, div_dn, div_up, mul_both, mul_dn, mul_up, sub_dn, sub_up,
+    add_both, add_dn, add_ok, add_up, div_both, div_dn, div_up, dn_from, in_range3, mul_both,
+    mul_dn, mul_up, prod_residual, residual_from, sub_dn, sub_up, two_sum_err, up_from,
 };
 use crate::scalar::{self, pow_chain};
 use crate::Interval;
@@ -12,6 +13,21 @@ impl Interval {
     /// `self + o`, rounded outward.
     #[inline]
     pub fn add(self, o: Interval) -> Interval {
+        // Away from overflow (which `add_ok` also rejects for NaN), inline: what `add_dn` and `add_up`
+        // compute, and for two points what `add_both` computes.
+        let (a, b, c, d) = (self.lo, self.hi, o.lo, o.hi);
+        let (lo, hi) = (a + c, b + d);
+        if add_ok(a, c, lo) && add_ok(b, d, hi) {
+            return Interval::new(
+                dn_from(lo, two_sum_err(a, c, lo)),
+                up_from(hi, two_sum_err(b, d, hi)),
+            );
+        }
+        self.add_general(o)
+    }
+
+    /// [`Interval::add`] beyond the inline case.
+    fn add_general(self, o: Interval) -> Interval {
         if self.is_nan() || o.is_nan() {
             return Interval::NAN;
         }
@@ -25,6 +41,20 @@ impl Interval {
     /// `self - o`, rounded outward.
     #[inline]
     pub fn sub(self, o: Interval) -> Interval {
+        // As in `add`, on `self + (-o)`.
+        let (a, b, c, d) = (self.lo, self.hi, -o.hi, -o.lo);
+        let (lo, hi) = (a + c, b + d);
+        if add_ok(a, c, lo) && add_ok(b, d, hi) {
+            return Interval::new(
+                dn_from(lo, two_sum_err(a, c, lo)),
+                up_from(hi, two_sum_err(b, d, hi)),
+            );
+        }
+        self.sub_general(o)
+    }
+
+    /// [`Interval::sub`] beyond the inline case.
+    fn sub_general(self, o: Interval) -> Interval {
         if self.is_nan() || o.is_nan() {
             return Interval::NAN;
         }
@@ -36,6 +66,7 @@ impl Interval {
     }
 
     /// `-self` (exact).
+    #[inline]
     pub fn neg(self) -> Interval {
         Interval::new(-self.hi, -self.lo)
     }
@@ -43,7 +74,7 @@ impl Interval {
     /// `self * o`, rounded outward: the hull of the four endpoint products, with `0 * inf = 0` (IEEE 1788), so
     /// that for example `[0, 0] * ENTIRE = [0, 0]`.
     ///
-    /// Two products of points are rounded exactly (the sign of the FMA residual decides); otherwise the hull of
+    /// Two products of points are rounded exactly (the sign of the exact product residual decides, module `round`); otherwise the hull of
     /// the round-to-nearest products is moved one ulp outward, which is rigorous because each product errs by at
     /// most half an ulp and rounding is monotone. A product with an exactly zero factor is exactly zero.
     ///
@@ -65,6 +96,21 @@ impl Interval {
     /// ```
     #[inline]
     pub fn mul(self, o: Interval) -> Interval {
+        // Two points whose product's residual is exact (the case of `mul_both` that does not fall back),
+        // inline.
+        let (a, c) = (self.lo, o.lo);
+        if a == self.hi && c == o.hi {
+            let p = a * c;
+            if in_range3(a, c, p) {
+                let e = prod_residual(a, c, p);
+                return Interval::new(dn_from(p, e), up_from(p, e));
+            }
+        }
+        self.mul_general(o)
+    }
+
+    /// [`Interval::mul`] beyond the inline case.
+    fn mul_general(self, o: Interval) -> Interval {
         if self.is_nan() || o.is_nan() {
             return Interval::NAN;
         }
@@ -86,6 +132,36 @@ impl Interval {
                 let hi = if y == 0.0 { 0.0 } else { (k * y).next_up() };
                 return Interval::new(lo, hi);
             }
+        }
+        // Both factors of one sign: the extreme products are known, two products instead of four. Each is
+        // the round-to-nearest product moved one ulp outward (an exactly zero factor gives an exact zero), as
+        // in the hull below, of which this is the same result or (where a product underflows to zero) a
+        // tighter one.
+        let dn = |x: f64, y: f64| {
+            if x == 0.0 || y == 0.0 {
+                0.0
+            } else {
+                (x * y).next_down()
+            }
+        };
+        let up = |x: f64, y: f64| {
+            if x == 0.0 || y == 0.0 {
+                0.0
+            } else {
+                (x * y).next_up()
+            }
+        };
+        if a >= 0.0 && c >= 0.0 {
+            return Interval::new(dn(a, c), up(b, d));
+        }
+        if b <= 0.0 && d <= 0.0 {
+            return Interval::new(dn(b, d), up(a, c));
+        }
+        if a >= 0.0 && d <= 0.0 {
+            return Interval::new(dn(b, c), up(a, d));
+        }
+        if b <= 0.0 && c >= 0.0 {
+            return Interval::new(dn(a, d), up(b, c));
         }
         // Products with an exactly zero factor are exact zeros; the others are widened below.
         let p = |x: f64, y: f64| -> (f64, bool) {
@@ -128,7 +204,24 @@ impl Interval {
     /// let q = Interval::ONE / Interval::new(-1.0, 0.0);
     /// assert!(q.contains(1.0 / 0.0) && q.contains(1.0 / -0.0) && q.contains(-1.0));
     /// ```
+    #[inline]
     pub fn div(self, o: Interval) -> Interval {
+        // Two points whose quotient's residual is exact (the case of `div_both` that does not fall back),
+        // inline.
+        let (a, c) = (self.lo, o.lo);
+        if a == self.hi && c == o.hi {
+            let q = a / c;
+            if in_range3(a, c, q) {
+                let r = residual_from(a, q, c);
+                let e = if c > 0.0 { r } else { -r };
+                return Interval::new(dn_from(q, e), up_from(q, e));
+            }
+        }
+        self.div_general(o)
+    }
+
+    /// [`Interval::div`] beyond the inline case.
+    fn div_general(self, o: Interval) -> Interval {
         if self.is_nan() || o.is_nan() {
             return Interval::NAN;
         }
@@ -153,12 +246,14 @@ impl Interval {
     }
 
     /// `1 / self`, rounded outward (division rules for divisors containing zero).
+    #[inline]
     pub fn recip(self) -> Interval {
         Interval::ONE.div(self)
     }
 
     /// `self^2`, rounded outward; tighter than `self * self` when `self` contains zero. Contains
     /// [`scalar::sqr`] and [`scalar::powi`]`(x, 2)`, which are both `x * x`.
+    #[inline]
     pub fn sqr(self) -> Interval {
         if self.is_nan() {
             return Interval::NAN;
@@ -184,6 +279,7 @@ impl Interval {
     /// `+0.0` and the result is `[1 / r.hi, inf]`; for odd `m` and a base `< 0` it is `-0.0` and the result
     /// is `[-inf, 1 / r.lo]`; otherwise both signs occur and the result is [`Interval::ENTIRE`]. The power
     /// `[0, 0]` (base `[0, 0]`) is undefined, as is division by `[0, 0]`.
+    #[inline]
     pub fn powi(self, n: i32) -> Interval {
         if self.is_nan() {
             return Interval::NAN;
@@ -192,9 +288,17 @@ impl Interval {
             return Interval::ONE;
         }
         let m = n.unsigned_abs();
+        let (a, b) = (self.lo, self.hi);
+        if m == 2 && a == b && a.is_finite() {
+            // The square of a point (`v^2` of a state in generated code): one product rounded both ways, as
+            // tight as the chain below and without its multiplication by 1 (`scalar::powi` computes `1 * (x * x)`,
+            // which is `x * x`).
+            let (lo, hi) = mul_both(a, a);
+            let p = Interval::new(lo, hi);
+            return if n < 0 { powi_recip(p, m, a, b) } else { p };
+        }
         let dn = |x: f64| pow_chain(x, m, mul_dn);
         let up = |x: f64| pow_chain(x, m, mul_up);
-        let (a, b) = (self.lo, self.hi);
         let p = if m & 1 == 0 {
             if a >= 0.0 {
                 Interval::new(dn(a), up(b))
@@ -284,6 +388,7 @@ fn powi_recip(p: Interval, m: u32, a: f64, b: f64) -> Interval {
 impl std::ops::Add for Interval {
     type Output = Interval;
     /// See [`Interval::add`].
+    #[inline]
     fn add(self, o: Interval) -> Interval {
         Interval::add(self, o)
     }
@@ -292,6 +397,7 @@ impl std::ops::Add for Interval {
 impl std::ops::Sub for Interval {
     type Output = Interval;
     /// See [`Interval::sub`].
+    #[inline]
     fn sub(self, o: Interval) -> Interval {
         Interval::sub(self, o)
     }
@@ -300,6 +406,7 @@ impl std::ops::Sub for Interval {
 impl std::ops::Mul for Interval {
     type Output = Interval;
     /// See [`Interval::mul`].
+    #[inline]
     fn mul(self, o: Interval) -> Interval {
         Interval::mul(self, o)
     }
@@ -308,6 +415,7 @@ impl std::ops::Mul for Interval {
 impl std::ops::Div for Interval {
     type Output = Interval;
     /// See [`Interval::div`].
+    #[inline]
     fn div(self, o: Interval) -> Interval {
         Interval::div(self, o)
     }
@@ -316,6 +424,7 @@ impl std::ops::Div for Interval {
 impl std::ops::Neg for Interval {
     type Output = Interval;
     /// See [`Interval::neg`].
+    #[inline]
     fn neg(self) -> Interval {
         Interval::neg(self)
     }

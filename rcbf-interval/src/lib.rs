@@ -23,10 +23,11 @@
 //!
 //! * `+ - * /` and `sqrt` are computed in round-to-nearest and then rounded outward. IEEE 754 guarantees these
 //!   are correctly rounded, so moving one ulp outward (`next_down` / `next_up`) is rigorous. Where the
-//!   rounding error is exactly computable (TwoSum for `+ -`, an FMA residual for `* / sqrt`, away from
-//!   underflow and overflow) its sign decides the direction, so exact results stay exact (for example
-//!   `[1, 1] + [2, 2] = [3, 3]` and `[2, 2] - [2, 2] = [0, 0]`) and the endpoints are the correctly directed
-//!   roundings. Multiplication uses the IEEE 1788 convention `0 * inf = 0` inside products.
+//!   rounding error is exactly computable (TwoSum for `+ -`, the exact product residual for `* / sqrt`, away
+//!   from underflow and overflow: one fused multiply-add where the build enables the `fma` target feature,
+//!   Dekker's product otherwise, never a call of the C library's `fma`) its sign decides the direction, so
+//!   exact results stay exact (for example `[1, 1] + [2, 2] = [3, 3]` and `[2, 2] - [2, 2] = [0, 0]`) and the
+//!   endpoints are the correctly directed roundings. Multiplication uses the IEEE 1788 convention `0 * inf = 0` inside products.
 //! * `exp, ln, sin, cos, tan, atan, tanh` (and [`Interval::pow`], computed as `exp(y ln x)`) call the platform
 //!   libm through Rust's `f64` methods, which are not correctly rounded. They are assumed accurate to 2 ulps
 //!   and every computed endpoint is widened by 4 ulps outward; results are clamped to the true range of the
@@ -37,8 +38,8 @@
 //!   down and, separately, up; since round-to-nearest is monotone the point chain lies between them.
 //! * `neg, abs, sign, min, max` are exact.
 //!
-//! The code assumes IEEE 754 binary64 arithmetic in round-to-nearest-even with a fused `mul_add` (true on all
-//! tier-1 targets; not on x87 without SSE2).
+//! The code assumes IEEE 754 binary64 arithmetic in round-to-nearest-even (true on all tier-1 targets; not on
+//! x87 without SSE2).
 //!
 //! # Undefined results
 //!

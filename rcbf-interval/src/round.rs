@@ -2,9 +2,20 @@
 //!
 //! Each function returns a float that is `<=` (`_dn`) or `>=` (`_up`) the exact real result. When the
 //! operands lie in a range where the rounding error of the round-to-nearest result is itself an exactly
-//! computable float (TwoSum for `+`, an FMA residual for `*`, `/` and `sqrt`), the sign of that error decides
-//! whether the nearest result already is the correctly directed one; otherwise the nearest result is moved one
-//! ulp outward, which is rigorous because round-to-nearest errs by at most half an ulp.
+//! computable float (TwoSum for `+`, the exact product residual for `*`, `/` and `sqrt`), the sign of that
+//! error decides whether the nearest result already is the correctly directed one; otherwise the nearest
+//! result is moved one ulp outward, which is rigorous because round-to-nearest errs by at most half an ulp.
+//!
+//! **The product residual without a fused multiply-add.** `a * b - RN(a * b)` is one `mul_add` where the
+//! target has FMA enabled at compile time (`-C target-feature=+fma`, `-C target-cpu=native`). Without that
+//! feature (the default x86-64 target, which is how CI and most users build) `f64::mul_add` is a call of the C
+//! library's `fma`: an out-of-line call (through the PLT and glibc's CPU dispatch) per residual, which also
+//! makes the caller spill every live float register around it (they are all caller-saved in the System V
+//! ABI). The residual is then computed inline by Dekker's product with Veltkamp's splitting, 17 plain
+//! floating-point operations and no branch, which is exact in binary64 with round-to-nearest as long as
+//! nothing overflows or underflows, which is what the range checks (`TINY`, `HUGE`) of the callers ensure
+//! (the splitting multiplies by `2^27 + 1`, and the smallest partial product is about `2^-54 |a b|`). Both
+//! ways give the same residual bit for bit, so the results do not depend on the build.
 
 /// Lower bound of the range in which the error terms are used: keeps every residual far from underflow.
 const TINY: f64 = 1.0e-270; // about 2^-897
@@ -17,17 +28,46 @@ fn in_range(x: f64) -> bool {
     (TINY..=HUGE).contains(&a)
 }
 
-/// Exact error `a + b - s` of `s = a + b` (Knuth's TwoSum), for operands that cannot overflow.
-#[inline]
-fn two_sum_err(a: f64, b: f64, s: f64) -> f64 {
-    let bb = s - a;
-    (a - (s - bb)) + (b - bb)
+/// Whether `a`, `b` and `r` all lie in `[TINY, HUGE]` in magnitude (false if one is NaN).
+#[inline(always)]
+pub(crate) fn in_range3(a: f64, b: f64, r: f64) -> bool {
+    let (a, b, r) = (a.abs(), b.abs(), r.abs());
+    a.min(b).min(r) >= TINY && a.max(b).max(r) <= HUGE
 }
 
-#[inline]
-fn add_ok(a: f64, b: f64, s: f64) -> bool {
+/// Whether `s = a + b` can be rounded with its TwoSum error (nothing overflows).
+#[inline(always)]
+pub(crate) fn add_ok(a: f64, b: f64, s: f64) -> bool {
     // Addition is exact in the subnormal range, so only overflow needs excluding.
-    s.is_finite() && a.abs() <= HUGE && b.abs() <= HUGE
+    s.is_finite() && a.abs().max(b.abs()) <= HUGE
+}
+
+/// `r` moved one ulp down if `e < 0`, else `r`: the rounding toward `-inf` of a real `r + e` when `e` is
+/// the exact rounding error of the round-to-nearest result `r`. Branch-free on the bits, without the special
+/// cases of `f64::next_down` (infinities, NaN, zeros): `r` must be finite, and nonzero when `e` is nonzero
+/// (true for a finite round-to-nearest result whose error is not zero, and for every result in
+/// `[TINY, HUGE]`).
+#[inline(always)]
+pub(crate) fn dn_from(r: f64, e: f64) -> f64 {
+    let b = r.to_bits() as i64;
+    // One ulp toward -inf is -1 on the bits of a positive float and +1 on those of a negative one.
+    let toward_minus = -((b >> 63) | 1);
+    f64::from_bits((b + toward_minus * i64::from(e < 0.0)) as u64)
+}
+
+/// `r` moved one ulp up if `e > 0`, else `r` (see [`dn_from`]).
+#[inline(always)]
+pub(crate) fn up_from(r: f64, e: f64) -> f64 {
+    let b = r.to_bits() as i64;
+    let toward_plus = (b >> 63) | 1;
+    f64::from_bits((b + toward_plus * i64::from(e > 0.0)) as u64)
+}
+
+/// Exact error `a + b - s` of `s = a + b` (Knuth's TwoSum), for operands that cannot overflow.
+#[inline]
+pub(crate) fn two_sum_err(a: f64, b: f64, s: f64) -> f64 {
+    let bb = s - a;
+    (a - (s - bb)) + (b - bb)
 }
 
 /// `a + b` rounded toward `-inf`.
@@ -35,11 +75,7 @@ fn add_ok(a: f64, b: f64, s: f64) -> bool {
 pub(crate) fn add_dn(a: f64, b: f64) -> f64 {
     let s = a + b;
     if add_ok(a, b, s) {
-        if two_sum_err(a, b, s) < 0.0 {
-            s.next_down()
-        } else {
-            s
-        }
+        dn_from(s, two_sum_err(a, b, s))
     } else {
         s.next_down()
     }
@@ -50,11 +86,7 @@ pub(crate) fn add_dn(a: f64, b: f64) -> f64 {
 pub(crate) fn add_up(a: f64, b: f64) -> f64 {
     let s = a + b;
     if add_ok(a, b, s) {
-        if two_sum_err(a, b, s) > 0.0 {
-            s.next_up()
-        } else {
-            s
-        }
+        up_from(s, two_sum_err(a, b, s))
     } else {
         s.next_up()
     }
@@ -72,12 +104,56 @@ pub(crate) fn sub_up(a: f64, b: f64) -> f64 {
     add_up(a, -b)
 }
 
+/// Veltkamp's splitting of `x` (`|x| <= HUGE`) into `hi + lo` with `hi` of at most 26 significant bits and
+/// `lo` of at most 26 bits (and a sign).
+#[cfg(not(target_feature = "fma"))]
+#[inline(always)]
+fn split(x: f64) -> (f64, f64) {
+    let c = 134_217_729.0 * x; // 2^27 + 1
+    let h = c - (c - x);
+    (h, x - h)
+}
+
+/// The exact residual `a * b - p` of `p = a * b` rounded to nearest, for `a`, `b` and `p` in
+/// `[TINY, HUGE]` in magnitude (module documentation: one fused multiply-add with the `fma` target feature,
+/// Dekker's product without it).
+#[inline(always)]
+pub(crate) fn prod_residual(a: f64, b: f64, p: f64) -> f64 {
+    #[cfg(target_feature = "fma")]
+    {
+        a.mul_add(b, -p)
+    }
+    #[cfg(not(target_feature = "fma"))]
+    {
+        let (ah, al) = split(a);
+        let (bh, bl) = split(b);
+        ((ah * bh - p) + ah * bl + al * bh) + al * bl
+    }
+}
+
+/// The exact residual `z - a * b` where it is a float and `z` is within a factor 2 of `a * b` (the residual
+/// of a correctly rounded quotient `z / b = a` or square root `z = a * a`), for operands in `[TINY, HUGE]`.
+#[inline(always)]
+pub(crate) fn residual_from(z: f64, a: f64, b: f64) -> f64 {
+    #[cfg(target_feature = "fma")]
+    {
+        (-a).mul_add(b, z)
+    }
+    #[cfg(not(target_feature = "fma"))]
+    {
+        // z - p is exact (Sterbenz: p = RN(a b) lies within a factor 2 of z), and so is the last subtraction,
+        // whose exact result z - a b is a float.
+        let p = a * b;
+        (z - p) - prod_residual(a, b, p)
+    }
+}
+
 /// Sign of `a * b - p` where `p = a * b` rounded to nearest: `Some(err)` with the sign of the exact error, or
 /// `None` if the error cannot be computed exactly.
 #[inline]
 fn mul_err(a: f64, b: f64, p: f64) -> Option<f64> {
     if in_range(a) && in_range(b) && in_range(p) {
-        Some(a.mul_add(b, -p))
+        Some(prod_residual(a, b, p))
     } else {
         None
     }
@@ -94,8 +170,7 @@ pub(crate) fn mul_dn(a: f64, b: f64) -> f64 {
     }
     let p = a * b;
     match mul_err(a, b, p) {
-        Some(e) if e < 0.0 => p.next_down(),
-        Some(_) => p,
+        Some(e) => dn_from(p, e),
         // Underflow to zero: the exact product is nonzero with the sign of the operands.
         None if p == 0.0 => {
             if (a > 0.0) == (b > 0.0) {
@@ -119,7 +194,7 @@ pub(crate) fn mul_up(a: f64, b: f64) -> f64 {
 fn div_err(a: f64, b: f64, q: f64) -> Option<f64> {
     if in_range(a) && in_range(b) && in_range(q) {
         // The residual a - q b of a correctly rounded quotient is exactly representable.
-        let r = (-q).mul_add(b, a);
+        let r = residual_from(a, q, b);
         Some(if b > 0.0 { r } else { -r })
     } else {
         None
@@ -138,8 +213,7 @@ pub(crate) fn div_dn(a: f64, b: f64) -> f64 {
         return 0.0;
     }
     match div_err(a, b, q) {
-        Some(e) if e < 0.0 => q.next_down(),
-        Some(_) => q,
+        Some(e) => dn_from(q, e),
         None if q == 0.0 => {
             if (a > 0.0) == (b > 0.0) {
                 0.0
@@ -166,11 +240,7 @@ pub(crate) fn sqrt_dn(x: f64) -> f64 {
     }
     if in_range(x) {
         // The residual x - s^2 of a correctly rounded square root is exactly representable.
-        if (-s).mul_add(s, x) < 0.0 {
-            s.next_down()
-        } else {
-            s
-        }
+        dn_from(s, residual_from(x, s, s))
     } else if x == f64::INFINITY {
         f64::MAX
     } else {
@@ -186,11 +256,7 @@ pub(crate) fn sqrt_up(x: f64) -> f64 {
         return s;
     }
     if in_range(x) {
-        if (-s).mul_add(s, x) > 0.0 {
-            s.next_up()
-        } else {
-            s
-        }
+        up_from(s, residual_from(x, s, s))
     } else {
         s.next_up()
     }
@@ -214,16 +280,13 @@ pub(crate) fn add_both(a: f64, b: f64) -> (f64, f64) {
     let s = a + b;
     if add_ok(a, b, s) {
         let e = two_sum_err(a, b, s);
-        (
-            if e < 0.0 { s.next_down() } else { s },
-            if e > 0.0 { s.next_up() } else { s },
-        )
+        (dn_from(s, e), up_from(s, e))
     } else {
         (s.next_down(), s.next_up())
     }
 }
 
-/// `a * b` rounded both ways with one FMA residual (for point intervals).
+/// `a * b` rounded both ways with one product residual (for point intervals).
 #[inline]
 pub(crate) fn mul_both(a: f64, b: f64) -> (f64, f64) {
     if a == 0.0 || b == 0.0 || !in_range(a) || !in_range(b) {
@@ -231,15 +294,12 @@ pub(crate) fn mul_both(a: f64, b: f64) -> (f64, f64) {
     }
     let p = a * b;
     match mul_err(a, b, p) {
-        Some(e) => (
-            if e < 0.0 { p.next_down() } else { p },
-            if e > 0.0 { p.next_up() } else { p },
-        ),
+        Some(e) => (dn_from(p, e), up_from(p, e)),
         None => (mul_dn(a, b), mul_up(a, b)),
     }
 }
 
-/// `a / b` rounded both ways with one FMA residual (for point intervals, `b` nonzero).
+/// `a / b` rounded both ways with one product residual (for point intervals, `b` nonzero).
 #[inline]
 pub(crate) fn div_both(a: f64, b: f64) -> (f64, f64) {
     if a == 0.0 || !in_range(a) || !in_range(b) {
@@ -247,10 +307,7 @@ pub(crate) fn div_both(a: f64, b: f64) -> (f64, f64) {
     }
     let q = a / b;
     match div_err(a, b, q) {
-        Some(e) => (
-            if e < 0.0 { q.next_down() } else { q },
-            if e > 0.0 { q.next_up() } else { q },
-        ),
+        Some(e) => (dn_from(q, e), up_from(q, e)),
         None => (div_dn(a, b), div_up(a, b)),
     }
 }

@@ -19,9 +19,12 @@ impl DenseQp {
         // The rows in the scaled variables (the buffer is moved out for the solve, without allocating).
         let mut at = std::mem::take(&mut self.ascaled);
         let n = self.n;
-        if self.has_objective && a.len() == b.len() * n && a.len() <= at.len() {
-            for (i, v) in a.iter().enumerate() {
-                at[i] = v * self.dsc[i % n.max(1)];
+        if self.has_objective && n > 0 && a.len() == b.len() * n && a.len() <= at.len() {
+            // Row by row (an integer division per entry, `i % n`, cost more than the products).
+            for (row, out) in a.chunks_exact(n).zip(at.chunks_exact_mut(n)) {
+                for ((o, v), d) in out.iter_mut().zip(row).zip(&self.dsc[..n]) {
+                    *o = v * d;
+                }
             }
         }
         let res = self.solve_scaled(a, &at, b);
@@ -109,231 +112,237 @@ impl DenseQp {
         let mut passes = 0;
         // Whether the last pass of step 1 used, for some row, a larger allowance than the final check's.
         let mut loose;
-        let status = loop {
-            let status = 'outer: loop {
-                // Step 1: the violated row to add (a previously active one first, then the most violated).
-                let mut pick: Option<(usize, bool, f64, f64)> = None;
-                loose = false;
-                for i in 0..rows {
-                    if self.is_active[i] || self.skip[i] {
-                        continue;
-                    }
-                    let row = &a[i * n..(i + 1) * n];
-                    let (mut v, mut mag, mut nrm, mut rz) = (0.0, 0.0, 0.0, 0.0);
-                    for k in 0..n {
-                        let t = row[k] * self.z[k];
-                        v += t;
-                        mag += t.abs();
-                        nrm += row[k] * row[k];
-                        rz += row[k].abs() * self.ymax[k];
-                    }
-                    let slack = v - b[i];
-                    let tol = FEAS_TOL * 1f64.max(b[i].abs()).max(mag).max(rz);
-                    // The allowance of the path exceeds the final check's for this row.
-                    loose |= rz > 1f64.max(b[i].abs() + mag);
-                    if !(slack.is_finite() && nrm.is_finite()) {
-                        return Err(DenseError::NonFinite {
-                            what: "a row's value at an iterate (overflow)",
-                            index: i,
-                        });
-                    }
-                    if slack >= -tol || nrm == 0.0 {
-                        if slack < -tol {
-                            // 0 >= b_i > 0: a row that no point satisfies.
-                            self.conflict.push(i);
-                            break 'outer DenseStatus::Infeasible;
+        let status = 'solve: {
+            if self.warm_optimum(a, b) {
+                break 'solve DenseStatus::Optimal;
+            }
+            loop {
+                let status = 'outer: loop {
+                    // Step 1: the violated row to add (a previously active one first, then the most violated).
+                    let mut pick: Option<(usize, bool, f64, f64)> = None;
+                    loose = false;
+                    for i in 0..rows {
+                        if self.is_active[i] || self.skip[i] {
+                            continue;
                         }
-                        continue;
-                    }
-                    let viol = -slack / nrm.sqrt();
-                    let warm = self.was_active[i];
-                    let better = match pick {
-                        None => true,
-                        Some((_, w, best, _)) => (warm && !w) || (warm == w && viol > best),
-                    };
-                    if better {
-                        pick = Some((i, warm, viol, tol));
-                    }
-                }
-                let Some((p, _, _, tol_p)) = pick else {
-                    // A row set aside must hold at the end like any other: otherwise its certificate stands (the
-                    // active set has not changed since it was set aside) and the rows have no common point.
-                    if self.skipped {
-                        // The accuracy the solve reached: the largest residual of an active row (each holds with
-                        // equality in exact arithmetic) relative to the size of its terms. A set-aside row is implied
-                        // by the active ones, so it is violated by no more than that rounding if the problem is
-                        // feasible.
-                        let mut act = 0.0f64;
-                        for &r in &self.active[..self.q] {
-                            let row = &a[r * n..(r + 1) * n];
-                            let (mut v, mut mag) = (0.0, 0.0);
-                            for k in 0..n {
-                                v += row[k] * self.z[k];
-                                mag += (row[k] * self.z[k]).abs();
-                            }
-                            act = act
-                                .max((v - b[r]).abs() / mag.max(b[r].abs()).max(f64::MIN_POSITIVE));
+                        let row = &a[i * n..(i + 1) * n];
+                        let (mut v, mut mag, mut nrm, mut rz) = (0.0, 0.0, 0.0, 0.0);
+                        for k in 0..n {
+                            let t = row[k] * self.z[k];
+                            v += t;
+                            mag += t.abs();
+                            nrm += row[k] * row[k];
+                            rz += row[k].abs() * self.ymax[k];
                         }
-                        for i in 0..rows {
-                            if !self.skip[i] {
-                                continue;
-                            }
-                            let row = &a[i * n..(i + 1) * n];
-                            let (mut v, mut mag, mut rz) = (0.0, 0.0, 0.0);
-                            for k in 0..n {
-                                v += row[k] * self.z[k];
-                                mag += (row[k] * self.z[k]).abs();
-                                rz += row[k].abs() * self.ymax[k];
-                            }
-                            let tol = FEAS_TOL * 1f64.max(b[i].abs()).max(mag).max(rz);
-                            if v - b[i] < -(tol + 4.0 * act * mag.max(b[i].abs())) {
+                        let slack = v - b[i];
+                        let tol = FEAS_TOL * 1f64.max(b[i].abs()).max(mag).max(rz);
+                        // The allowance of the path exceeds the final check's for this row.
+                        loose |= rz > 1f64.max(b[i].abs() + mag);
+                        if !(slack.is_finite() && nrm.is_finite()) {
+                            return Err(DenseError::NonFinite {
+                                what: "a row's value at an iterate (overflow)",
+                                index: i,
+                            });
+                        }
+                        if slack >= -tol || nrm == 0.0 {
+                            if slack < -tol {
+                                // 0 >= b_i > 0: a row that no point satisfies.
                                 self.conflict.push(i);
-                                self.conflict.extend_from_slice(&self.active[..self.q]);
                                 break 'outer DenseStatus::Infeasible;
                             }
+                            continue;
+                        }
+                        let viol = -slack / nrm.sqrt();
+                        let warm = self.was_active[i];
+                        let better = match pick {
+                            None => true,
+                            Some((_, w, best, _)) => (warm && !w) || (warm == w && viol > best),
+                        };
+                        if better {
+                            pick = Some((i, warm, viol, tol));
                         }
                     }
-                    break DenseStatus::Optimal;
-                };
-                let ap = &a[p * n..(p + 1) * n];
-                self.u[self.q] = 0.0;
-                // Step 2: move towards the row p, dropping rows on the way.
-                loop {
-                    self.iterations += 1;
-                    if self.iterations > self.max_iterations {
-                        break 'outer DenseStatus::MaxIterations;
-                    }
-                    let q = self.q;
-                    // d = J^T a_p.
-                    let mut dn = 0.0;
-                    for k in 0..n {
-                        let mut v = 0.0;
-                        for i in 0..n {
-                            v += self.j[i * s + k] * ap[i];
-                        }
-                        self.d[k] = v;
-                        dn += v * v;
-                    }
-                    // Primal direction z = J2 d2; its product with a_p is |d2|^2.
-                    let mut zn = 0.0;
-                    for k in q..n {
-                        zn += self.d[k] * self.d[k];
-                    }
-                    for i in 0..n {
-                        let mut v = 0.0;
-                        for k in q..n {
-                            v += self.j[i * s + k] * self.d[k];
-                        }
-                        self.step[i] = v;
-                    }
-                    // Dual direction r = R^{-1} d1.
-                    self.rdir[..q].copy_from_slice(&self.d[..q]);
-                    solve_upper(&self.r, q, s, &mut self.rdir[..q]);
-                    // Partial step: the first active multiplier to reach zero.
-                    let mut t1 = f64::INFINITY;
-                    let mut drop = usize::MAX;
-                    for jx in 0..q {
-                        if self.rdir[jx] > 0.0 {
-                            let ratio = self.u[jx] / self.rdir[jx];
-                            if ratio < t1 {
-                                t1 = ratio;
-                                drop = jx;
+                    let Some((p, _, _, tol_p)) = pick else {
+                        // A row set aside must hold at the end like any other: otherwise its certificate stands (the
+                        // active set has not changed since it was set aside) and the rows have no common point.
+                        if self.skipped {
+                            // The accuracy the solve reached: the largest residual of an active row (each holds with
+                            // equality in exact arithmetic) relative to the size of its terms. A set-aside row is implied
+                            // by the active ones, so it is violated by no more than that rounding if the problem is
+                            // feasible.
+                            let mut act = 0.0f64;
+                            for &r in &self.active[..self.q] {
+                                let row = &a[r * n..(r + 1) * n];
+                                let (mut v, mut mag) = (0.0, 0.0);
+                                for k in 0..n {
+                                    v += row[k] * self.z[k];
+                                    mag += (row[k] * self.z[k]).abs();
+                                }
+                                act = act.max(
+                                    (v - b[r]).abs() / mag.max(b[r].abs()).max(f64::MIN_POSITIVE),
+                                );
+                            }
+                            for i in 0..rows {
+                                if !self.skip[i] {
+                                    continue;
+                                }
+                                let row = &a[i * n..(i + 1) * n];
+                                let (mut v, mut mag, mut rz) = (0.0, 0.0, 0.0);
+                                for k in 0..n {
+                                    v += row[k] * self.z[k];
+                                    mag += (row[k] * self.z[k]).abs();
+                                    rz += row[k].abs() * self.ymax[k];
+                                }
+                                let tol = FEAS_TOL * 1f64.max(b[i].abs()).max(mag).max(rz);
+                                if v - b[i] < -(tol + 4.0 * act * mag.max(b[i].abs())) {
+                                    self.conflict.push(i);
+                                    self.conflict.extend_from_slice(&self.active[..self.q]);
+                                    break 'outer DenseStatus::Infeasible;
+                                }
                             }
                         }
-                    }
-                    if !(dn.is_finite() && zn.is_finite()) {
-                        return Err(DenseError::NonFinite {
-                            what: "a step direction (overflow)",
-                            index: p,
-                        });
-                    }
-                    // At most n linearly independent rows can be active: a further one is dependent, whatever
-                    // rounding says.
-                    let dependent = q == n || zn <= DEP_TOL * DEP_TOL * dn;
-                    let mut t2 = f64::INFINITY;
-                    if !dependent {
-                        let mut v = 0.0;
-                        for k in 0..n {
-                            v += ap[k] * self.z[k];
+                        break DenseStatus::Optimal;
+                    };
+                    let ap = &a[p * n..(p + 1) * n];
+                    self.u[self.q] = 0.0;
+                    // Step 2: move towards the row p, dropping rows on the way.
+                    loop {
+                        self.iterations += 1;
+                        if self.iterations > self.max_iterations {
+                            break 'outer DenseStatus::MaxIterations;
                         }
-                        t2 = ((b[p] - v) / zn).max(0.0);
-                        if !t2.is_finite() {
-                            // The step to row p overflows: the data are beyond what f64 can solve (this is
-                            // no proof of dependence, and a row set aside on it would be ignored).
+                        let q = self.q;
+                        // d = J^T a_p.
+                        let mut dn = 0.0;
+                        for k in 0..n {
+                            let mut v = 0.0;
+                            for i in 0..n {
+                                v += self.j[i * s + k] * ap[i];
+                            }
+                            self.d[k] = v;
+                            dn += v * v;
+                        }
+                        // Primal direction z = J2 d2; its product with a_p is |d2|^2.
+                        let mut zn = 0.0;
+                        for k in q..n {
+                            zn += self.d[k] * self.d[k];
+                        }
+                        for i in 0..n {
+                            let mut v = 0.0;
+                            for k in q..n {
+                                v += self.j[i * s + k] * self.d[k];
+                            }
+                            self.step[i] = v;
+                        }
+                        // Dual direction r = R^{-1} d1.
+                        self.rdir[..q].copy_from_slice(&self.d[..q]);
+                        solve_upper(&self.r, q, s, &mut self.rdir[..q]);
+                        // Partial step: the first active multiplier to reach zero.
+                        let mut t1 = f64::INFINITY;
+                        let mut drop = usize::MAX;
+                        for jx in 0..q {
+                            if self.rdir[jx] > 0.0 {
+                                let ratio = self.u[jx] / self.rdir[jx];
+                                if ratio < t1 {
+                                    t1 = ratio;
+                                    drop = jx;
+                                }
+                            }
+                        }
+                        if !(dn.is_finite() && zn.is_finite()) {
                             return Err(DenseError::NonFinite {
-                                what: "step length (overflow)",
+                                what: "a step direction (overflow)",
                                 index: p,
                             });
                         }
-                    }
-                    let t = t1.min(t2);
-                    if t.is_infinite() && self.u[q] == 0.0 && self.implied(a, b, p, tol_p) {
-                        // a_p = N r with r <= 0 and b_p <= r^T b_N: row p holds wherever the active rows do; its
-                        // violation is the rounding of the iterate. Set it aside until the active set changes.
-                        self.skip[p] = true;
-                        self.skipped = true;
-                        continue 'outer;
-                    }
-                    if t.is_infinite() {
-                        // a_p = N r with r <= 0 and b_p > r^T b_N: with the active rows, row p has no common point.
-                        self.conflict.push(p);
-                        for jx in 0..q {
-                            if self.rdir[jx] < 0.0 {
-                                self.conflict.push(self.active[jx]);
+                        // At most n linearly independent rows can be active: a further one is dependent, whatever
+                        // rounding says.
+                        let dependent = q == n || zn <= DEP_TOL * DEP_TOL * dn;
+                        let mut t2 = f64::INFINITY;
+                        if !dependent {
+                            let mut v = 0.0;
+                            for k in 0..n {
+                                v += ap[k] * self.z[k];
+                            }
+                            t2 = ((b[p] - v) / zn).max(0.0);
+                            if !t2.is_finite() {
+                                // The step to row p overflows: the data are beyond what f64 can solve (this is
+                                // no proof of dependence, and a row set aside on it would be ignored).
+                                return Err(DenseError::NonFinite {
+                                    what: "step length (overflow)",
+                                    index: p,
+                                });
                             }
                         }
-                        break 'outer DenseStatus::Infeasible;
-                    }
-                    for jx in 0..q {
-                        self.u[jx] -= t * self.rdir[jx];
-                    }
-                    self.u[q] += t;
-                    if !dependent {
-                        for i in 0..n {
-                            self.z[i] += t * self.step[i];
-                            self.ymax[i] = self.ymax[i].max(self.z[i].abs());
+                        let t = t1.min(t2);
+                        if t.is_infinite() && self.u[q] == 0.0 && self.implied(a, b, p, tol_p) {
+                            // a_p = N r with r <= 0 and b_p <= r^T b_N: row p holds wherever the active rows do; its
+                            // violation is the rounding of the iterate. Set it aside until the active set changes.
+                            self.skip[p] = true;
+                            self.skipped = true;
+                            continue 'outer;
                         }
+                        if t.is_infinite() {
+                            // a_p = N r with r <= 0 and b_p > r^T b_N: with the active rows, row p has no common point.
+                            self.conflict.push(p);
+                            for jx in 0..q {
+                                if self.rdir[jx] < 0.0 {
+                                    self.conflict.push(self.active[jx]);
+                                }
+                            }
+                            break 'outer DenseStatus::Infeasible;
+                        }
+                        for jx in 0..q {
+                            self.u[jx] -= t * self.rdir[jx];
+                        }
+                        self.u[q] += t;
+                        if !dependent {
+                            for i in 0..n {
+                                self.z[i] += t * self.step[i];
+                                self.ymax[i] = self.ymax[i].max(self.z[i].abs());
+                            }
+                        }
+                        if t2 <= t1 {
+                            self.add(p);
+                            if self.skipped {
+                                self.skip[..rows].iter_mut().for_each(|a| *a = false);
+                                self.skipped = false;
+                            }
+                            break;
+                        }
+                        self.drop(drop);
                     }
-                    if t2 <= t1 {
-                        self.add(p);
+                };
+                if status != DenseStatus::Optimal {
+                    break status;
+                }
+                // The last pass of step 1 checked every row that is neither active nor set aside, at this
+                // point, against the iterations' tolerance; when that tolerance was within the final one for
+                // every row (`loose` false), the point has not moved since and the active rows are accurate,
+                // the final check cannot fail and is skipped (the usual case on the hot path).
+                let unchanged = self.refine(a, b);
+                let proven =
+                    !loose && !self.skipped && unchanged.is_some_and(|res| res <= 0.25 * FINAL_TOL);
+                let verdict = if proven {
+                    None
+                } else {
+                    self.final_violation(a, b)
+                };
+                match verdict {
+                    None => break status,
+                    Some(row) if passes >= FINAL_PASSES => {
+                        self.q = self.q.min(n);
+                        return Err(DenseError::Inaccurate { row });
+                    }
+                    Some(_) => {
+                        passes += 1;
+                        for k in 0..n {
+                            self.ymax[k] = self.z[k].abs();
+                        }
                         if self.skipped {
                             self.skip[..rows].iter_mut().for_each(|a| *a = false);
                             self.skipped = false;
                         }
-                        break;
-                    }
-                    self.drop(drop);
-                }
-            };
-            if status != DenseStatus::Optimal {
-                break status;
-            }
-            // The last pass of step 1 checked every row that is neither active nor set aside, at this
-            // point, against the iterations' tolerance; when that tolerance was within the final one for
-            // every row (`loose` false), the point has not moved since and the active rows are accurate,
-            // the final check cannot fail and is skipped (the usual case on the hot path).
-            let unchanged = self.refine(a, b);
-            let proven =
-                !loose && !self.skipped && unchanged.is_some_and(|res| res <= 0.25 * FINAL_TOL);
-            let verdict = if proven {
-                None
-            } else {
-                self.final_violation(a, b)
-            };
-            match verdict {
-                None => break status,
-                Some(row) if passes >= FINAL_PASSES => {
-                    self.q = self.q.min(n);
-                    return Err(DenseError::Inaccurate { row });
-                }
-                Some(_) => {
-                    passes += 1;
-                    for k in 0..n {
-                        self.ymax[k] = self.z[k].abs();
-                    }
-                    if self.skipped {
-                        self.skip[..rows].iter_mut().for_each(|a| *a = false);
-                        self.skipped = false;
                     }
                 }
             }
@@ -360,6 +369,113 @@ impl DenseQp {
             _ => self.q = self.q.min(n),
         }
         Ok(status)
+    }
+
+    /// The warm start's shortcut (module documentation, "Warm start"): the optimum on the rows that were
+    /// active at the previous solve, when there are at most two of them and it is the optimum of this one.
+    ///
+    /// With those rows $N$ held with equality, the KKT point is $y = y_0 + \tilde G^{-1} N \lambda$ with
+    /// $(N^\top \tilde G^{-1} N) \lambda = b_N - N^\top y_0$, where $\tilde G^{-1} = J_0 J_0^\top$: a 1×1 or 2×2
+    /// system. It is taken only if its matrix is well conditioned, every $\lambda_j \ge 0$, the active rows
+    /// hold to `FINAL_TOL / 4` relative and every row passes the final check (module documentation, "Final
+    /// check"): then $y$ satisfies every condition under which the iteration reports `Optimal` (stationarity by
+    /// construction, the multipliers, every row), and it is the optimum the iteration would reach (the QP is
+    /// strictly convex), without its row scans and factor updates. Otherwise (a new active set, a dependent
+    /// pair, a negative multiplier) `false`, with nothing changed that the iteration reads: it starts from
+    /// the unconstrained minimiser as without the shortcut.
+    fn warm_optimum(&mut self, a: &[f64], b: &[f64]) -> bool {
+        let (n, s, rows) = (self.n, self.cap_n, self.rows);
+        let mut warm = [0usize; 2];
+        let mut q = 0;
+        for (i, &w) in self.was_active[..rows].iter().enumerate() {
+            if w {
+                if q == 2 || q == n {
+                    return false;
+                }
+                warm[q] = i;
+                q += 1;
+            }
+        }
+        // W = J0^T N (n x q) and the residual r = b_N - N^T y0.
+        let mut lam = [0.0f64; 2];
+        if q > 0 {
+            let mut m = [[0.0f64; 2]; 2];
+            let mut r = [0.0f64; 2];
+            for jx in 0..q {
+                let row = &a[warm[jx] * n..(warm[jx] + 1) * n];
+                let mut v = b[warm[jx]];
+                for k in 0..n {
+                    v -= row[k] * self.z0[k];
+                }
+                r[jx] = v;
+            }
+            // M = W^T W with W[k][jx] = sum_i J0[i][k] a_{warm[jx], i}.
+            for k in 0..n {
+                let mut wk = [0.0f64; 2];
+                for jx in 0..q {
+                    let row = &a[warm[jx] * n..(warm[jx] + 1) * n];
+                    let mut v = 0.0;
+                    for i in 0..n {
+                        v += self.j0[i * s + k] * row[i];
+                    }
+                    wk[jx] = v;
+                }
+                self.d[k] = wk[0];
+                self.step[k] = wk[1];
+                for j1 in 0..q {
+                    for j2 in 0..q {
+                        m[j1][j2] += wk[j1] * wk[j2];
+                    }
+                }
+            }
+            if q == 1 {
+                if m[0][0].is_nan() || m[0][0] <= 0.0 {
+                    return false;
+                }
+                lam[0] = r[0] / m[0][0];
+            } else {
+                let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+                // A nearly dependent pair is left to the iteration (its dependence tests).
+                if det.is_nan() || det <= 1e-8 * m[0][0] * m[1][1] {
+                    return false;
+                }
+                lam[0] = (r[0] * m[1][1] - m[0][1] * r[1]) / det;
+                lam[1] = (m[0][0] * r[1] - m[1][0] * r[0]) / det;
+            }
+            let valid = |l: f64| l.is_finite() && l >= 0.0;
+            if !(valid(lam[0]) && valid(lam[1])) {
+                return false;
+            }
+        }
+        // y = y0 + J0 (W lambda), into z (the iteration starts from z0 and J0 again if the shortcut fails).
+        for k in 0..n {
+            self.rdir[k] = self.d[k] * lam[0] + if q == 2 { self.step[k] * lam[1] } else { 0.0 };
+        }
+        if q == 0 {
+            self.rdir[..n].iter_mut().for_each(|v| *v = 0.0);
+        }
+        for i in 0..n {
+            let mut v = self.z0[i];
+            for k in 0..n {
+                v += self.j0[i * s + k] * self.rdir[k];
+            }
+            self.z[i] = v;
+        }
+        self.active[..q].copy_from_slice(&warm[..q]);
+        self.q = q;
+        let accepted = self.z[..n].iter().all(|v| v.is_finite())
+            && self.active_residual(a, b) <= 0.25 * FINAL_TOL
+            && self.final_violation(a, b).is_none();
+        if !accepted {
+            self.q = 0;
+            self.z[..n].copy_from_slice(&self.z0[..n]);
+            return false;
+        }
+        for jx in 0..q {
+            self.u[jx] = lam[jx];
+            self.is_active[warm[jx]] = true;
+        }
+        true
     }
 
     /// Whether the certificate $a_p = N r$, $r \le 0$ (in `self.rdir`) is consistent: the gap $b_p - r^\top

@@ -34,7 +34,12 @@
 //!
 //! **Warm start.** Among the violated rows, a row that was active at the previous solve is added first (then
 //! the most violated by normalised distance). For a control loop, where the active set changes rarely from one
-//! period to the next, the first additions are then usually the final active set.
+//! period to the next, the first additions are then usually the final active set. Before any of that, when
+//! at most two rows were active at the previous solve (the usual case for a few inputs), the optimum on
+//! exactly those rows is computed in closed form (a 1×1 or 2×2 system for the multipliers) and taken if it
+//! meets every condition under which the iteration reports an optimum: non-negative multipliers, the active
+//! rows held to `FINAL_TOL / 4` and every row passing the final check below. Otherwise the iteration runs
+//! from the unconstrained minimiser as it would have (`DenseQp::warm_optimum` in `dense/active_set.rs`).
 //!
 //! **Tolerances.** A row counts as violated when $a_i^\top y - b_i < -\epsilon_i$ with
 //! $\epsilon_i =$ [`FEAS_TOL`] $\cdot \max(1, |b_i|, \sum_k |a_{ik} y_k|, \sum_k |a_{ik}|\, y^{max}_k)$
@@ -179,6 +184,11 @@ pub struct DenseQp {
     dsc: Vec<f64>,
     gs: Vec<f64>,
     cs: Vec<f64>,
+    /// The number of variables of the $\tilde G$ whose factor `chol` and `j0` hold (0: none). A controller
+    /// with a constant cost passes the same $G$ at every step, and its scaled $\tilde G$ is then bitwise the
+    /// same (the relaxation's diagonal weight, which changes with the step, scales to 1): the factorisation
+    /// is reused instead of recomputed, which gives bit for bit the same factor.
+    factored_n: usize,
     /// The rows of the current solve in the scaled variables, $\tilde a_i = D a_i$ (`cap_r x cap_n`).
     ascaled: Vec<f64>,
     d: Vec<f64>,
@@ -222,6 +232,7 @@ impl DenseQp {
             dsc: vec![1.0; max_vars],
             gs: vec![0.0; n2],
             cs: vec![0.0; max_vars],
+            factored_n: 0,
             ascaled: vec![0.0; max_vars * max_rows],
             d: vec![0.0; max_vars],
             step: vec![0.0; max_vars],
@@ -295,12 +306,23 @@ impl DenseQp {
             }
             self.dsc[i] = 1.0 / gii.sqrt();
         }
+        // Whether the scaled matrix is bitwise the one already factored (then the factor is kept).
+        let mut same = self.factored_n == n;
         for i in 0..n {
             for k in 0..n {
-                self.gs[i * s + k] = self.dsc[i] * self.g[i * s + k] * self.dsc[k];
+                let v = if i == k {
+                    1.0
+                } else {
+                    self.dsc[i] * self.g[i * s + k] * self.dsc[k]
+                };
+                same &= v.to_bits() == self.gs[i * s + k].to_bits();
+                self.gs[i * s + k] = v;
             }
-            self.gs[i * s + i] = 1.0;
             self.cs[i] = self.dsc[i] * c[i];
+        }
+        if !same {
+            // Invalid until the factorisation below succeeds (an error on the way leaves none).
+            self.factored_n = 0;
         }
         if let Some(i) = self.gs[..s * n].iter().position(|v| !v.is_finite()) {
             return Err(DenseError::NonFinite {
@@ -316,11 +338,14 @@ impl DenseQp {
         }
         // G~ = L L^T. The pivot test is relative to the diagonal entry, which is 1 here: a pivot lost to
         // cancellation is a sign of near-singularity, a variable on a much smaller scale than the others is not.
-        self.chol
-            .factor(&self.gs, n, s, 1e-15)
-            .map_err(|e| DenseError::NotPositiveDefinite { column: e.column })?;
-        // J0 = L^{-T} (upper triangular), the J of the unconstrained start.
-        self.chol.inverse_transpose_into(&mut self.j0, s);
+        if !same {
+            self.chol
+                .factor(&self.gs, n, s, 1e-15)
+                .map_err(|e| DenseError::NotPositiveDefinite { column: e.column })?;
+            // J0 = L^{-T} (upper triangular), the J of the unconstrained start.
+            self.chol.inverse_transpose_into(&mut self.j0, s);
+            self.factored_n = n;
+        }
         // y0 = -G~^{-1} c~ = -J0 (J0^T c~): two products with the J0 just computed (the pair of triangular solves
         // with L through nalgebra cost about 270 instructions more at n = 2, measured with callgrind).
         for k in 0..n {

@@ -485,6 +485,17 @@ pub(super) struct Objective {
     chol: Cholesky,
     /// $q_u$ (length $m$).
     pub(super) q: Vec<f64>,
+    /// The $H$ and $S$ of the last successful [`Objective::load_h`] (bitwise) with its $c$, or `None`: a
+    /// constant cost passes the same $H$ at every step, and the checks, $\tilde H$ and $c$ are functions of
+    /// $(H, S)$ alone, so they are kept instead of recomputed.
+    loaded: Option<f64>,
+    last_h: Vec<f64>,
+    last_s: Vec<f64>,
+}
+
+/// Whether two slices hold bitwise the same floats.
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 impl Objective {
@@ -494,6 +505,9 @@ impl Objective {
             hs: vec![0.0; m * m],
             chol: Cholesky::with_capacity(m),
             q: vec![0.0; m],
+            loaded: None,
+            last_h: vec![0.0; m * m],
+            last_s: vec![0.0; m],
         }
     }
 
@@ -502,6 +516,12 @@ impl Objective {
     pub(super) fn load_h(&mut self, h: &[f64], s: &[f64]) -> Result<f64, RobustQpError> {
         let m = self.m;
         check_len("h (m * m)", h, m * m)?;
+        if let Some(c) = self.loaded {
+            if same_bits(h, &self.last_h) && same_bits(s, &self.last_s) {
+                return Ok(c);
+            }
+        }
+        self.loaded = None;
         if let Some(k) = h.iter().position(|v| !v.is_finite()) {
             return Err(RobustQpError::NonFinite {
                 what: format!("h[{k}]"),
@@ -532,6 +552,11 @@ impl Objective {
         self.chol
             .factor(&self.hs, m, m, 1e-14)
             .map_err(|_| RobustQpError::NotPositiveDefinite)?;
+        if s.len() == m {
+            self.last_h.copy_from_slice(h);
+            self.last_s.copy_from_slice(s);
+            self.loaded = Some(c);
+        }
         Ok(c)
     }
 
