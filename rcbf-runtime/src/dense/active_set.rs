@@ -347,6 +347,23 @@ impl DenseQp {
                 }
             }
         };
+        if status == DenseStatus::Optimal && (1..=2.min(n)).contains(&self.q) {
+            // The same closed form as the warm start's shortcut on the final active set, so that the answer
+            // is the same bits whether the shortcut or the iteration found that set (it does not depend on the
+            // previous solve); kept only if it passes the same checks, else the iteration's point stays.
+            let q = self.q;
+            let mut set = [self.active[0], if q == 2 { self.active[1] } else { 0 }];
+            if q == 2 && set[1] < set[0] {
+                set.swap(0, 1);
+            }
+            let order = [self.active[0], if q == 2 { self.active[1] } else { 0 }];
+            self.ymax[..n].copy_from_slice(&self.z[..n]);
+            if !self.closed_form(a, b, set, q) {
+                self.z[..n].copy_from_slice(&self.ymax[..n]);
+                self.active[..q].copy_from_slice(&order[..q]);
+                self.q = q;
+            }
+        }
         if status == DenseStatus::Optimal {
             let bad_z = self.z[..n].iter().position(|v| !v.is_finite());
             let bad_u = self.u[..self.q].iter().position(|v| !v.is_finite());
@@ -384,7 +401,7 @@ impl DenseQp {
     /// pair, a negative multiplier) `false`, with nothing changed that the iteration reads: it starts from
     /// the unconstrained minimiser as without the shortcut.
     fn warm_optimum(&mut self, a: &[f64], b: &[f64]) -> bool {
-        let (n, s, rows) = (self.n, self.cap_n, self.rows);
+        let (n, rows) = (self.n, self.rows);
         let mut warm = [0usize; 2];
         let mut q = 0;
         for (i, &w) in self.was_active[..rows].iter().enumerate() {
@@ -396,6 +413,23 @@ impl DenseQp {
                 q += 1;
             }
         }
+        if self.closed_form(a, b, warm, q) {
+            for &row in &warm[..q] {
+                self.is_active[row] = true;
+            }
+            true
+        } else {
+            self.q = 0;
+            self.z[..n].copy_from_slice(&self.z0[..n]);
+            false
+        }
+    }
+
+    /// The optimum with the rows `set[..q]` (`q <= 2`, increasing) held with equality, in closed form (see
+    /// [`DenseQp::warm_optimum`]): on success `z`, `active[..q]`, `q` and the multipliers `u[..q]` hold it
+    /// and the result is `true`; `false` when it fails a check (then `z`, `active` and `q` are overwritten).
+    fn closed_form(&mut self, a: &[f64], b: &[f64], warm: [usize; 2], q: usize) -> bool {
+        let (n, s) = (self.n, self.cap_n);
         // W = J0^T N (n x q) and the residual r = b_N - N^T y0.
         let mut lam = [0.0f64; 2];
         if q > 0 {
@@ -448,34 +482,31 @@ impl DenseQp {
             }
         }
         // y = y0 + J0 (W lambda), into z (the iteration starts from z0 and J0 again if the shortcut fails).
-        for k in 0..n {
-            self.rdir[k] = self.d[k] * lam[0] + if q == 2 { self.step[k] * lam[1] } else { 0.0 };
-        }
+        // With no row, y0 itself, as the iteration leaves it (adding a zero would turn a -0.0 into +0.0).
         if q == 0 {
-            self.rdir[..n].iter_mut().for_each(|v| *v = 0.0);
-        }
-        for i in 0..n {
-            let mut v = self.z0[i];
+            self.z[..n].copy_from_slice(&self.z0[..n]);
+        } else {
             for k in 0..n {
-                v += self.j0[i * s + k] * self.rdir[k];
+                self.rdir[k] =
+                    self.d[k] * lam[0] + if q == 2 { self.step[k] * lam[1] } else { 0.0 };
             }
-            self.z[i] = v;
+            for i in 0..n {
+                let mut v = self.z0[i];
+                for k in 0..n {
+                    v += self.j0[i * s + k] * self.rdir[k];
+                }
+                self.z[i] = v;
+            }
         }
         self.active[..q].copy_from_slice(&warm[..q]);
         self.q = q;
         let accepted = self.z[..n].iter().all(|v| v.is_finite())
             && self.active_residual(a, b) <= 0.25 * FINAL_TOL
             && self.final_violation(a, b).is_none();
-        if !accepted {
-            self.q = 0;
-            self.z[..n].copy_from_slice(&self.z0[..n]);
-            return false;
+        if accepted {
+            self.u[..q].copy_from_slice(&lam[..q]);
         }
-        for jx in 0..q {
-            self.u[jx] = lam[jx];
-            self.is_active[warm[jx]] = true;
-        }
-        true
+        accepted
     }
 
     /// Whether the certificate $a_p = N r$, $r \le 0$ (in `self.rdir`) is consistent: the gap $b_p - r^\top

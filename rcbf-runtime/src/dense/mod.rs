@@ -39,7 +39,10 @@
 //! exactly those rows is computed in closed form (a 1×1 or 2×2 system for the multipliers) and taken if it
 //! meets every condition under which the iteration reports an optimum: non-negative multipliers, the active
 //! rows held to `FINAL_TOL / 4` and every row passing the final check below. Otherwise the iteration runs
-//! from the unconstrained minimiser as it would have (`DenseQp::warm_optimum` in `dense/active_set.rs`).
+//! from the unconstrained minimiser as it would have (`DenseQp::warm_optimum` in `dense/active_set.rs`). An
+//! optimum that the iteration finds on at most two active rows is replaced by the same closed form on that set
+//! (if it passes the same checks), so that the answer is the same bits whichever way the set was found: it
+//! does not depend on the previous solve.
 //!
 //! **Tolerances.** A row counts as violated when $a_i^\top y - b_i < -\epsilon_i$ with
 //! $\epsilon_i =$ [`FEAS_TOL`] $\cdot \max(1, |b_i|, \sum_k |a_{ik} y_k|, \sum_k |a_{ik}|\, y^{max}_k)$
