@@ -112,8 +112,10 @@ impl DenseQp {
         let mut passes = 0;
         // Whether the last pass of step 1 used, for some row, a larger allowance than the final check's.
         let mut loose;
+        // Whether the warm start's shortcut gave the answer (then it is already the closed form below).
+        let shortcut = self.warm_optimum(a, b);
         let status = 'solve: {
-            if self.warm_optimum(a, b) {
+            if shortcut {
                 break 'solve DenseStatus::Optimal;
             }
             loop {
@@ -347,7 +349,7 @@ impl DenseQp {
                 }
             }
         };
-        if status == DenseStatus::Optimal && (1..=2.min(n)).contains(&self.q) {
+        if status == DenseStatus::Optimal && !shortcut && (1..=2.min(n)).contains(&self.q) {
             // The same closed form as the warm start's shortcut on the final active set, so that the answer
             // is the same bits whether the shortcut or the iteration found that set (it does not depend on the
             // previous solve); kept only if it passes the same checks, else the iteration's point stays.
