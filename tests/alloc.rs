@@ -170,6 +170,7 @@ fn control_steps_with_the_dense_solver_do_not_allocate() {
 /// cuts and the second QP work in the buffers `set_joint` allocated.
 #[test]
 fn control_steps_with_the_joint_row_do_not_allocate() {
+    let _serial = serial();
     use rcbf::JointRow;
     use rcbf_models::zoo::ObstacleUnicycle;
     let states: Vec<Vec<f64>> = (0..2000)

@@ -1067,6 +1067,119 @@ impl ::rcbf::__private::Model for Altitude {
             _ => ::rcbf::__private::Interval::ENTIRE,
         }
     }
+    fn barrier_joint(
+        &self,
+        __rcbf_i: usize,
+        __rcbf_x: &[f64],
+        ::rcbf::__private::ParamBoxes {
+            theta: __rcbf_theta,
+            theta_dot: __rcbf_theta_dot,
+        }: ::rcbf::__private::ParamBoxes<'_>,
+        __rcbf_center: &mut [::rcbf::__private::Interval],
+        __rcbf_cols: &mut [::rcbf::__private::Interval],
+    ) -> bool {
+        match __rcbf_i {
+            0 => {
+                let w: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    __rcbf_x[1],
+                );
+                let grav: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.grav,
+                );
+                let cd: ::rcbf::__private::Interval = __rcbf_theta[2];
+                let ms: ::rcbf::__private::Interval = __rcbf_theta[1];
+                let kt: ::rcbf::__private::Interval = __rcbf_theta[0];
+                let z: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    __rcbf_x[0],
+                );
+                let zmin: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.zmin,
+                );
+                let gamma: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.gamma,
+                );
+                let __rcbf_rate_kt: ::rcbf::__private::Interval = __rcbf_theta_dot[0];
+                let __rcbf_rate_ms: ::rcbf::__private::Interval = __rcbf_theta_dot[1];
+                let __rcbf_t2: ::rcbf::__private::Interval = -grav;
+                let __rcbf_t5: ::rcbf::__private::Interval = cd / ms;
+                let __rcbf_t6: ::rcbf::__private::Interval = __rcbf_t5 * w;
+                let __rcbf_t7: ::rcbf::__private::Interval = w.abs();
+                let __rcbf_t8: ::rcbf::__private::Interval = __rcbf_t6 * __rcbf_t7;
+                let __rcbf_t9: ::rcbf::__private::Interval = __rcbf_t2 - __rcbf_t8;
+                let __rcbf_t12: ::rcbf::__private::Interval = kt / ms;
+                let __rcbf_t15: ::rcbf::__private::Interval = z - zmin;
+                let __rcbf_t16: ::rcbf::__private::Interval = w * __rcbf_t7;
+                let __rcbf_t17: ::rcbf::__private::Interval = __rcbf_t12 - grav;
+                let __rcbf_t18: ::rcbf::__private::Interval = __rcbf_t16 / __rcbf_t17;
+                let __rcbf_t19: ::rcbf::__private::Interval = __rcbf_t15 + __rcbf_t18;
+                let __rcbf_t23: ::rcbf::__private::Interval = gamma * __rcbf_t19;
+                let __rcbf_t25: ::rcbf::__private::Interval = ms.powi(2);
+                let __rcbf_t26: ::rcbf::__private::Interval = __rcbf_t17.powi(2);
+                let __rcbf_t27: ::rcbf::__private::Interval = w.sign();
+                let __rcbf_t28: ::rcbf::__private::Interval = w * __rcbf_t27;
+                let __rcbf_t29: ::rcbf::__private::Interval = __rcbf_t7 + __rcbf_t28;
+                let __rcbf_t30: ::rcbf::__private::Interval = __rcbf_t29 / __rcbf_t17;
+                let __rcbf_t31: ::rcbf::__private::Interval = __rcbf_t30 * __rcbf_t9;
+                let __rcbf_t32: ::rcbf::__private::Interval = w + __rcbf_t31;
+                let __rcbf_t33: ::rcbf::__private::Interval = __rcbf_t30 * __rcbf_t12;
+                let __rcbf_t39: ::rcbf::__private::Interval = __rcbf_t16 / ms;
+                let __rcbf_t40: ::rcbf::__private::Interval = __rcbf_t39 / __rcbf_t26;
+                let __rcbf_t42: ::rcbf::__private::Interval = kt / __rcbf_t25;
+                let __rcbf_t44: ::rcbf::__private::Interval = __rcbf_t16 * __rcbf_t42;
+                let __rcbf_t48: ::rcbf::__private::Interval = __rcbf_t44 / __rcbf_t26;
+                let __rcbf_t49: ::rcbf::__private::Interval = __rcbf_t32 + __rcbf_t23;
+                let __rcbf_t51: ::rcbf::__private::Interval = __rcbf_t40
+                    * __rcbf_rate_kt;
+                let __rcbf_t52: ::rcbf::__private::Interval = -__rcbf_t51;
+                let __rcbf_t54: ::rcbf::__private::Interval = __rcbf_t48
+                    * __rcbf_rate_ms;
+                let __rcbf_t55: ::rcbf::__private::Interval = __rcbf_t52 + __rcbf_t54;
+                let __rcbf_t57: ::rcbf::__private::Interval = __rcbf_t49 + __rcbf_t55;
+                if !(ms.lo > 0.0 || ms.hi < 0.0) || !(ms.lo > 0.0 || ms.hi < 0.0)
+                    || !(__rcbf_t17.lo > 0.0 || __rcbf_t17.hi < 0.0)
+                    || !(__rcbf_t17.lo > 0.0 || __rcbf_t17.hi < 0.0)
+                    || !(ms.lo > 0.0 || ms.hi < 0.0)
+                    || !(__rcbf_t26.lo > 0.0 || __rcbf_t26.hi < 0.0)
+                    || !(__rcbf_t25.lo > 0.0 || __rcbf_t25.hi < 0.0)
+                    || !(__rcbf_t26.lo > 0.0 || __rcbf_t26.hi < 0.0)
+                    || !(ms.lo > 0.0 || ms.hi < 0.0)
+                    || !(__rcbf_t17.lo > 0.0 || __rcbf_t17.hi < 0.0)
+                {
+                    return false;
+                }
+                let __rcbf_zb: [::rcbf::__private::Interval; 6] = [
+                    __rcbf_theta[0],
+                    __rcbf_theta[1],
+                    __rcbf_theta[2],
+                    __rcbf_theta_dot[0],
+                    __rcbf_theta_dot[1],
+                    __rcbf_theta_dot[2],
+                ];
+                let (mut __rcbf_c, mut __rcbf_v) = (
+                    [::rcbf::__private::Interval::ZERO; 6],
+                    [::rcbf::__private::Interval::ZERO; 4],
+                );
+                ::rcbf::__private::joint::joint_columns(
+                    &__rcbf_zb,
+                    &[0, 3],
+                    &mut __rcbf_c,
+                    &mut __rcbf_v,
+                    |
+                        __rcbf_b: &[::rcbf::__private::Interval],
+                        __rcbf_o: &mut [::rcbf::__private::Interval]|
+                    self.__rcbf_b0_q(__rcbf_x, __rcbf_b, __rcbf_o),
+                    |
+                        __rcbf_b: &[::rcbf::__private::Interval],
+                        __rcbf_j: usize,
+                        __rcbf_o: &mut [::rcbf::__private::Interval]|
+                    self.__rcbf_b0_jcol(__rcbf_x, __rcbf_b, __rcbf_j, __rcbf_o),
+                    __rcbf_center,
+                    __rcbf_cols,
+                )
+            }
+            _ => false,
+        }
+    }
     fn has_state_box(&self) -> bool {
         true
     }

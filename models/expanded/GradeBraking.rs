@@ -61,7 +61,218 @@ barrier stop:
     clippy::pedantic,
     clippy::nursery
 )]
-impl GradeBraking {}
+impl GradeBraking {
+    #[doc(hidden)]
+    #[inline]
+    fn __rcbf_j0_q<S: ::rcbf::__private::bounds::StateValue>(
+        &self,
+        __rcbf_x: &[S],
+        __rcbf_z: &[::rcbf::__private::Interval],
+        __rcbf_out: &mut [::rcbf::__private::Interval],
+    ) {
+        let __rcbf_theta = &__rcbf_z[..3];
+        let __rcbf_theta_dot = &__rcbf_z[3..];
+        let grav: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            self.grav,
+        );
+        let beta: ::rcbf::__private::Interval = __rcbf_theta[0];
+        let cr: ::rcbf::__private::Interval = __rcbf_theta[2];
+        let v: ::rcbf::__private::Interval = ::rcbf::__private::bounds::StateValue::interval(
+            __rcbf_x[0],
+        );
+        let mu: ::rcbf::__private::Interval = __rcbf_theta[1];
+        let d: ::rcbf::__private::Interval = ::rcbf::__private::bounds::StateValue::interval(
+            __rcbf_x[1],
+        );
+        let dmin: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            self.dmin,
+        );
+        let adec: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            self.adec,
+        );
+        let gamma: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            self.gamma,
+        );
+        let __rcbf_t3: ::rcbf::__private::Interval = beta.sin();
+        let __rcbf_t4: ::rcbf::__private::Interval = grav * __rcbf_t3;
+        let __rcbf_t5: ::rcbf::__private::Interval = -__rcbf_t4;
+        let __rcbf_t9: ::rcbf::__private::Interval = v.powi(2);
+        let __rcbf_t10: ::rcbf::__private::Interval = cr * __rcbf_t9;
+        let __rcbf_t11: ::rcbf::__private::Interval = __rcbf_t5 - __rcbf_t10;
+        let __rcbf_t15: ::rcbf::__private::Interval = mu * grav;
+        let __rcbf_t17: ::rcbf::__private::Interval = beta.cos();
+        let __rcbf_t18: ::rcbf::__private::Interval = __rcbf_t15 * __rcbf_t17;
+        let __rcbf_t23: ::rcbf::__private::Interval = d - dmin;
+        let __rcbf_t25: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            2f64,
+        ) * adec;
+        let __rcbf_t26: ::rcbf::__private::Interval = __rcbf_t9 / __rcbf_t25;
+        let __rcbf_t27: ::rcbf::__private::Interval = __rcbf_t23 - __rcbf_t26;
+        let __rcbf_t31: ::rcbf::__private::Interval = gamma * __rcbf_t27;
+        let __rcbf_t33: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            2f64,
+        ) * v;
+        let __rcbf_t34: ::rcbf::__private::Interval = __rcbf_t33 / __rcbf_t25;
+        let __rcbf_t37: ::rcbf::__private::Interval = __rcbf_t34 * __rcbf_t11;
+        let __rcbf_t38: ::rcbf::__private::Interval = -__rcbf_t37;
+        let __rcbf_t39: ::rcbf::__private::Interval = __rcbf_t38 - v;
+        let __rcbf_t40: ::rcbf::__private::Interval = __rcbf_t34 * __rcbf_t18;
+        let __rcbf_t42: ::rcbf::__private::Interval = __rcbf_t39 + __rcbf_t31;
+        __rcbf_out[0] = __rcbf_t42;
+        __rcbf_out[1] = __rcbf_t40;
+    }
+    #[doc(hidden)]
+    #[inline]
+    fn __rcbf_j0_jac<S: ::rcbf::__private::bounds::StateValue>(
+        &self,
+        __rcbf_x: &[S],
+        __rcbf_z: &[::rcbf::__private::Interval],
+        __rcbf_out: &mut [::rcbf::__private::Interval],
+    ) {
+        let __rcbf_theta = &__rcbf_z[..3];
+        let __rcbf_theta_dot = &__rcbf_z[3..];
+        let grav: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            self.grav,
+        );
+        let beta: ::rcbf::__private::Interval = __rcbf_theta[0];
+        let v: ::rcbf::__private::Interval = ::rcbf::__private::bounds::StateValue::interval(
+            __rcbf_x[0],
+        );
+        let mu: ::rcbf::__private::Interval = __rcbf_theta[1];
+        let adec: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            self.adec,
+        );
+        let __rcbf_t3: ::rcbf::__private::Interval = beta.sin();
+        let __rcbf_t9: ::rcbf::__private::Interval = v.powi(2);
+        let __rcbf_t15: ::rcbf::__private::Interval = mu * grav;
+        let __rcbf_t17: ::rcbf::__private::Interval = beta.cos();
+        let __rcbf_t25: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            2f64,
+        ) * adec;
+        let __rcbf_t33: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+            2f64,
+        ) * v;
+        let __rcbf_t34: ::rcbf::__private::Interval = __rcbf_t33 / __rcbf_t25;
+        let __rcbf_t46: ::rcbf::__private::Interval = grav * __rcbf_t17;
+        let __rcbf_t48: ::rcbf::__private::Interval = __rcbf_t34 * __rcbf_t46;
+        let __rcbf_t51: ::rcbf::__private::Interval = __rcbf_t34 * __rcbf_t9;
+        let __rcbf_t54: ::rcbf::__private::Interval = __rcbf_t15 * __rcbf_t3;
+        let __rcbf_t56: ::rcbf::__private::Interval = __rcbf_t34 * __rcbf_t54;
+        let __rcbf_t57: ::rcbf::__private::Interval = -__rcbf_t56;
+        __rcbf_out[0] = __rcbf_t48;
+        __rcbf_out[1] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[2] = __rcbf_t51;
+        __rcbf_out[3] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[4] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[5] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[6] = __rcbf_t57;
+        __rcbf_out[7] = __rcbf_t48;
+        __rcbf_out[8] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[9] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[10] = ::rcbf::__private::Interval::point(0f64);
+        __rcbf_out[11] = ::rcbf::__private::Interval::point(0f64);
+    }
+    #[doc(hidden)]
+    #[inline]
+    fn __rcbf_j0_jcol<S: ::rcbf::__private::bounds::StateValue>(
+        &self,
+        __rcbf_x: &[S],
+        __rcbf_z: &[::rcbf::__private::Interval],
+        __rcbf_j: usize,
+        __rcbf_out: &mut [::rcbf::__private::Interval],
+    ) {
+        let __rcbf_theta = &__rcbf_z[..3];
+        let __rcbf_theta_dot = &__rcbf_z[3..];
+        match __rcbf_j {
+            0 => {
+                let grav: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.grav,
+                );
+                let beta: ::rcbf::__private::Interval = __rcbf_theta[0];
+                let v: ::rcbf::__private::Interval = ::rcbf::__private::bounds::StateValue::interval(
+                    __rcbf_x[0],
+                );
+                let mu: ::rcbf::__private::Interval = __rcbf_theta[1];
+                let adec: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.adec,
+                );
+                let __rcbf_t3: ::rcbf::__private::Interval = beta.sin();
+                let __rcbf_t15: ::rcbf::__private::Interval = mu * grav;
+                let __rcbf_t17: ::rcbf::__private::Interval = beta.cos();
+                let __rcbf_t25: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    2f64,
+                ) * adec;
+                let __rcbf_t33: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    2f64,
+                ) * v;
+                let __rcbf_t34: ::rcbf::__private::Interval = __rcbf_t33 / __rcbf_t25;
+                let __rcbf_t46: ::rcbf::__private::Interval = grav * __rcbf_t17;
+                let __rcbf_t48: ::rcbf::__private::Interval = __rcbf_t34 * __rcbf_t46;
+                let __rcbf_t54: ::rcbf::__private::Interval = __rcbf_t15 * __rcbf_t3;
+                let __rcbf_t56: ::rcbf::__private::Interval = __rcbf_t34 * __rcbf_t54;
+                let __rcbf_t57: ::rcbf::__private::Interval = -__rcbf_t56;
+                __rcbf_out[0] = __rcbf_t48;
+                __rcbf_out[1] = __rcbf_t57;
+            }
+            1 => {
+                let grav: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.grav,
+                );
+                let beta: ::rcbf::__private::Interval = __rcbf_theta[0];
+                let v: ::rcbf::__private::Interval = ::rcbf::__private::bounds::StateValue::interval(
+                    __rcbf_x[0],
+                );
+                let adec: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.adec,
+                );
+                let __rcbf_t17: ::rcbf::__private::Interval = beta.cos();
+                let __rcbf_t25: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    2f64,
+                ) * adec;
+                let __rcbf_t33: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    2f64,
+                ) * v;
+                let __rcbf_t34: ::rcbf::__private::Interval = __rcbf_t33 / __rcbf_t25;
+                let __rcbf_t46: ::rcbf::__private::Interval = grav * __rcbf_t17;
+                let __rcbf_t48: ::rcbf::__private::Interval = __rcbf_t34 * __rcbf_t46;
+                __rcbf_out[0] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_out[1] = __rcbf_t48;
+            }
+            2 => {
+                let v: ::rcbf::__private::Interval = ::rcbf::__private::bounds::StateValue::interval(
+                    __rcbf_x[0],
+                );
+                let adec: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.adec,
+                );
+                let __rcbf_t9: ::rcbf::__private::Interval = v.powi(2);
+                let __rcbf_t25: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    2f64,
+                ) * adec;
+                let __rcbf_t33: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    2f64,
+                ) * v;
+                let __rcbf_t34: ::rcbf::__private::Interval = __rcbf_t33 / __rcbf_t25;
+                let __rcbf_t51: ::rcbf::__private::Interval = __rcbf_t34 * __rcbf_t9;
+                __rcbf_out[0] = __rcbf_t51;
+                __rcbf_out[1] = ::rcbf::__private::Interval::point(0f64);
+            }
+            3 => {
+                __rcbf_out[0] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_out[1] = ::rcbf::__private::Interval::point(0f64);
+            }
+            4 => {
+                __rcbf_out[0] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_out[1] = ::rcbf::__private::Interval::point(0f64);
+            }
+            5 => {
+                __rcbf_out[0] = ::rcbf::__private::Interval::point(0f64);
+                __rcbf_out[1] = ::rcbf::__private::Interval::point(0f64);
+            }
+            _ => {}
+        }
+    }
+}
 #[automatically_derived]
 #[allow(unused_variables, unused_parens, clippy::all, clippy::pedantic, clippy::nursery)]
 impl ::rcbf::__private::Model for GradeBraking {
@@ -492,6 +703,52 @@ impl ::rcbf::__private::Model for GradeBraking {
                 }
             }
             _ => ::rcbf::__private::Interval::ENTIRE,
+        }
+    }
+    fn barrier_joint(
+        &self,
+        __rcbf_i: usize,
+        __rcbf_x: &[f64],
+        ::rcbf::__private::ParamBoxes {
+            theta: __rcbf_theta,
+            theta_dot: __rcbf_theta_dot,
+        }: ::rcbf::__private::ParamBoxes<'_>,
+        __rcbf_center: &mut [::rcbf::__private::Interval],
+        __rcbf_cols: &mut [::rcbf::__private::Interval],
+    ) -> bool {
+        match __rcbf_i {
+            0 => {
+                let __rcbf_zb: [::rcbf::__private::Interval; 6] = [
+                    __rcbf_theta[0],
+                    __rcbf_theta[1],
+                    __rcbf_theta[2],
+                    __rcbf_theta_dot[0],
+                    __rcbf_theta_dot[1],
+                    __rcbf_theta_dot[2],
+                ];
+                let (mut __rcbf_c, mut __rcbf_v) = (
+                    [::rcbf::__private::Interval::ZERO; 6],
+                    [::rcbf::__private::Interval::ZERO; 2],
+                );
+                ::rcbf::__private::joint::joint_columns(
+                    &__rcbf_zb,
+                    &[0, 1],
+                    &mut __rcbf_c,
+                    &mut __rcbf_v,
+                    |
+                        __rcbf_b: &[::rcbf::__private::Interval],
+                        __rcbf_o: &mut [::rcbf::__private::Interval]|
+                    self.__rcbf_j0_q(__rcbf_x, __rcbf_b, __rcbf_o),
+                    |
+                        __rcbf_b: &[::rcbf::__private::Interval],
+                        __rcbf_j: usize,
+                        __rcbf_o: &mut [::rcbf::__private::Interval]|
+                    self.__rcbf_j0_jcol(__rcbf_x, __rcbf_b, __rcbf_j, __rcbf_o),
+                    __rcbf_center,
+                    __rcbf_cols,
+                )
+            }
+            _ => false,
         }
     }
     fn has_state_box(&self) -> bool {

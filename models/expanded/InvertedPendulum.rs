@@ -869,6 +869,110 @@ impl ::rcbf::__private::Model for InvertedPendulum {
             _ => ::rcbf::__private::Interval::ENTIRE,
         }
     }
+    fn barrier_joint(
+        &self,
+        __rcbf_i: usize,
+        __rcbf_x: &[f64],
+        ::rcbf::__private::ParamBoxes {
+            theta: __rcbf_theta,
+            theta_dot: __rcbf_theta_dot,
+        }: ::rcbf::__private::ParamBoxes<'_>,
+        __rcbf_center: &mut [::rcbf::__private::Interval],
+        __rcbf_cols: &mut [::rcbf::__private::Interval],
+    ) -> bool {
+        match __rcbf_i {
+            0 => {
+                let w: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    __rcbf_x[1],
+                );
+                let grav: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.grav,
+                );
+                let l: ::rcbf::__private::Interval = __rcbf_theta[0];
+                let phi: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    __rcbf_x[0],
+                );
+                let c: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.c,
+                );
+                let ms: ::rcbf::__private::Interval = __rcbf_theta[1];
+                let phimax: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.phimax,
+                );
+                let k: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.k,
+                );
+                let gamma: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    self.gamma,
+                );
+                let __rcbf_t3: ::rcbf::__private::Interval = grav / l;
+                let __rcbf_t5: ::rcbf::__private::Interval = phi.sin();
+                let __rcbf_t6: ::rcbf::__private::Interval = __rcbf_t3 * __rcbf_t5;
+                let __rcbf_t8: ::rcbf::__private::Interval = c * w;
+                let __rcbf_t11: ::rcbf::__private::Interval = l.powi(2);
+                let __rcbf_t12: ::rcbf::__private::Interval = ms * __rcbf_t11;
+                let __rcbf_t13: ::rcbf::__private::Interval = __rcbf_t8 / __rcbf_t12;
+                let __rcbf_t14: ::rcbf::__private::Interval = __rcbf_t6 - __rcbf_t13;
+                let __rcbf_t19: ::rcbf::__private::Interval = phimax.powi(2);
+                let __rcbf_t21: ::rcbf::__private::Interval = k * w;
+                let __rcbf_t22: ::rcbf::__private::Interval = phi + __rcbf_t21;
+                let __rcbf_t23: ::rcbf::__private::Interval = __rcbf_t22.powi(2);
+                let __rcbf_t24: ::rcbf::__private::Interval = __rcbf_t19 - __rcbf_t23;
+                let __rcbf_t28: ::rcbf::__private::Interval = gamma * __rcbf_t24;
+                let __rcbf_t30: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    2f64,
+                ) * __rcbf_t22;
+                let __rcbf_t32: ::rcbf::__private::Interval = __rcbf_t30 * k;
+                let __rcbf_t34: ::rcbf::__private::Interval = __rcbf_t30 * w;
+                let __rcbf_t35: ::rcbf::__private::Interval = -__rcbf_t34;
+                let __rcbf_t36: ::rcbf::__private::Interval = __rcbf_t32 * __rcbf_t14;
+                let __rcbf_t38: ::rcbf::__private::Interval = __rcbf_t35 - __rcbf_t36;
+                let __rcbf_t41: ::rcbf::__private::Interval = w * k;
+                let __rcbf_t42: ::rcbf::__private::Interval = phi + __rcbf_t41;
+                let __rcbf_t43: ::rcbf::__private::Interval = ::rcbf::__private::Interval::point(
+                    2f64,
+                ) * __rcbf_t42;
+                let __rcbf_t44: ::rcbf::__private::Interval = k * __rcbf_t43;
+                let __rcbf_t45: ::rcbf::__private::Interval = __rcbf_t44 / __rcbf_t12;
+                let __rcbf_t46: ::rcbf::__private::Interval = -__rcbf_t45;
+                let __rcbf_t47: ::rcbf::__private::Interval = __rcbf_t38 + __rcbf_t28;
+                if !(l.lo > 0.0 || l.hi < 0.0)
+                    || !(__rcbf_t12.lo > 0.0 || __rcbf_t12.hi < 0.0)
+                    || !(__rcbf_t12.lo > 0.0 || __rcbf_t12.hi < 0.0)
+                {
+                    return false;
+                }
+                let __rcbf_zb: [::rcbf::__private::Interval; 4] = [
+                    __rcbf_theta[0],
+                    __rcbf_theta[1],
+                    __rcbf_theta_dot[0],
+                    __rcbf_theta_dot[1],
+                ];
+                let (mut __rcbf_c, mut __rcbf_v) = (
+                    [::rcbf::__private::Interval::ZERO; 4],
+                    [::rcbf::__private::Interval::ZERO; 4],
+                );
+                ::rcbf::__private::joint::joint_columns(
+                    &__rcbf_zb,
+                    &[0, 3],
+                    &mut __rcbf_c,
+                    &mut __rcbf_v,
+                    |
+                        __rcbf_b: &[::rcbf::__private::Interval],
+                        __rcbf_o: &mut [::rcbf::__private::Interval]|
+                    self.__rcbf_b0_q(__rcbf_x, __rcbf_b, __rcbf_o),
+                    |
+                        __rcbf_b: &[::rcbf::__private::Interval],
+                        __rcbf_j: usize,
+                        __rcbf_o: &mut [::rcbf::__private::Interval]|
+                    self.__rcbf_b0_jcol(__rcbf_x, __rcbf_b, __rcbf_j, __rcbf_o),
+                    __rcbf_center,
+                    __rcbf_cols,
+                )
+            }
+            _ => false,
+        }
+    }
     fn has_state_box(&self) -> bool {
         true
     }

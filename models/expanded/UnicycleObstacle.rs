@@ -1019,6 +1019,50 @@ impl ::rcbf::__private::Model for UnicycleObstacle {
             _ => ::rcbf::__private::Interval::ENTIRE,
         }
     }
+    fn barrier_joint(
+        &self,
+        __rcbf_i: usize,
+        __rcbf_x: &[f64],
+        ::rcbf::__private::ParamBoxes {
+            theta: __rcbf_theta,
+            theta_dot: __rcbf_theta_dot,
+        }: ::rcbf::__private::ParamBoxes<'_>,
+        __rcbf_center: &mut [::rcbf::__private::Interval],
+        __rcbf_cols: &mut [::rcbf::__private::Interval],
+    ) -> bool {
+        match __rcbf_i {
+            0 => {
+                let __rcbf_zb: [::rcbf::__private::Interval; 4] = [
+                    __rcbf_theta[0],
+                    __rcbf_theta[1],
+                    __rcbf_theta_dot[0],
+                    __rcbf_theta_dot[1],
+                ];
+                let (mut __rcbf_c, mut __rcbf_v) = (
+                    [::rcbf::__private::Interval::ZERO; 4],
+                    [::rcbf::__private::Interval::ZERO; 4],
+                );
+                ::rcbf::__private::joint::joint_columns(
+                    &__rcbf_zb,
+                    &[0, 3],
+                    &mut __rcbf_c,
+                    &mut __rcbf_v,
+                    |
+                        __rcbf_b: &[::rcbf::__private::Interval],
+                        __rcbf_o: &mut [::rcbf::__private::Interval]|
+                    self.__rcbf_b0_q(__rcbf_x, __rcbf_b, __rcbf_o),
+                    |
+                        __rcbf_b: &[::rcbf::__private::Interval],
+                        __rcbf_j: usize,
+                        __rcbf_o: &mut [::rcbf::__private::Interval]|
+                    self.__rcbf_b0_jcol(__rcbf_x, __rcbf_b, __rcbf_j, __rcbf_o),
+                    __rcbf_center,
+                    __rcbf_cols,
+                )
+            }
+            _ => false,
+        }
+    }
     fn has_state_box(&self) -> bool {
         true
     }
