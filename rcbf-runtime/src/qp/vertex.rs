@@ -78,6 +78,10 @@ pub(super) struct DensePath {
     pub(super) cap: usize,
     /// The row limit of the current fill: [`MAX_ROWS`] for the QP, `cap` for the wide fills.
     pub(super) limit: usize,
+    /// How many rows at the start of `a`, `b`, `owner` and `nrm` hold the constant rows of the QP's fill (the
+    /// input set and $\tilde\delta \ge 0$, which depend only on the layout), if they still do: a QP fill then
+    /// starts after them instead of rebuilding and re-normalising them. `None` after any other fill.
+    qp_prefix: Option<usize>,
     g: Vec<f64>,
     c: Vec<f64>,
     pub(super) coef: Vec<f64>,
@@ -112,6 +116,7 @@ impl DensePath {
             rows: 0,
             cap,
             limit: MAX_ROWS,
+            qp_prefix: None,
             g: vec![0.0; n * n],
             c: vec![0.0; n],
             coef: vec![0.0; m],
@@ -121,8 +126,15 @@ impl DensePath {
         })
     }
 
-    /// Starts a fill with `n` columns and the row limit of `width`.
+    /// Starts a fill with `n` columns and the row limit of `width` (rows from the first on: the constant rows
+    /// of the QP's fill are overwritten).
     pub(super) fn start(&mut self, n: usize, width: Width) {
+        self.qp_prefix = None;
+        self.begin(n, width);
+    }
+
+    /// [`DensePath::start`] without forgetting the QP's constant rows.
+    fn begin(&mut self, n: usize, width: Width) {
         self.n = n;
         self.rows = 0;
         self.limit = match width {
@@ -333,18 +345,28 @@ impl DensePath {
         width: Width,
     ) -> Result<(), NotDense> {
         let s = &st.s;
-        self.start(st.m + usize::from(st.relax.is_some()), width);
-        self.input_rows(st)?;
-        let dcoef = if st.relax.is_some() { ds } else { 0.0 };
-        if st.relax.is_some() {
-            self.coef.iter_mut().for_each(|c| *c = 0.0);
-            let delta_row = Entry {
-                extra: 1.0,
-                margin: 0.0,
-                owner: (RowKind::InputSet, usize::MAX),
-            };
-            self.push(0.0, delta_row)?;
+        // The input rows and the row of delta come first and depend only on the layout (`st` does not change
+        // after construction, and neither does the number of columns of a QP fill): they are built once and
+        // kept while no other fill has overwritten them.
+        self.begin(st.m + usize::from(st.relax.is_some()), width);
+        match self.qp_prefix {
+            Some(k) if k <= self.limit => self.rows = k,
+            Some(_) => return Err(NotDense::TooManyRows),
+            None => {
+                self.input_rows(st)?;
+                if st.relax.is_some() {
+                    self.coef.iter_mut().for_each(|c| *c = 0.0);
+                    let delta_row = Entry {
+                        extra: 1.0,
+                        margin: 0.0,
+                        owner: (RowKind::InputSet, usize::MAX),
+                    };
+                    self.push(0.0, delta_row)?;
+                }
+                self.qp_prefix = Some(self.rows);
+            }
         }
+        let dcoef = if st.relax.is_some() { ds } else { 0.0 };
         let entry = |extra, owner| Entry {
             extra,
             margin,
