@@ -19,15 +19,22 @@ impl DenseQp {
         // The rows in the scaled variables (the buffer is moved out for the solve, without allocating).
         let mut at = std::mem::take(&mut self.ascaled);
         let n = self.n;
+        // Whether every entry of `a` and of the scaled rows is finite, found in the same pass as the scaling
+        // (then `solve_scaled` does not scan them again; otherwise it finds and reports the first bad entry).
+        let mut finite = false;
         if self.has_objective && n > 0 && a.len() == b.len() * n && a.len() <= at.len() {
             // Row by row (an integer division per entry, `i % n`, cost more than the products).
+            let mut all = true;
             for (row, out) in a.chunks_exact(n).zip(at.chunks_exact_mut(n)) {
                 for ((o, v), d) in out.iter_mut().zip(row).zip(&self.dsc[..n]) {
                     *o = v * d;
+                    // A non-finite `v` makes `v * d` non-finite or NaN (`d` is finite and positive).
+                    all &= o.is_finite();
                 }
             }
+            finite = all;
         }
-        let res = self.solve_scaled(a, &at, b);
+        let res = self.solve_scaled(a, &at, b, finite);
         self.ascaled = at;
         for i in 0..n {
             self.zout[i] = self.dsc[i] * self.z[i];
@@ -43,12 +50,14 @@ impl DenseQp {
         res
     }
 
-    /// [`DenseQp::solve`] on the rows `a` (checked) in the scaled variables (`at`).
+    /// [`DenseQp::solve`] on the rows `a` (checked) in the scaled variables (`at`); `finite`: every entry of
+    /// `a` and `at` is already known finite.
     fn solve_scaled(
         &mut self,
         a: &[f64],
         at: &[f64],
         b: &[f64],
+        finite: bool,
     ) -> Result<DenseStatus, DenseError> {
         if !self.has_objective {
             return Err(DenseError::NoObjective);
@@ -63,11 +72,13 @@ impl DenseQp {
             .into());
         }
         DimensionError::check("row matrix (rows * n)", rows * n, a.len())?;
-        if let Some(i) = a.iter().position(|v| !v.is_finite()) {
-            return Err(DenseError::NonFinite {
-                what: "row matrix",
-                index: i,
-            });
+        if !finite {
+            if let Some(i) = a.iter().position(|v| !v.is_finite()) {
+                return Err(DenseError::NonFinite {
+                    what: "row matrix",
+                    index: i,
+                });
+            }
         }
         if let Some(i) = b.iter().position(|v| !v.is_finite()) {
             return Err(DenseError::NonFinite {
@@ -77,11 +88,13 @@ impl DenseQp {
         }
         // From here on the rows are those of the scaled variables.
         let a = &at[..rows * n];
-        if let Some(i) = a.iter().position(|v| !v.is_finite()) {
-            return Err(DenseError::NonFinite {
-                what: "scaled row matrix (overflow)",
-                index: i,
-            });
+        if !finite {
+            if let Some(i) = a.iter().position(|v| !v.is_finite()) {
+                return Err(DenseError::NonFinite {
+                    what: "scaled row matrix (overflow)",
+                    index: i,
+                });
+            }
         }
         if rows != self.rows {
             self.was_active.iter_mut().for_each(|a| *a = false);
@@ -97,13 +110,7 @@ impl DenseQp {
             self.skipped = false;
         }
         self.lambda[..rows].iter_mut().for_each(|l| *l = 0.0);
-        self.j[..s * s].copy_from_slice(&self.j0[..s * s]);
         self.z[..n].copy_from_slice(&self.z0[..n]);
-        // The size of the unconstrained minimiser, and of every iterate since, enters the rounding error of
-        // the later iterates (a variable held at 0 by two rows drifts by the rounding of the others' excursions).
-        for k in 0..n {
-            self.ymax[k] = self.z0[k].abs();
-        }
 
         // Every `Optimal` goes through a final check of every row against a tolerance relative to the row's
         // terms at the answer (not to the largest iterate so far, see "Final check" in the module
@@ -117,6 +124,14 @@ impl DenseQp {
         let status = 'solve: {
             if shortcut {
                 break 'solve DenseStatus::Optimal;
+            }
+            // The iteration's start (the shortcut reads neither: it works from J0 and z0).
+            self.j[..s * s].copy_from_slice(&self.j0[..s * s]);
+            // The size of the unconstrained minimiser, and of every iterate since, enters the rounding error of
+            // the later iterates (a variable held at 0 by two rows drifts by the rounding of the others'
+            // excursions).
+            for k in 0..n {
+                self.ymax[k] = self.z0[k].abs();
             }
             loop {
                 let status = 'outer: loop {
@@ -502,9 +517,10 @@ impl DenseQp {
         }
         self.active[..q].copy_from_slice(&warm[..q]);
         self.q = q;
-        let accepted = self.z[..n].iter().all(|v| v.is_finite())
-            && self.active_residual(a, b) <= 0.25 * FINAL_TOL
-            && self.final_violation(a, b).is_none();
+        let accepted = self.z[..n].iter().all(|v| v.is_finite()) && {
+            let act = self.active_residual(a, b);
+            act <= 0.25 * FINAL_TOL && self.final_violation_at(a, b, act).is_none()
+        };
         if accepted {
             self.u[..q].copy_from_slice(&lam[..q]);
         }
@@ -611,8 +627,13 @@ impl DenseQp {
     /// point violates by more than its relative tolerance, `None` when every row passes. O(rows · n), no
     /// allocation.
     fn final_violation(&self, a: &[f64], b: &[f64]) -> Option<usize> {
+        self.final_violation_at(a, b, self.active_residual(a, b))
+    }
+
+    /// [`DenseQp::final_violation`] with the active rows' residual `act` (`active_residual`) already known.
+    fn final_violation_at(&self, a: &[f64], b: &[f64], act: f64) -> Option<usize> {
         let n = self.n;
-        let rel = FEAS_TOL + (4.0 * self.active_residual(a, b)).min(FINAL_TOL);
+        let rel = FEAS_TOL + (4.0 * act).min(FINAL_TOL);
         // A NaN residual (it cannot be: the data and the iterate are finite) would make every row fail.
         let rel = if rel.is_nan() { 0.0 } else { rel };
         for (row, &br) in b.iter().enumerate() {
