@@ -10,15 +10,14 @@
 //! cargo run --release --example joint_eval -- --states 200 --runs 5
 //! ```
 //!
-//! The joint row's columns are printed once `rcbf_models::joint_eval::JOINT_ROW_AVAILABLE` is true (the
-//! library's joint row merged); until then only today's row is measured.
+//! Each model gets two lines: today's rCBF-MM row and the joint row (`JointRow::ON` on every barrier).
 
 use std::time::Instant;
 
 use rcbf::Model;
 use rcbf_models::joint_eval::{
     closed_loop, evaluate, for_each_case, joint, not_contained, oracle_states, today, Case,
-    CaseVisitor, JointRow, TodayRow, JOINT_ROW_AVAILABLE,
+    CaseVisitor, JointRowUnderTest, TodayRow,
 };
 
 struct Table {
@@ -59,33 +58,31 @@ impl CaseVisitor for Table {
         if lp.errors.0 > 0 {
             println!("|   {} runs with errors: {} |", lp.errors.0, lp.errors.1);
         }
-        if JOINT_ROW_AVAILABLE {
-            let mut joint_row = JointRow::new(case.model.clone()).expect("joint filter");
-            let j = evaluate(&mut joint_row, &grid, &oracle);
-            let mut today_row = TodayRow::new(case.model.clone()).expect("today's filter");
-            let lost = not_contained(&mut today_row, &mut joint_row, &grid, &oracle);
-            let jl = closed_loop(&case, joint, self.runs, self.seed).expect("closed loop");
-            println!(
-                "| {} | joint | {} | {} | {:.3} ({}/{}) | {:.3} ({}/{}) | {} | {} | {lost} | {}/{} ({} runs) | {} ({} clean) | {:.3e} | |",
-                case.name,
-                j.states,
-                grid.len(),
-                j.fraction_admitted(),
-                j.admitted_robust,
-                j.robust_pairs,
-                j.fraction_robust_states(),
-                j.robust_states_admitting,
-                j.robust_states,
-                j.unsound,
-                j.missed_states,
-                jl.fallback_steps,
-                jl.steps,
-                jl.runs_with_fallback,
-                jl.violations,
-                jl.clean_violations,
-                jl.clean_min_h,
-            );
-        }
+        let mut joint_row = JointRowUnderTest::new(case.model.clone()).expect("joint filter");
+        let j = evaluate(&mut joint_row, &grid, &oracle);
+        let mut today_row = TodayRow::new(case.model.clone()).expect("today's filter");
+        let lost = not_contained(&mut today_row, &mut joint_row, &grid, &oracle);
+        let jl = closed_loop(&case, joint, self.runs, self.seed).expect("closed loop");
+        println!(
+            "| {} | joint | {} | {} | {:.3} ({}/{}) | {:.3} ({}/{}) | {} | {} | {lost} | {}/{} ({} runs) | {} ({} clean) | {:.3e} | |",
+            case.name,
+            j.states,
+            grid.len(),
+            j.fraction_admitted(),
+            j.admitted_robust,
+            j.robust_pairs,
+            j.fraction_robust_states(),
+            j.robust_states_admitting,
+            j.robust_states,
+            j.unsound,
+            j.missed_states,
+            jl.fallback_steps,
+            jl.steps,
+            jl.runs_with_fallback,
+            jl.violations,
+            jl.clean_violations,
+            jl.clean_min_h,
+        );
     }
 }
 

@@ -6,8 +6,8 @@
 //! A [`RowUnderTest`] gives, at a state x and an input u, its margin: u is admitted iff the margin is ≥ 0. For
 //! a model with several barriers it is the smallest of the barriers' margins (the filter's QP must meet every
 //! row). [`TodayRow`] is the rCBF-MM row the library builds now (assembled at x by the safety filter, margin
-//! min over G ∈ [L_g h] of G u − rhs, [`rcbf::ControlCore::margin`]). [`JointRow`] is where the joint row of
-//! issue 17 plugs in ([`joint_row_margin`]).
+//! min over G ∈ [L_g h] of G u − rhs, [`rcbf::ControlCore::margin`]). [`JointRowUnderTest`] is the joint row of
+//! issue 17 ([`joint_row_margin`]).
 //!
 //! # The static measurement ([`evaluate`])
 //! At `states` seeded states of each [`Case`] (half of them near the boundary, every one inside the sampled
@@ -97,10 +97,6 @@ impl<M: Model> RowUnderTest for TodayRow<M> {
     }
 }
 
-/// Whether [`joint_row_margin`] computes the joint row of issue 17 (`true`) or still today's row (`false`).
-/// Reports print the joint row's figures only when this is `true`.
-pub const JOINT_ROW_AVAILABLE: bool = true;
-
 /// The margin of barrier `barrier` certified at `(x, u)` by the rows of `filter` as configured: the runtime's
 /// [`rcbf::ControlCore::row_margin`], the larger of today's row and, where the filter's joint row is on
 /// ([`joint`]), the joint bound over its cells.
@@ -114,20 +110,20 @@ pub fn joint_row_margin<M: Model>(
 }
 
 /// The joint rows of every barrier through [`joint_row_margin`].
-pub struct JointRow<M: Model> {
+pub struct JointRowUnderTest<M: Model> {
     filter: SafetyFilter<M>,
 }
 
-impl<M: Model> JointRow<M> {
+impl<M: Model> JointRowUnderTest<M> {
     /// The rows of the filter [`joint`] builds (the model's declared sets, the joint row on every barrier).
     pub fn new(model: M) -> Result<Self, FilterError> {
-        Ok(JointRow {
+        Ok(JointRowUnderTest {
             filter: joint(model)?,
         })
     }
 }
 
-impl<M: Model> RowUnderTest for JointRow<M> {
+impl<M: Model> RowUnderTest for JointRowUnderTest<M> {
     fn margin(&mut self, x: &[f64], u: &[f64]) -> f64 {
         (0..self.filter.model().n_barrier())
             .map(|i| joint_row_margin(&mut self.filter, i, x, u).unwrap_or(f64::NEG_INFINITY))

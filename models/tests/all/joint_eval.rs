@@ -23,7 +23,7 @@ use rcbf::testing::{check, Config};
 use rcbf::{Interval, Model};
 use rcbf_models::joint_eval::{
     closed_loop, evaluate, for_each_case, joint, joint_row_margin, oracle_states, today, Case,
-    CaseVisitor, JointRow, RowUnderTest, TodayRow, JOINT_ROW_AVAILABLE,
+    CaseVisitor, JointRowUnderTest, RowUnderTest, TodayRow,
 };
 use rcbf_models::oracle::ThetaSamples;
 use rcbf_models::{Altitude, CompassBoat, GradeBraking, InvertedPendulum, UnicycleObstacle};
@@ -205,7 +205,7 @@ impl CaseVisitor for Soundness {
             self.failures
                 .push(format!("{}: nothing robust was sampled: {r:?}", case.name));
         }
-        let mut jrow = JointRow::new(case.model.clone()).unwrap();
+        let mut jrow = JointRowUnderTest::new(case.model.clone()).unwrap();
         let j = evaluate(&mut jrow, &grid, &states);
         println!(
             "{}: the joint row admits {:.3} of the true robust set ({}/{}), a robust input at {:.3} of the states with margin >= 0.05 ({}/{}); unsound pairs {}",
@@ -248,8 +248,8 @@ fn todays_and_the_joint_row_are_sound_and_the_joint_row_admits_95_percent() {
     assert!(v.failures.is_empty(), "{:#?}", v.failures);
 }
 
-/// The adapter of the joint row against today's row: the joint row must admit everything today's admits (⊇)
-/// at every sampled pair (and equal today's if the adapter still computed today's row).
+/// The joint row against today's row: the joint row must admit everything today's admits (⊇) at every
+/// sampled pair.
 struct Adapter {
     failures: Vec<String>,
 }
@@ -267,12 +267,7 @@ impl CaseVisitor for Adapter {
                 let j = (0..case.model.n_barrier())
                     .map(|i| joint_row_margin(&mut filter, i, &x, u).unwrap())
                     .fold(f64::INFINITY, f64::min);
-                let bad = if JOINT_ROW_AVAILABLE {
-                    t >= 0.0 && j < 0.0
-                } else {
-                    t != j
-                };
-                if bad {
+                if t >= 0.0 && j < 0.0 {
                     self.failures.push(format!(
                         "{}: x = {x:?}, u = {u:?}: today {t}, joint {j}",
                         case.name
@@ -284,7 +279,7 @@ impl CaseVisitor for Adapter {
 }
 
 #[test]
-fn the_joint_row_adapter_agrees_with_todays_row() {
+fn the_joint_row_admits_everything_todays_row_admits() {
     let mut v = Adapter {
         failures: Vec::new(),
     };

@@ -477,7 +477,8 @@ impl<M: Model> ControlCore<M> {
                     cand.copy_from_slice(sol.u);
                     jw.last_delta = sol.delta;
                 }
-                Err(crate::qp::RobustQpError::Infeasible) => break,
+                // Infeasible cuts, or any other failure of the second QP: no joint answer; step 1's answer
+                // (already verified) or its fallback stands, as without the joint row.
                 Err(_) => break,
             }
         }
