@@ -2,26 +2,48 @@
 //! operations `abs`, `sign`, `min`, `max`.
 
 use crate::round::{
-    add_both, add_dn, add_ok, add_up, div_both, div_dn, div_up, dn_from, in_range3, mul_both,
-    mul_dn, mul_up, prod_residual, residual_from, sub_dn, sub_up, two_sum_err, up_from,
+    add_both, add_dn, add_ok, add_up, div_both, div_dn, div_up, dn_from, finite_nonzero, mul_both,
+    mul_dn, mul_up, sub_dn, sub_up, sum_dn, sum_up, two_sum_err, ulp_dn, ulp_up, up_from,
 };
+
+/// The low 27 bits of a binary64 significand: zero in both factors means at most 26 significant bits each.
+const SHORT_PRODUCT_MASK: u64 = (1 << 27) - 1;
+/// The 52 stored bits of a binary64 significand.
+const SIGNIFICAND_MASK: u64 = (1 << 52) - 1;
 use crate::scalar::{self, pow_chain};
 use crate::Interval;
 
 #[allow(clippy::should_implement_trait)] // the traits are implemented too, by forwarding to these methods
 impl Interval {
     /// `self + o`, rounded outward.
-    #[inline]
+    ///
+    /// Two points: the sum correctly rounded both ways (the sign of its exact TwoSum error decides, module
+    /// `round`), so an exact sum stays a point. Otherwise each endpoint is the round-to-nearest sum moved one
+    /// ulp outward, which is rigorous because it errs by at most half an ulp (a sum that is exactly zero is
+    /// exact and stays zero); this is at most one ulp wider per endpoint than the correctly rounded sum and
+    /// saves the error computation, which is most of the cost of an addition.
+    ///
+    /// ```
+    /// use rcbf_interval::Interval;
+    ///
+    /// assert_eq!(Interval::point(1.0) + Interval::point(2.0), Interval::point(3.0));
+    /// let s = Interval::new(1.0, 2.0) + Interval::new(3.0, 4.0);
+    /// assert_eq!(s, Interval::new(4.0f64.next_down(), 6.0f64.next_up()));
+    /// assert_eq!(Interval::new(-1.0, 2.0) + Interval::new(1.0, 3.0), Interval::new(0.0, 5.0f64.next_up()));
+    /// ```
+    #[inline(always)]
     pub fn add(self, o: Interval) -> Interval {
-        // Away from overflow (which `add_ok` also rejects for NaN), inline: what `add_dn` and `add_up`
-        // compute, and for two points what `add_both` computes.
         let (a, b, c, d) = (self.lo, self.hi, o.lo, o.hi);
         let (lo, hi) = (a + c, b + d);
-        if add_ok(a, c, lo) && add_ok(b, d, hi) {
-            return Interval::new(
-                dn_from(lo, two_sum_err(a, c, lo)),
-                up_from(hi, two_sum_err(b, d, hi)),
-            );
+        if a == b && c == d {
+            // Two points, away from overflow (which `add_ok` also rejects for NaN): what `add_both` computes.
+            if add_ok(a, c, lo) {
+                let e = two_sum_err(a, c, lo);
+                return Interval::new(dn_from(lo, e), up_from(lo, e));
+            }
+        } else if lo.abs() < f64::INFINITY && hi.abs() < f64::INFINITY {
+            // Finite round-to-nearest sums (so no operand is infinite and nothing overflowed).
+            return Interval::new(sum_dn(lo), sum_up(hi));
         }
         self.add_general(o)
     }
@@ -38,17 +60,18 @@ impl Interval {
         Interval::new(add_dn(self.lo, o.lo), add_up(self.hi, o.hi))
     }
 
-    /// `self - o`, rounded outward.
-    #[inline]
+    /// `self - o`, rounded outward (as [`Interval::add`] on `self + (-o)`).
+    #[inline(always)]
     pub fn sub(self, o: Interval) -> Interval {
-        // As in `add`, on `self + (-o)`.
         let (a, b, c, d) = (self.lo, self.hi, -o.hi, -o.lo);
         let (lo, hi) = (a + c, b + d);
-        if add_ok(a, c, lo) && add_ok(b, d, hi) {
-            return Interval::new(
-                dn_from(lo, two_sum_err(a, c, lo)),
-                up_from(hi, two_sum_err(b, d, hi)),
-            );
+        if a == b && c == d {
+            if add_ok(a, c, lo) {
+                let e = two_sum_err(a, c, lo);
+                return Interval::new(dn_from(lo, e), up_from(lo, e));
+            }
+        } else if lo.abs() < f64::INFINITY && hi.abs() < f64::INFINITY {
+            return Interval::new(sum_dn(lo), sum_up(hi));
         }
         self.sub_general(o)
     }
@@ -74,19 +97,23 @@ impl Interval {
     /// `self * o`, rounded outward: the hull of the four endpoint products, with `0 * inf = 0` (IEEE 1788), so
     /// that for example `[0, 0] * ENTIRE = [0, 0]`.
     ///
-    /// Two products of points are rounded exactly (the sign of the exact product residual decides, module `round`); otherwise the hull of
-    /// the round-to-nearest products is moved one ulp outward, which is rigorous because each product errs by at
-    /// most half an ulp and rounding is monotone. A product with an exactly zero factor is exactly zero.
+    /// Every product is computed in round-to-nearest and moved one ulp outward, which is rigorous because it
+    /// errs by at most half an ulp and rounding is monotone: for boxes the hull of the extreme products, for two
+    /// points the pair of floats either side of their product. Two points whose significands have at most 26
+    /// significant bits each (small integers, binary fractions such as `0.5` or `1.5`) have an exact product
+    /// in the normal range, which stays a point. A product with an exactly zero factor is exactly zero.
+    /// (Deciding the direction of every product from its exact residual would give one ulp less at each
+    /// endpoint and cost about four times the instructions; module `round` keeps it for the cases this fast
+    /// path leaves: zeros, infinities, subnormal results.)
     ///
     /// ```
     /// use rcbf_interval::Interval;
     ///
-    /// // 0.1 * 3 is not representable: the product of the two points is the pair of adjacent floats around
-    /// // the exact real product, and contains the f64 product computed in round-to-nearest.
+    /// // 0.1 * 3 is not representable: the product of the two points is the pair of floats either side of
+    /// // the round-to-nearest product, and contains it.
     /// let p = Interval::point(0.1) * Interval::point(3.0);
-    /// assert_eq!(p.hi, p.lo.next_up());
-    /// assert!(p.contains(0.1 * 3.0));
-    /// // An exact product stays a point.
+    /// assert_eq!((p.lo, p.hi), ((0.1f64 * 3.0).next_down(), (0.1f64 * 3.0).next_up()));
+    /// // An exact product of short significands stays a point.
     /// assert_eq!(Interval::point(0.5) * Interval::point(3.0), Interval::point(1.5));
     /// // A product of boxes: the hull of the endpoint products, moved outward by an ulp.
     /// let q = Interval::new(-1.0, 2.0) * Interval::new(3.0, 4.0);
@@ -94,16 +121,49 @@ impl Interval {
     /// // A zero factor is exact, even against an unbounded interval (IEEE 1788).
     /// assert_eq!(Interval::ZERO * Interval::ENTIRE, Interval::ZERO);
     /// ```
-    #[inline]
+    #[inline(always)]
     pub fn mul(self, o: Interval) -> Interval {
-        // Two points whose product's residual is exact (the case of `mul_both` that does not fall back),
-        // inline.
-        let (a, c) = (self.lo, o.lo);
-        if a == self.hi && c == o.hi {
+        let (a, b, c, d) = (self.lo, self.hi, o.lo, o.hi);
+        if a == b && c == d {
+            // Two points with a normal product (subnormal, zero, infinite and NaN products take the general
+            // path). The low 27 bits of both significands zero: at most 26 significant bits each, at most 52
+            // in the product, which is then exact.
             let p = a * c;
-            if in_range3(a, c, p) {
-                let e = prod_residual(a, c, p);
-                return Interval::new(dn_from(p, e), up_from(p, e));
+            if finite_nonzero(p) && p.abs() >= f64::MIN_POSITIVE {
+                if (a.to_bits() | c.to_bits()) & SHORT_PRODUCT_MASK == 0 {
+                    return Interval::point(p);
+                }
+                return Interval::new(ulp_dn(p), ulp_up(p));
+            }
+        } else if a == b || c == d {
+            // A point times an interval (a coefficient times a parameter box, the common case in generated
+            // code): two products, monotone in the interval's endpoints. Both finite and nonzero means the
+            // factors are finite and nonzero; zeros, infinities and NaN take the general path.
+            let (k, x, y) = if a == b { (a, c, d) } else { (c, a, b) };
+            let (p, q) = (k * x, k * y);
+            if finite_nonzero(p) && finite_nonzero(q) {
+                return if k > 0.0 {
+                    Interval::new(ulp_dn(p), ulp_up(q))
+                } else {
+                    Interval::new(ulp_dn(q), ulp_up(p))
+                };
+            }
+        } else {
+            // Both factors of one sign (strictly): the extreme products are known. Mixed signs, zeros,
+            // infinities and NaN take the general path.
+            let (lo, hi) = if a > 0.0 && c > 0.0 {
+                (a * c, b * d)
+            } else if b < 0.0 && d < 0.0 {
+                (b * d, a * c)
+            } else if a > 0.0 && d < 0.0 {
+                (b * c, a * d)
+            } else if b < 0.0 && c > 0.0 {
+                (a * d, b * c)
+            } else {
+                (0.0, 0.0)
+            };
+            if finite_nonzero(lo) && finite_nonzero(hi) {
+                return Interval::new(ulp_dn(lo), ulp_up(hi));
             }
         }
         self.mul_general(o)
@@ -188,7 +248,9 @@ impl Interval {
 
     /// `self / o`, rounded outward.
     ///
-    /// If `0` is not in `o`, the endpoints are divided directly with directed rounding. Otherwise:
+    /// If `0` is not in `o`, the extreme endpoint quotients are computed in round-to-nearest and moved one
+    /// ulp outward (as in [`Interval::mul`]); the quotient of two points by a power of two is exact in the
+    /// normal range and stays a point. Otherwise:
     ///
     /// * `o = [0, 0]`: undefined, [`Interval::NAN`];
     /// * any other `o` containing `0`, including `o = [0, d]` and `o = [c, 0]`: [`Interval::ENTIRE`].
@@ -203,18 +265,42 @@ impl Interval {
     ///
     /// let q = Interval::ONE / Interval::new(-1.0, 0.0);
     /// assert!(q.contains(1.0 / 0.0) && q.contains(1.0 / -0.0) && q.contains(-1.0));
+    /// // 1/3 is not a float: the floats either side of the nearest quotient.
+    /// let t = Interval::ONE / Interval::point(3.0);
+    /// assert_eq!((t.lo, t.hi), ((1.0f64 / 3.0).next_down(), (1.0f64 / 3.0).next_up()));
+    /// assert_eq!(Interval::point(3.0) / Interval::point(4.0), Interval::point(0.75));
     /// ```
-    #[inline]
+    #[inline(always)]
     pub fn div(self, o: Interval) -> Interval {
-        // Two points whose quotient's residual is exact (the case of `div_both` that does not fall back),
-        // inline.
-        let (a, c) = (self.lo, o.lo);
-        if a == self.hi && c == o.hi {
+        let (a, b, c, d) = (self.lo, self.hi, o.lo, o.hi);
+        if a == b && c == d {
+            // Two points with a normal quotient (others take the general path). A divisor whose significand
+            // bits are all zero is a power of two (a zero or infinite divisor gives no normal quotient), and
+            // the quotient by it is exact.
             let q = a / c;
-            if in_range3(a, c, q) {
-                let r = residual_from(a, q, c);
-                let e = if c > 0.0 { r } else { -r };
-                return Interval::new(dn_from(q, e), up_from(q, e));
+            if finite_nonzero(q) && q.abs() >= f64::MIN_POSITIVE {
+                if c.to_bits() & SIGNIFICAND_MASK == 0 {
+                    return Interval::point(q);
+                }
+                return Interval::new(ulp_dn(q), ulp_up(q));
+            }
+        } else if (c > 0.0 && d > 0.0) || (c < 0.0 && d < 0.0) {
+            // A divisor of one sign: the extreme quotients are known; each round-to-nearest quotient moved
+            // one ulp outward. Zero or infinite quotients (a zero endpoint, an infinite divisor endpoint,
+            // underflow) and NaN take the general path.
+            let (lo, hi) = if c > 0.0 {
+                (
+                    if a >= 0.0 { a / d } else { a / c },
+                    if b >= 0.0 { b / c } else { b / d },
+                )
+            } else {
+                (
+                    if b >= 0.0 { b / d } else { b / c },
+                    if a >= 0.0 { a / c } else { a / d },
+                )
+            };
+            if finite_nonzero(lo) && finite_nonzero(hi) {
+                return Interval::new(ulp_dn(lo), ulp_up(hi));
             }
         }
         self.div_general(o)
@@ -293,8 +379,8 @@ impl Interval {
             // The square of a point (`v^2` of a state in generated code): one product rounded both ways, as
             // tight as the chain below and without its multiplication by 1 (`scalar::powi` computes `1 * (x * x)`,
             // which is `x * x`).
-            let (lo, hi) = mul_both(a, a);
-            let p = Interval::new(lo, hi);
+            // `mul` of two points is `mul_both`, its common case inline.
+            let p = self.mul(self);
             return if n < 0 { powi_recip(p, m, a, b) } else { p };
         }
         let dn = |x: f64| pow_chain(x, m, mul_dn);
@@ -357,6 +443,11 @@ impl Interval {
 
 /// `1 / p` for the positive power `p = |x|^m` (signed) of the base `[a, b]` in [`Interval::powi`].
 fn powi_recip(p: Interval, m: u32, a: f64, b: f64) -> Interval {
+    if !p.is_nan() && (p.lo > 0.0 || p.hi < 0.0) && p.lo.is_finite() && p.hi.is_finite() {
+        // One sign: the reciprocals of the endpoints, correctly directed (as the chain's products are; this
+        // is not a hot path, so it keeps the tighter rounding rather than `/`'s one-ulp fast path).
+        return Interval::new(div_dn(1.0, p.hi), div_up(1.0, p.lo));
+    }
     if p.is_nan() || !(p.lo <= 0.0 && p.hi >= 0.0) || (p.lo == 0.0 && p.hi == 0.0) {
         return p.recip();
     }
@@ -388,7 +479,7 @@ fn powi_recip(p: Interval, m: u32, a: f64, b: f64) -> Interval {
 impl std::ops::Add for Interval {
     type Output = Interval;
     /// See [`Interval::add`].
-    #[inline]
+    #[inline(always)]
     fn add(self, o: Interval) -> Interval {
         Interval::add(self, o)
     }
@@ -397,7 +488,7 @@ impl std::ops::Add for Interval {
 impl std::ops::Sub for Interval {
     type Output = Interval;
     /// See [`Interval::sub`].
-    #[inline]
+    #[inline(always)]
     fn sub(self, o: Interval) -> Interval {
         Interval::sub(self, o)
     }
@@ -406,7 +497,7 @@ impl std::ops::Sub for Interval {
 impl std::ops::Mul for Interval {
     type Output = Interval;
     /// See [`Interval::mul`].
-    #[inline]
+    #[inline(always)]
     fn mul(self, o: Interval) -> Interval {
         Interval::mul(self, o)
     }
@@ -415,7 +506,7 @@ impl std::ops::Mul for Interval {
 impl std::ops::Div for Interval {
     type Output = Interval;
     /// See [`Interval::div`].
-    #[inline]
+    #[inline(always)]
     fn div(self, o: Interval) -> Interval {
         Interval::div(self, o)
     }
@@ -424,7 +515,7 @@ impl std::ops::Div for Interval {
 impl std::ops::Neg for Interval {
     type Output = Interval;
     /// See [`Interval::neg`].
-    #[inline]
+    #[inline(always)]
     fn neg(self) -> Interval {
         Interval::neg(self)
     }

@@ -22,12 +22,20 @@
 //! # Rounding policy
 //!
 //! * `+ - * /` and `sqrt` are computed in round-to-nearest and then rounded outward. IEEE 754 guarantees these
-//!   are correctly rounded, so moving one ulp outward (`next_down` / `next_up`) is rigorous. Where the
-//!   rounding error is exactly computable (TwoSum for `+ -`, the exact product residual for `* / sqrt`, away
-//!   from underflow and overflow: one fused multiply-add where the build enables the `fma` target feature,
-//!   Dekker's product otherwise, never a call of the C library's `fma`) its sign decides the direction, so
-//!   exact results stay exact (for example `[1, 1] + [2, 2] = [3, 3]` and `[2, 2] - [2, 2] = [0, 0]`) and the
-//!   endpoints are the correctly directed roundings. Multiplication uses the IEEE 1788 convention `0 * inf = 0` inside products.
+//!   are correctly rounded (they err by at most half an ulp), so moving one ulp outward is rigorous. That is
+//!   what `+ - * /` do in their common case (finite, nonzero, normal results), with three exceptions that
+//!   keep results exact where that is cheap to know: a sum of two points is decided by its exact TwoSum error
+//!   (so `[1, 1] + [2, 2] = [3, 3]` and `[2, 2] - [2, 2] = [0, 0]`); a sum that rounds to zero is exactly
+//!   zero; a product of two points with at most 26 significant bits each, and a quotient of two points by a
+//!   power of two, are exact (`[0.5, 0.5] * [3, 3] = [1.5, 1.5]`). Otherwise the result is up to one ulp
+//!   wider at each endpoint than the correctly directed rounding (for example `1 / 3` is the two floats
+//!   either side of the nearest quotient, two ulps apart). Where the fast path does not apply (zeros,
+//!   infinities, subnormal results) and for `sqrt` and the chains of `powi`, the direction is decided by the
+//!   exact rounding error (TwoSum, the exact product residual: one fused multiply-add where the build enables
+//!   the `fma` target feature, Dekker's product otherwise, never a call of the C library's `fma`), so those
+//!   endpoints are the correctly directed roundings. Why: the exact error costs about four times the
+//!   instructions of the operation it checks, and in the generated enclosures of a control step it was most
+//!   of their time, for a gain of one ulp (about 1e-16 relative) per endpoint. Multiplication uses the IEEE 1788 convention `0 * inf = 0` inside products.
 //! * `exp, ln, sin, cos, tan, atan, tanh` (and [`Interval::pow`], computed as `exp(y ln x)`) call the platform
 //!   libm through Rust's `f64` methods, which are not correctly rounded. They are assumed accurate to 2 ulps
 //!   and every computed endpoint is widened by 4 ulps outward; results are clamped to the true range of the

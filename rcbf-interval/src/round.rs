@@ -1,5 +1,11 @@
 //! Directed rounding of the basic operations, built on round-to-nearest.
 //!
+//! Two ways are used. The fast one, for the common cases of `Interval`'s `+ − × ÷` (finite, nonzero,
+//! normal results): the round-to-nearest result moved one ulp outward by one integer step on its bits
+//! ([`ulp_dn`], [`ulp_up`]), rigorous because IEEE 754 round-to-nearest errs by at most half an ulp. The
+//! correctly directed one, below, for what the fast path leaves (zeros, infinities, subnormal results), for the
+//! sum of two points, for `sqrt` and for the endpoint chains of `powi`:
+//!
 //! Each function returns a float that is `<=` (`_dn`) or `>=` (`_up`) the exact real result. When the
 //! operands lie in a range where the rounding error of the round-to-nearest result is itself an exactly
 //! computable float (TwoSum for `+`, the exact product residual for `*`, `/` and `sqrt`), the sign of that
@@ -28,13 +34,6 @@ fn in_range(x: f64) -> bool {
     (TINY..=HUGE).contains(&a)
 }
 
-/// Whether `a`, `b` and `r` all lie in `[TINY, HUGE]` in magnitude (false if one is NaN).
-#[inline(always)]
-pub(crate) fn in_range3(a: f64, b: f64, r: f64) -> bool {
-    let (a, b, r) = (a.abs(), b.abs(), r.abs());
-    a.min(b).min(r) >= TINY && a.max(b).max(r) <= HUGE
-}
-
 /// Whether `s = a + b` can be rounded with its TwoSum error (nothing overflows).
 #[inline(always)]
 pub(crate) fn add_ok(a: f64, b: f64, s: f64) -> bool {
@@ -61,6 +60,51 @@ pub(crate) fn up_from(r: f64, e: f64) -> f64 {
     let b = r.to_bits() as i64;
     let toward_plus = (b >> 63) | 1;
     f64::from_bits((b + toward_plus * i64::from(e > 0.0)) as u64)
+}
+
+/// One ulp below a finite nonzero `r` (one integer step on the bits, toward `-inf`). The caller ensures `r` is
+/// finite and nonzero (at `0` or an infinity or NaN the result is meaningless).
+#[inline(always)]
+pub(crate) fn ulp_dn(r: f64) -> f64 {
+    let b = r.to_bits() as i64;
+    f64::from_bits(b.wrapping_sub((b >> 63) | 1) as u64)
+}
+
+/// One ulp above a finite nonzero `r` (see [`ulp_dn`]).
+#[inline(always)]
+pub(crate) fn ulp_up(r: f64) -> f64 {
+    let b = r.to_bits() as i64;
+    f64::from_bits(b.wrapping_add((b >> 63) | 1) as u64)
+}
+
+/// A lower bound of the exact sum whose round-to-nearest result is the finite `s`: `s` itself if it is zero
+/// (a sum of floats rounds to zero only when it is exactly zero), else one ulp below.
+#[inline(always)]
+pub(crate) fn sum_dn(s: f64) -> f64 {
+    let l = ulp_dn(s);
+    if s == 0.0 {
+        s
+    } else {
+        l
+    }
+}
+
+/// An upper bound of the exact sum whose round-to-nearest result is the finite `s` (see [`sum_dn`]).
+#[inline(always)]
+pub(crate) fn sum_up(s: f64) -> f64 {
+    let u = ulp_up(s);
+    if s == 0.0 {
+        s
+    } else {
+        u
+    }
+}
+
+/// Whether `x` is finite and nonzero (false for NaN).
+#[inline(always)]
+pub(crate) fn finite_nonzero(x: f64) -> bool {
+    let a = x.abs();
+    a > 0.0 && a < f64::INFINITY
 }
 
 /// Exact error `a + b - s` of `s = a + b` (Knuth's TwoSum), for operands that cannot overflow.

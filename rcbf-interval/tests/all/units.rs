@@ -17,8 +17,9 @@ fn one_third_needs_outward_rounding() {
     assert!(3.0f64.mul_add(r.hi, -1.0) >= 0.0);
     assert!(3.0f64.mul_add(r.lo, -1.0) <= 0.0);
     assert!(r.lo < r.hi);
-    // And the enclosure is the tightest one: one ulp wide, containing q.
-    assert!(r.contains(q) && r.hi == r.lo.next_up());
+    // And the enclosure is the documented one: the floats either side of the nearest quotient q (two ulps
+    // wide; the fast path of `/` does not spend the residual that would decide which one is not needed).
+    assert!(r.contains(q) && r.lo == q.next_down() && r.hi == q.next_up());
     // A point enclosure [q, q] misses 1/3: q is strictly below it, so the upper endpoint had to move up.
     assert!(3.0f64.mul_add(q, -1.0) < 0.0);
     assert!(r.hi > q);
@@ -226,7 +227,12 @@ fn division_by_zero_containing_intervals() {
         Interval::new(0.0, 0.5)
     );
     assert_eq!(pos / Interval::new(2.0, inf), Interval::new(0.0, 1.0));
-    assert_eq!(Interval::new(1.0, 2.0).recip(), Interval::new(0.5, 1.0));
+    assert_eq!(
+        Interval::new(1.0, 2.0).recip(),
+        Interval::new(0.5f64.next_down(), 1.0f64.next_up())
+    );
+    // The reciprocal of a point that is a power of two is exact.
+    assert_eq!(Interval::point(4.0).recip(), Interval::point(0.25));
 }
 
 #[test]
