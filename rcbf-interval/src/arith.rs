@@ -379,8 +379,10 @@ impl Interval {
             // The square of a point (`v^2` of a state in generated code): one product rounded both ways, as
             // tight as the chain below and without its multiplication by 1 (`scalar::powi` computes `1 * (x * x)`,
             // which is `x * x`).
-            // `mul` of two points is `mul_both`, its common case inline.
-            let p = self.mul(self);
+            // Correctly directed (not `*`'s one-ulp fast path), like the chain below: the square of a point
+            // must lie inside the square of every interval containing it (inclusion monotonicity).
+            let (lo, hi) = mul_both(a, a);
+            let p = Interval::new(lo, hi);
             return if n < 0 { powi_recip(p, m, a, b) } else { p };
         }
         let dn = |x: f64| pow_chain(x, m, mul_dn);
