@@ -353,7 +353,17 @@ fn parallel_batches_allocate_per_thread_not_per_state() {
     println!(
         "allocations of two parallel calls on two threads: {a} (2000 states), {b} (16000 states)"
     );
-    assert_eq!(a, b, "allocations grow with the number of states");
+    // Spawning a scoped thread allocates a handful of objects in std (its handle, its result packet, the
+    // closure, the test harness's output capture), and how many depends on scheduling: 12 to 14 for these
+    // two calls on two threads have been seen, for either size. So the test bounds the count per spawned
+    // thread instead of comparing the two sizes exactly: an allocation per state (or per chunk of states)
+    // would give thousands here.
+    let spawns = 2 * workers.len() as u64;
+    const PER_SPAWN: u64 = 16;
+    assert!(
+        a <= PER_SPAWN * spawns && b <= PER_SPAWN * spawns,
+        "allocations grow with the number of states: {a} (2000 states), {b} (16000 states)"
+    );
     // One thread: nothing at all.
     let mut one = [SafetyFilter::new(AccKnownMass::default()).unwrap()];
     rows.evaluate_parallel(&mut one, &large).unwrap();

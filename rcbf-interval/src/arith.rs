@@ -19,9 +19,10 @@ impl Interval {
     ///
     /// Two points: the sum correctly rounded both ways (the sign of its exact TwoSum error decides, module
     /// `round`), so an exact sum stays a point. Otherwise each endpoint is the round-to-nearest sum moved one
-    /// ulp outward, which is rigorous because it errs by at most half an ulp (a sum that is exactly zero is
-    /// exact and stays zero); this is at most one ulp wider per endpoint than the correctly rounded sum and
-    /// saves the error computation, which is most of the cost of an addition.
+    /// ulp outward, which is rigorous because it errs by at most half an ulp (an endpoint sum with a zero
+    /// addend, or one that rounds to zero, is exact and stays); this is at most one ulp wider per endpoint
+    /// than the correctly rounded sum and saves the error computation, which is most of the cost of an
+    /// addition.
     ///
     /// ```
     /// use rcbf_interval::Interval;
@@ -43,7 +44,7 @@ impl Interval {
             }
         } else if lo.abs() < f64::INFINITY && hi.abs() < f64::INFINITY {
             // Finite round-to-nearest sums (so no operand is infinite and nothing overflowed).
-            return Interval::new(sum_dn(lo), sum_up(hi));
+            return Interval::new(sum_dn(a, c, lo), sum_up(b, d, hi));
         }
         self.add_general(o)
     }
@@ -71,7 +72,7 @@ impl Interval {
                 return Interval::new(dn_from(lo, e), up_from(lo, e));
             }
         } else if lo.abs() < f64::INFINITY && hi.abs() < f64::INFINITY {
-            return Interval::new(sum_dn(lo), sum_up(hi));
+            return Interval::new(sum_dn(a, c, lo), sum_up(b, d, hi));
         }
         self.sub_general(o)
     }

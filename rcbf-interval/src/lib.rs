@@ -23,10 +23,9 @@
 //!
 //! * `+ - * /` and `sqrt` are computed in round-to-nearest and then rounded outward. IEEE 754 guarantees these
 //!   are correctly rounded (they err by at most half an ulp), so moving one ulp outward is rigorous. That is
-//!   what `+ - * /` do in their common case (finite, nonzero, normal results), with three exceptions that
-//!   keep results exact where that is cheap to know: a sum of two points is decided by its exact TwoSum error
-//!   (so `[1, 1] + [2, 2] = [3, 3]` and `[2, 2] - [2, 2] = [0, 0]`); a sum that rounds to zero is exactly
-//!   zero; a product of two points with at most 26 significant bits each, and a quotient of two points by a
+//!   what `+ - * /` do in their common case (finite, nonzero, normal results), with exceptions that keep
+//!   results exact where that is cheap to know: a sum of two points is decided by its exact TwoSum error
+//!   (so `[1, 1] + [2, 2] = [3, 3]` and `[2, 2] - [2, 2] = [0, 0]`); an endpoint sum with a zero addend, or one that rounds to zero, is exact; a product of two points with at most 26 significant bits each, and a quotient of two points by a
 //!   power of two, are exact (`[0.5, 0.5] * [3, 3] = [1.5, 1.5]`). Otherwise the result is up to one ulp
 //!   wider at each endpoint than the correctly directed rounding (for example `1 / 3` is the two floats
 //!   either side of the nearest quotient, two ulps apart). Where the fast path does not apply (zeros,

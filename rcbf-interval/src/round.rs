@@ -77,23 +77,25 @@ pub(crate) fn ulp_up(r: f64) -> f64 {
     f64::from_bits(b.wrapping_add((b >> 63) | 1) as u64)
 }
 
-/// A lower bound of the exact sum whose round-to-nearest result is the finite `s`: `s` itself if it is zero
-/// (a sum of floats rounds to zero only when it is exactly zero), else one ulp below.
+/// A lower bound of the exact sum `x + y` whose round-to-nearest result is the finite `s`: `s` itself if
+/// an addend is zero or `s` is (a sum of floats rounds to zero only when it is exactly zero), else one ulp
+/// below.
 #[inline(always)]
-pub(crate) fn sum_dn(s: f64) -> f64 {
+pub(crate) fn sum_dn(x: f64, y: f64, s: f64) -> f64 {
     let l = ulp_dn(s);
-    if s == 0.0 {
+    if s == 0.0 || x == 0.0 || y == 0.0 {
         s
     } else {
         l
     }
 }
 
-/// An upper bound of the exact sum whose round-to-nearest result is the finite `s` (see [`sum_dn`]).
+/// An upper bound of the exact sum `x + y` whose round-to-nearest result is the finite `s` (see
+/// [`sum_dn`]).
 #[inline(always)]
-pub(crate) fn sum_up(s: f64) -> f64 {
+pub(crate) fn sum_up(x: f64, y: f64, s: f64) -> f64 {
     let u = ulp_up(s);
-    if s == 0.0 {
+    if s == 0.0 || x == 0.0 || y == 0.0 {
         s
     } else {
         u

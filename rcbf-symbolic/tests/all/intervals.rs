@@ -178,11 +178,15 @@ fn known_enclosures() {
     // x - x is folded to 0 by the smart constructor.
     let z = g.sub(x, x);
     assert_eq!(eval_box(&g, z, &b), Interval::ZERO);
-    // 1/p over [0.5, 0.75] is [4/3, 2], outward rounded.
+    // 1/p over [0.5, 0.75] is [4/3, 2], outward rounded: each endpoint quotient moved one ulp outward, the
+    // exact 2 as well (the interval crate's rounding policy for quotients of boxes).
     let one = g.num(1.0);
     let r = g.div(one, p);
     let i = eval_box(&g, r, &b);
-    assert!(i.lo <= 4.0 / 3.0 && i.lo > 1.333 && i.hi == 2.0, "{i}");
+    assert!(
+        i.lo == (1.0f64 / 0.75).next_down() && i.hi == 2.0f64.next_up(),
+        "{i}"
+    );
     // 1/x over a box containing 0 is unbounded, not NaN.
     let r = g.div(one, x);
     assert_eq!(eval_box(&g, r, &b), Interval::ENTIRE);
