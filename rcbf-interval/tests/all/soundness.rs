@@ -350,3 +350,115 @@ fn harness_catches_unsound_operations() {
         ) > 0
     );
 }
+
+/// Error-free transforms, independent of the crate's: `a + b = s + e` (TwoSum) and `a * b = p + e` (Dekker with
+/// Veltkamp's splitting), exact for operands and results away from overflow and underflow.
+fn two_sum(a: f64, b: f64) -> (f64, f64) {
+    let s = a + b;
+    let bb = s - a;
+    (s, (a - (s - bb)) + (b - bb))
+}
+
+fn two_prod(a: f64, b: f64) -> (f64, f64) {
+    let split = |x: f64| {
+        let c = 134_217_729.0 * x;
+        let h = c - (c - x);
+        (h, x - h)
+    };
+    let p = a * b;
+    let ((ah, al), (bh, bl)) = (split(a), split(b));
+    (p, ((ah * bh - p) + ah * bl + al * bh) + al * bl)
+}
+
+/// Whether the float `v` is `<=` the real `s + e` (`s` a float, `e` its exact error term, `|e| <= ulp(s)/2`).
+fn below(v: f64, s: f64, e: f64) -> bool {
+    v < s || (v == s && e >= 0.0)
+}
+
+/// Whether the float `v` is `>=` the real `s + e`.
+fn above(v: f64, s: f64, e: f64) -> bool {
+    v > s || (v == s && e <= 0.0)
+}
+
+/// The endpoint rules of `+ − × ÷` decided against the exact real result of the endpoint operation, not
+/// against `f64` samples: for random boxes and points of magnitudes 1e-150..1e151 (where the transforms above
+/// are exact), every bounding endpoint product, quotient and sum of the result lies on the right side of the
+/// exact real value. This is the fast path's soundness (round to nearest, then one ulp outward; exact cases
+/// kept) checked exactly; the quotient's exact value `a / c = q + r / c` with `r = a − q c` exact.
+#[test]
+fn basic_operations_bound_the_exact_real_endpoint_results() {
+    let mut r = Rng(0x0F17_5A1E);
+    let mut operand = |r: &mut Rng| -> Interval {
+        let a = r.sign() * r.mag(-150, 150);
+        match r.int(0, 3) {
+            0 => Interval::point(a),
+            // Short significands, so that exact products occur.
+            1 => Interval::point((a * 64.0).round() / 64.0 + 1.0),
+            _ => {
+                let b = a + r.unit() * a.abs() * 2.0;
+                Interval::new(a.min(b), a.max(b))
+            }
+        }
+    };
+    let mut checked = 0usize;
+    for _ in 0..200_000 {
+        let (x, y) = (operand(&mut r), operand(&mut r));
+        let ends = |i: Interval| [i.lo, i.hi];
+        // Sums: the extreme sums are lo + lo and hi + hi.
+        let s = x + y;
+        let (s0, e0) = two_sum(x.lo, y.lo);
+        let (s1, e1) = two_sum(x.hi, y.hi);
+        assert!(
+            below(s.lo, s0, e0) && above(s.hi, s1, e1),
+            "{x:?} + {y:?} = {s:?}"
+        );
+        let d = x - y;
+        let (d0, f0) = two_sum(x.lo, -y.hi);
+        let (d1, f1) = two_sum(x.hi, -y.lo);
+        assert!(
+            below(d.lo, d0, f0) && above(d.hi, d1, f1),
+            "{x:?} - {y:?} = {d:?}"
+        );
+        // Products: every endpoint product lies inside.
+        let p = x * y;
+        for a in ends(x) {
+            for b in ends(y) {
+                let (q, e) = two_prod(a, b);
+                assert!(
+                    below(p.lo, q, e) && above(p.hi, q, e),
+                    "{x:?} * {y:?} = {p:?} at {a} * {b}"
+                );
+            }
+        }
+        // Quotients (a divisor of one sign): a / b lies inside; with q = RN(a / b), a / b = q + r / b where
+        // r = a - q b is exact, so the sign of (a / b - q) is the sign of r / b.
+        if y.lo > 0.0 || y.hi < 0.0 {
+            let qi = x / y;
+            for a in ends(x) {
+                for b in ends(y) {
+                    let q = a / b;
+                    let (h, l) = two_prod(q, b);
+                    let rem = (a - h) - l;
+                    let e = if b > 0.0 { rem } else { -rem };
+                    assert!(
+                        below(qi.lo, q, e) && above(qi.hi, q, e),
+                        "{x:?} / {y:?} = {qi:?} at {a} / {b}"
+                    );
+                }
+            }
+        }
+        // Exact cases stay exact: the sum of two points with no rounding error, the product of two points
+        // with short significands.
+        if x.is_point() && y.is_point() {
+            if e0 == 0.0 {
+                assert!(s.is_point(), "{x:?} + {y:?} = {s:?}");
+            }
+            let short = |v: f64| v.to_bits() & ((1 << 27) - 1) == 0;
+            if short(x.lo) && short(y.lo) {
+                assert!(p.is_point(), "{x:?} * {y:?} = {p:?}");
+            }
+        }
+        checked += 1;
+    }
+    assert_eq!(checked, 200_000);
+}
