@@ -8,7 +8,7 @@
 //! divides by an underflowed zero below about `1e-162`), where `f64::hypot` does not; the tests of this solver
 //! run data across the whole range of `f64`.
 
-use super::{DenseError, DenseQp, DenseStatus, DEP_TOL, FEAS_TOL, FINAL_PASSES, FINAL_TOL};
+use super::{dim, DenseError, DenseQp, DenseStatus, DEP_TOL, FEAS_TOL, FINAL_PASSES, FINAL_TOL};
 use crate::dimension::DimensionError;
 use crate::linalg::{solve_upper, solve_upper_transposed};
 
@@ -21,19 +21,11 @@ impl DenseQp {
         let n = self.n;
         // Whether every entry of `a` and of the scaled rows is finite, found in the same pass as the scaling
         // (then `solve_scaled` does not scan them again; otherwise it finds and reports the first bad entry).
-        let mut finite = false;
-        if self.has_objective && n > 0 && a.len() == b.len() * n && a.len() <= at.len() {
-            // Row by row (an integer division per entry, `i % n`, cost more than the products).
-            let mut all = true;
-            for (row, out) in a.chunks_exact(n).zip(at.chunks_exact_mut(n)) {
-                for ((o, v), d) in out.iter_mut().zip(row).zip(&self.dsc[..n]) {
-                    *o = v * d;
-                    // A non-finite `v` makes `v * d` non-finite or NaN (`d` is finite and positive).
-                    all &= o.is_finite();
-                }
-            }
-            finite = all;
-        }
+        let finite = self.has_objective
+            && n > 0
+            && a.len() == b.len() * n
+            && a.len() <= at.len()
+            && fixed_n!(n, self.scale_rows(a, b, &mut at[..a.len()]));
         let res = self.solve_scaled(a, &at, b, finite);
         self.ascaled = at;
         for i in 0..n {
@@ -50,8 +42,28 @@ impl DenseQp {
         res
     }
 
+    /// The rows `a` (`b.len() x n`, `n > 0`) in the scaled variables into `at` (of the same length),
+    /// $\tilde a_{ik} = a_{ik} d_k$; whether every entry of `a`, `at` and `b` is finite.
+    fn scale_rows<const N: usize>(&self, a: &[f64], b: &[f64], at: &mut [f64]) -> bool {
+        let n = dim::<N>(self.n);
+        let d = &self.dsc[..n];
+        // A non-finite `v` makes `v * d` non-finite or NaN (`d` is finite and positive), and a product
+        // `x * 0.0` is 0 for a finite `x`, NaN otherwise: the sum of those is 0 exactly when every entry is
+        // finite (one multiplication and one addition per entry instead of a test and a branch).
+        let mut zero = 0.0;
+        // Row by row (an integer division per entry, `i % n`, cost more than the products).
+        for ((row, out), &br) in a.chunks_exact(n).zip(at.chunks_exact_mut(n)).zip(b) {
+            for k in 0..n {
+                out[k] = row[k] * d[k];
+                zero += out[k] * 0.0;
+            }
+            zero += br * 0.0;
+        }
+        zero == 0.0
+    }
+
     /// [`DenseQp::solve`] on the rows `a` (checked) in the scaled variables (`at`); `finite`: every entry of
-    /// `a` and `at` is already known finite.
+    /// `a`, `at` and `b` is already known finite.
     fn solve_scaled(
         &mut self,
         a: &[f64],
@@ -79,12 +91,12 @@ impl DenseQp {
                     index: i,
                 });
             }
-        }
-        if let Some(i) = b.iter().position(|v| !v.is_finite()) {
-            return Err(DenseError::NonFinite {
-                what: "right-hand side",
-                index: i,
-            });
+            if let Some(i) = b.iter().position(|v| !v.is_finite()) {
+                return Err(DenseError::NonFinite {
+                    what: "right-hand side",
+                    index: i,
+                });
+            }
         }
         // From here on the rows are those of the scaled variables.
         let a = &at[..rows * n];
@@ -446,7 +458,18 @@ impl DenseQp {
     /// [`DenseQp::warm_optimum`]): on success `z`, `active[..q]`, `q` and the multipliers `u[..q]` hold it
     /// and the result is `true`; `false` when it fails a check (then `z`, `active` and `q` are overwritten).
     fn closed_form(&mut self, a: &[f64], b: &[f64], warm: [usize; 2], q: usize) -> bool {
-        let (n, s) = (self.n, self.cap_n);
+        fixed_n!(self.n, self.closed_form_n(a, b, warm, q))
+    }
+
+    /// [`DenseQp::closed_form`] with `n` as the constant `N` (`fixed_n!`).
+    fn closed_form_n<const N: usize>(
+        &mut self,
+        a: &[f64],
+        b: &[f64],
+        warm: [usize; 2],
+        q: usize,
+    ) -> bool {
+        let (n, s) = (dim::<N>(self.n), self.cap_n);
         // W = J0^T N (n x q) and the residual r = b_N - N^T y0.
         let mut lam = [0.0f64; 2];
         if q > 0 {
@@ -518,8 +541,8 @@ impl DenseQp {
         self.active[..q].copy_from_slice(&warm[..q]);
         self.q = q;
         let accepted = self.z[..n].iter().all(|v| v.is_finite()) && {
-            let act = self.active_residual(a, b);
-            act <= 0.25 * FINAL_TOL && self.final_violation_at(a, b, act).is_none()
+            let act = self.active_residual_n::<N>(a, b);
+            act <= 0.25 * FINAL_TOL && self.final_violation_n::<N>(a, b, act).is_none()
         };
         if accepted {
             self.u[..q].copy_from_slice(&lam[..q]);
@@ -632,14 +655,22 @@ impl DenseQp {
 
     /// [`DenseQp::final_violation`] with the active rows' residual `act` (`active_residual`) already known.
     fn final_violation_at(&self, a: &[f64], b: &[f64], act: f64) -> Option<usize> {
-        let n = self.n;
+        fixed_n!(self.n, self.final_violation_n(a, b, act))
+    }
+
+    /// [`DenseQp::final_violation_at`] with `n` as the constant `N` (`fixed_n!`).
+    fn final_violation_n<const N: usize>(&self, a: &[f64], b: &[f64], act: f64) -> Option<usize> {
+        let n = dim::<N>(self.n);
         let rel = FEAS_TOL + (4.0 * act).min(FINAL_TOL);
         // A NaN residual (it cannot be: the data and the iterate are finite) would make every row fail.
         let rel = if rel.is_nan() { 0.0 } else { rel };
+        let z = &self.z[..n];
+        let a = &a[..b.len() * n];
         for (row, &br) in b.iter().enumerate() {
+            let ar = &a[row * n..row * n + n];
             let (mut v, mut mag) = (-br, br.abs());
             for k in 0..n {
-                let t = a[row * n + k] * self.z[k];
+                let t = ar[k] * z[k];
                 v += t;
                 mag += t.abs();
             }
@@ -671,12 +702,19 @@ impl DenseQp {
 
     /// The largest residual of an active row relative to the size of its terms.
     fn active_residual(&self, a: &[f64], b: &[f64]) -> f64 {
-        let n = self.n;
+        fixed_n!(self.n, self.active_residual_n(a, b))
+    }
+
+    /// [`DenseQp::active_residual`] with `n` as the constant `N` (`fixed_n!`).
+    fn active_residual_n<const N: usize>(&self, a: &[f64], b: &[f64]) -> f64 {
+        let n = dim::<N>(self.n);
+        let z = &self.z[..n];
         let mut worst = 0.0f64;
         for &row in &self.active[..self.q] {
+            let ar = &a[row * n..(row + 1) * n];
             let (mut v, mut mag) = (b[row], b[row].abs());
             for k in 0..n {
-                let t = a[row * n + k] * self.z[k];
+                let t = ar[k] * z[k];
                 v -= t;
                 mag += t.abs();
             }

@@ -90,6 +90,34 @@
 // The factor updates index several square buffers by row and column; index loops read more clearly there.
 #![allow(clippy::needless_range_loop)]
 
+/// Calls the method `$f::<N>` of `$s` with the number of variables `$n` as the constant `N` for `n` up to 4
+/// (the QPs of a control step: one to three inputs and the relaxation), and `$f::<0>` (`n` read at run time)
+/// otherwise. The methods' loops then have constant trip counts at the small sizes and are unrolled without
+/// bounds checks; each computes the same operations in the same order whatever `N` is, so the results are the
+/// same bits. (Measured with callgrind: the row loops of a solve took about half the instructions at `n = 4`.)
+macro_rules! fixed_n {
+    ($n:expr, $s:ident . $f:ident ( $($arg:expr),* $(,)? )) => {
+        match $n {
+            1 => $s.$f::<1>($($arg),*),
+            2 => $s.$f::<2>($($arg),*),
+            3 => $s.$f::<3>($($arg),*),
+            4 => $s.$f::<4>($($arg),*),
+            _ => $s.$f::<0>($($arg),*),
+        }
+    };
+}
+
+/// The number of variables in a method called through `fixed_n!`: the constant `N`, or `n` when `N` is 0.
+#[inline(always)]
+fn dim<const N: usize>(n: usize) -> usize {
+    debug_assert!(N == 0 || N == n);
+    if N == 0 {
+        n
+    } else {
+        N
+    }
+}
+
 mod active_set;
 
 use crate::dimension::DimensionError;
@@ -192,6 +220,11 @@ pub struct DenseQp {
     /// same (the relaxation's diagonal weight, which changes with the step, scales to 1): the factorisation
     /// is reused instead of recomputed, which gives bit for bit the same factor.
     factored_n: usize,
+    /// Whether `g` holds the (symmetrised) matrix whose scaled $\tilde G$ `chol` and `j0` factor, up to the
+    /// diagonal entries of the variables that `coupled` says are not coupled (see `DenseQp::keeps_factor`).
+    g_factored: bool,
+    /// Per variable: whether an off-diagonal entry of its row of `g` is non-zero.
+    coupled: Vec<bool>,
     /// The rows of the current solve in the scaled variables, $\tilde a_i = D a_i$ (`cap_r x cap_n`).
     ascaled: Vec<f64>,
     d: Vec<f64>,
@@ -236,6 +269,8 @@ impl DenseQp {
             gs: vec![0.0; n2],
             cs: vec![0.0; max_vars],
             factored_n: 0,
+            g_factored: false,
+            coupled: vec![true; max_vars],
             ascaled: vec![0.0; max_vars * max_rows],
             d: vec![0.0; max_vars],
             step: vec![0.0; max_vars],
@@ -281,24 +316,83 @@ impl DenseQp {
             .into());
         }
         DimensionError::check("objective matrix (n * n)", n * n, g.len())?;
-        if let Some(i) = g.iter().position(|v| !v.is_finite()) {
-            return Err(DenseError::NonFinite {
-                what: "objective matrix",
-                index: i,
-            });
-        }
-        if let Some(i) = c.iter().position(|v| !v.is_finite()) {
-            return Err(DenseError::NonFinite {
-                what: "linear term",
-                index: i,
-            });
+        // (`x * 0.0` is 0 for a finite `x` and NaN otherwise; the scans that name the entry run only then.)
+        let zero = g.iter().chain(c).fold(0.0, |acc, v| acc + v * 0.0);
+        if zero != 0.0 {
+            if let Some(i) = g.iter().position(|v| !v.is_finite()) {
+                return Err(DenseError::NonFinite {
+                    what: "objective matrix",
+                    index: i,
+                });
+            }
+            if let Some(i) = c.iter().position(|v| !v.is_finite()) {
+                return Err(DenseError::NonFinite {
+                    what: "linear term",
+                    index: i,
+                });
+            }
         }
         self.has_objective = false;
+        fixed_n!(n, self.set_objective_n(g, c))
+    }
+
+    /// Whether the (checked) `g` is the matrix whose scaled $\tilde G$ is factored, but for diagonal entries
+    /// of variables that no off-diagonal entry couples to another: then $\tilde G$ is bitwise the factored
+    /// one (1 on those diagonal entries, and the off-diagonal ones $d_i g_{ik} d_k = \pm 0$ whatever $d_i$ is),
+    /// and [`DenseQp::set_objective`] keeps its factor without forming $\tilde G$ again. This is the case of
+    /// a controller's QP at every step: a constant cost and the relaxation's weight, which changes with the
+    /// step, on a variable of its own.
+    fn keeps_factor<const N: usize>(&self, g: &[f64]) -> bool {
+        let n = dim::<N>(self.n);
+        if !(self.g_factored && self.factored_n == n && g.len() == n * n) {
+            return false;
+        }
+        let s = self.cap_n;
+        let mut same = true;
+        for i in 0..n {
+            let (gi, own) = (&g[i * n..(i + 1) * n], &self.g[i * s..i * s + n]);
+            // The lower triangle is the one read.
+            for k in 0..i {
+                same &= gi[k].to_bits() == own[k].to_bits();
+            }
+            same &= gi[i].to_bits() == own[i].to_bits() || !self.coupled[i];
+        }
+        same
+    }
+
+    /// [`DenseQp::set_objective`] after the checks of its arguments, with `n` as the constant `N`
+    /// (`fixed_n!`).
+    fn set_objective_n<const N: usize>(&mut self, g: &[f64], c: &[f64]) -> Result<(), DenseError> {
+        let n = dim::<N>(c.len());
+        let s = self.cap_n;
+        if n == self.n && self.keeps_factor::<N>(g) {
+            // The same values as below, without the symmetrisation, the scaled matrix and its comparison
+            // with the factored one (`keeps_factor`): only the diagonal, the scaling and the linear term.
+            for i in 0..n {
+                let gii = g[i * n + i];
+                self.g[i * s + i] = gii;
+                if gii.is_nan() || gii <= 0.0 {
+                    self.g_factored = false;
+                    return Err(DenseError::NotPositiveDefinite { column: i });
+                }
+                self.dsc[i] = 1.0 / gii.sqrt();
+                self.c[i] = c[i];
+                self.cs[i] = self.dsc[i] * c[i];
+            }
+            if let Some(i) = self.cs[..n].iter().position(|v| !v.is_finite()) {
+                return Err(DenseError::NonFinite {
+                    what: "scaled linear term (overflow)",
+                    index: i,
+                });
+            }
+            return self.unconstrained_minimiser::<N>();
+        }
+        // Until the factor below is again the one of `g` (an error on the way leaves none).
+        self.g_factored = false;
         if n != self.n {
             self.was_active.iter_mut().for_each(|a| *a = false);
         }
         self.n = n;
-        let s = self.cap_n;
         for i in 0..n {
             for k in 0..n {
                 // Symmetrise from the lower triangle.
@@ -356,6 +450,16 @@ impl DenseQp {
             self.chol.inverse_transpose_into(&mut self.j0, s);
             self.factored_n = n;
         }
+        for i in 0..n {
+            self.coupled[i] = (0..n).any(|k| k != i && self.g[i * s + k] != 0.0);
+        }
+        self.g_factored = true;
+        self.unconstrained_minimiser::<N>()
+    }
+
+    /// $y_0 = -\tilde G^{-1} \tilde c$ from the factor, the end of [`DenseQp::set_objective`].
+    fn unconstrained_minimiser<const N: usize>(&mut self) -> Result<(), DenseError> {
+        let (n, s) = (dim::<N>(self.n), self.cap_n);
         // y0 = -G~^{-1} c~ = -J0 (J0^T c~): two products with the J0 just computed (the pair of triangular solves
         // with L through nalgebra cost about 270 instructions more at n = 2, measured with callgrind).
         for k in 0..n {
