@@ -85,7 +85,10 @@ pub(super) struct DensePath {
     g: Vec<f64>,
     c: Vec<f64>,
     pub(super) coef: Vec<f64>,
-    idx: Vec<usize>,
+    /// Work space of [`DensePath::mm_rows`] (`m` each): the other coefficient of every input, and the bit of
+    /// the vertex number that chooses between the two.
+    alt: Vec<f64>,
+    sel: Vec<usize>,
     kset: Vec<usize>,
     theta_v: Vec<f64>,
 }
@@ -120,7 +123,8 @@ impl DensePath {
             g: vec![0.0; n * n],
             c: vec![0.0; n],
             coef: vec![0.0; m],
-            idx: Vec::with_capacity(m),
+            alt: vec![0.0; m],
+            sel: vec![0; m],
             kset: Vec::with_capacity(pmax),
             theta_v: vec![0.0; pmax],
         })
@@ -202,6 +206,10 @@ impl DensePath {
 
     /// The vertex rows of an MM row in barrier form (`sign = 1`: barrier; `-1`: CLF, i.e.
     /// $\min_{G} (-G) u + \delta \ge -\mathrm{rhs}$).
+    ///
+    /// The same rows, in the same order and to the bit, as pushing each vertex's coefficients through
+    /// [`DensePath::push`]: the two candidate coefficients of every input are formed once (not once per
+    /// vertex), and each row is written in place with the buffers borrowed once for all of them.
     pub(super) fn mm_rows(
         &mut self,
         s: &[f64],
@@ -210,35 +218,69 @@ impl DensePath {
         how: Entry,
     ) -> Result<(), NotDense> {
         let m = self.m;
-        self.idx.clear();
+        let DensePath {
+            n,
+            a,
+            b,
+            owner,
+            nrm: nrms,
+            rows,
+            limit,
+            coef,
+            alt,
+            sel,
+            ..
+        } = self;
+        let n = *n;
+        let (base, alt, sel) = (&mut coef[..m], &mut alt[..m], &mut sel[..m]);
+        // The coefficient of every input at the vertices where it takes its first value (`base`) and its
+        // other one (`alt`), and the bit of the vertex number that chooses (0 for an input with one value).
+        let mut k = 0usize;
         for j in 0..m {
-            if row.g_lo[j] < row.g_hi[j] {
-                self.idx.push(j);
+            let (lo, hi) = (row.g_lo[j], row.g_hi[j]);
+            (base[j], alt[j]) = if sign > 0.0 {
+                (lo * s[j], hi * s[j])
+            } else {
+                (-hi * s[j], -lo * s[j])
+            };
+            sel[j] = 0;
+            if lo < hi {
+                if k < usize::BITS as usize {
+                    sel[j] = 1 << k;
+                }
+                k += 1;
             }
         }
-        let k = self.idx.len();
-        if k >= usize::BITS as usize || (1usize << k) > self.limit {
+        if k >= usize::BITS as usize || (1usize << k) > *limit {
             return Err(NotDense::TooManyRows);
         }
-        for mask in 0..(1usize << k) {
-            for j in 0..m {
-                self.coef[j] = if sign > 0.0 {
-                    row.g_lo[j]
-                } else {
-                    -row.g_hi[j]
-                } * s[j];
-            }
-            for (bit, &j) in self.idx.iter().enumerate() {
-                if mask >> bit & 1 == 1 {
-                    self.coef[j] = if sign > 0.0 {
-                        row.g_hi[j]
-                    } else {
-                        -row.g_lo[j]
-                    } * s[j];
-                }
-            }
-            self.push(sign * row.rhs, how)?;
+        let (first, count) = (*rows, 1usize << k);
+        if first + count > *limit {
+            return Err(NotDense::TooManyRows);
         }
+        let (extra, rhs) = (how.extra, sign * row.rhs);
+        for mask in 0..count {
+            let r = first + mask;
+            let out = &mut a[r * n..(r + 1) * n];
+            // Normalised by the largest coefficient (1 if all are 0), as `push` does.
+            let mut d = extra.abs();
+            for j in 0..m {
+                let v = if mask & sel[j] != 0 { alt[j] } else { base[j] };
+                out[j] = v;
+                d = d.max(v.abs());
+            }
+            let d = if d > 0.0 { d } else { 1.0 };
+            for v in &mut out[..m] {
+                *v /= d;
+            }
+            if n > m {
+                out[m] = extra / d;
+            }
+            b[r] = rhs / d + how.margin;
+            owner[r] = how.owner;
+            nrms[r] = d;
+        }
+        *rows = first + count;
         Ok(())
     }
 
