@@ -44,6 +44,18 @@ impl RobustRow {
         s
     }
 
+    /// `(min_gu(u), term_magnitude(u))` for a barrier row, `(max_gu(u), term_magnitude(u))` for a CLF row
+    /// (`barrier` false), in one pass over the inputs: the same sums, in the same order, to the bit.
+    pub(crate) fn gu_and_magnitude(&self, u: &[f64], barrier: bool) -> (f64, f64) {
+        let (mut s, mut mag) = (0.0, 0.0);
+        for ((&lo, &hi), &uj) in self.g_lo.iter().zip(&self.g_hi).zip(u) {
+            let (p, q) = (lo * uj, hi * uj);
+            s += if barrier { p.min(q) } else { p.max(q) };
+            mag += p.abs().max(q.abs());
+        }
+        (s, mag)
+    }
+
     /// $\sum_j \max(|g_{lo,j} u_j|, |g_{hi,j} u_j|)$: the magnitude of the terms of $G u$, the scale of the
     /// relative tolerance with which an answer is checked against the row.
     pub(crate) fn term_magnitude(&self, u: &[f64]) -> f64 {
@@ -232,6 +244,23 @@ fn check_scalar(what: (&str, &str), i: usize, v: f64) -> Result<(), RobustQpErro
 }
 
 pub(super) fn check_mm(kind: RowKind, rows: &[RobustRow], m: usize) -> Result<(), RobustQpError> {
+    // One pass that only says whether every row is valid (the usual case, at every control step); the
+    // checks below, which find and name the first problem, run only when it is not. A product `v * 0.0` is
+    // 0 for a finite `v` and NaN for an infinite or NaN one, so the sum of them is 0 exactly when every
+    // entry is finite; `lo <= hi` is false for a NaN too.
+    let mut valid = true;
+    let mut zero = 0.0;
+    for row in rows {
+        valid &= row.g_lo.len() == m && row.g_hi.len() == m;
+        zero += row.rhs * 0.0;
+        for (&lo, &hi) in row.g_lo.iter().zip(&row.g_hi) {
+            zero += lo * 0.0 + hi * 0.0;
+            valid &= lo <= hi;
+        }
+    }
+    if valid && zero == 0.0 {
+        return Ok(());
+    }
     let name = match kind {
         RowKind::MmBarrier => "mm_barriers",
         _ => "mm_clfs",

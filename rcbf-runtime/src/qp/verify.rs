@@ -84,12 +84,7 @@ impl RobustQp {
             (RowKind::MmClf, rows.mm_clfs),
         ] {
             for (i, row) in mm_rows.iter().enumerate() {
-                let lhs = if kind == RowKind::MmBarrier {
-                    row.min_gu(u)
-                } else {
-                    row.max_gu(u)
-                };
-                let mag = row.term_magnitude(u);
+                let (lhs, mag) = row.gu_and_magnitude(u, kind == RowKind::MmBarrier);
                 let margin = if kind == RowKind::MmBarrier {
                     lhs - row.rhs
                 } else {
