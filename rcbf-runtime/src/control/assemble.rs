@@ -73,16 +73,24 @@ impl<M: Model> ControlCore<M> {
             if let (BarrierMethod::Affine, Some(s)) = (self.methods[i], sampled) {
                 let lr = &mut self.rows.l_barriers[self.slot[i]];
                 let boxes = (self.sets.param_box(), self.sets.rate_box());
-                s.affine_row(&self.model, i, boxes, lr)
-                    .ok_or(FilterError::NonFiniteSplit { barrier: name })?;
+                // `let else`, not `ok_or`: the error value would be built and dropped at every step.
+                let Some(()) = s.affine_row(&self.model, i, boxes, lr) else {
+                    return Err(FilterError::NonFiniteSplit { barrier: name });
+                };
                 continue;
             }
             if self.methods[i] == BarrierMethod::Affine {
                 let lr = &mut self.rows.l_barriers[self.slot[i]];
-                let sigma = self
-                    .model
-                    .barrier_affine(i, x, &mut lr.phi, &mut lr.rho, &mut lr.psi, &mut lr.tau)
-                    .ok_or(FilterError::NonFiniteSplit { barrier: name })?;
+                let Some(sigma) = self.model.barrier_affine(
+                    i,
+                    x,
+                    &mut lr.phi,
+                    &mut lr.rho,
+                    &mut lr.psi,
+                    &mut lr.tau,
+                ) else {
+                    return Err(FilterError::NonFiniteSplit { barrier: name });
+                };
                 lr.sigma = sigma;
                 if !lr.is_finite() {
                     return Err(FilterError::NonFiniteSplit { barrier: name });
@@ -158,10 +166,12 @@ impl<M: Model> ControlCore<M> {
         match self.clf.map(|c| c.method) {
             None => {}
             Some(BarrierMethod::MixedMonotone) => {
-                let e = self
+                let Some(e) = self
                     .model
                     .lyapunov_enclosure(x, self.sets.param_box(), &mut self.lg)
-                    .ok_or(FilterError::NoLyapunov)?;
+                else {
+                    return Err(FilterError::NoLyapunov);
+                };
                 if let Some(k) = self
                     .lg
                     .iter()
@@ -199,10 +209,12 @@ impl<M: Model> ControlCore<M> {
             }
             Some(BarrierMethod::Affine) => {
                 let lr = &mut self.rows.l_clfs[0];
-                let sigma = self
-                    .model
-                    .lyapunov_affine(x, &mut lr.phi, &mut lr.rho, &mut lr.tau)
-                    .ok_or(FilterError::NoLyapunov)?;
+                let Some(sigma) =
+                    self.model
+                        .lyapunov_affine(x, &mut lr.phi, &mut lr.rho, &mut lr.tau)
+                else {
+                    return Err(FilterError::NoLyapunov);
+                };
                 lr.sigma = sigma;
                 if !lr.is_finite() {
                     return Err(FilterError::NonFiniteSplit {
