@@ -19,8 +19,9 @@ impl DenseQp {
         // The rows in the scaled variables (the buffer is moved out for the solve, without allocating).
         let mut at = std::mem::take(&mut self.ascaled);
         let n = self.n;
-        // Whether every entry of `a` and of the scaled rows is finite, found in the same pass as the scaling
-        // (then `solve_scaled` does not scan them again; otherwise it finds and reports the first bad entry).
+        // Whether every entry of `a`, of the scaled rows and of `b` is finite, found in the same pass as the
+        // scaling (then `solve_scaled` does not scan them again; otherwise it finds and reports the first bad
+        // entry).
         let finite = self.has_objective
             && n > 0
             && a.len() == b.len() * n
@@ -43,27 +44,28 @@ impl DenseQp {
     }
 
     /// The rows `a` (`b.len() x n`, `n > 0`) in the scaled variables into `at` (of the same length),
-    /// $\tilde a_{ik} = a_{ik} d_k$; whether every entry of `a`, `at` and `b` is finite.
+    /// $\tilde a_{ik} = a_{ik} d_k$. `true` when every entry of `a`, `at` and `b` is finite; `false` when one
+    /// is not, and also (rarely: data near the limits of `f64`) when they are but their sum overflows.
     fn scale_rows<const N: usize>(&self, a: &[f64], b: &[f64], at: &mut [f64]) -> bool {
         let n = dim::<N>(self.n);
         let d = &self.dsc[..n];
-        // A non-finite `v` makes `v * d` non-finite or NaN (`d` is finite and positive), and a product
-        // `x * 0.0` is 0 for a finite `x`, NaN otherwise: the sum of those is 0 exactly when every entry is
-        // finite (one multiplication and one addition per entry instead of a test and a branch).
-        let mut zero = 0.0;
+        // A non-finite `v` makes `v * d` non-finite or NaN (`d` is finite and positive), and an infinite or
+        // NaN term makes the sum infinite or NaN: one addition per entry instead of a test and a branch. (A
+        // `false` from an overflow of the sum only sends the caller to its scans, which then find nothing.)
+        let mut sum = 0.0;
         // Row by row (an integer division per entry, `i % n`, cost more than the products).
         for ((row, out), &br) in a.chunks_exact(n).zip(at.chunks_exact_mut(n)).zip(b) {
             for k in 0..n {
                 out[k] = row[k] * d[k];
-                zero += out[k] * 0.0;
+                sum += out[k];
             }
-            zero += br * 0.0;
+            sum += br;
         }
-        zero == 0.0
+        sum.is_finite()
     }
 
     /// [`DenseQp::solve`] on the rows `a` (checked) in the scaled variables (`at`); `finite`: every entry of
-    /// `a`, `at` and `b` is already known finite.
+    /// `a`, `at` and `b` is already known finite (otherwise they are scanned here).
     fn solve_scaled(
         &mut self,
         a: &[f64],
@@ -110,6 +112,7 @@ impl DenseQp {
         }
         if rows != self.rows {
             self.was_active.iter_mut().for_each(|a| *a = false);
+            self.n_warm = 0;
         }
         self.rows = rows;
         self.iterations = 0;
@@ -405,12 +408,19 @@ impl DenseQp {
         }
         match status {
             DenseStatus::Optimal => {
-                self.was_active[..rows].iter_mut().for_each(|a| *a = false);
+                // `was_active` is true exactly at `warm[..n_warm]`: clear those, not every row.
+                for &i in &self.warm[..self.n_warm] {
+                    self.was_active[i] = false;
+                }
                 for jx in 0..self.q {
                     let i = self.active[jx];
                     self.lambda[i] = self.u[jx].max(0.0);
                     self.was_active[i] = true;
                 }
+                let q = self.q;
+                self.warm[..q].copy_from_slice(&self.active[..q]);
+                self.warm[..q].sort_unstable();
+                self.n_warm = q;
             }
             _ => self.q = self.q.min(n),
         }
@@ -430,18 +440,17 @@ impl DenseQp {
     /// pair, a negative multiplier) `false`, with nothing changed that the iteration reads: it starts from
     /// the unconstrained minimiser as without the shortcut.
     fn warm_optimum(&mut self, a: &[f64], b: &[f64]) -> bool {
-        let (n, rows) = (self.n, self.rows);
-        let mut warm = [0usize; 2];
-        let mut q = 0;
-        for (i, &w) in self.was_active[..rows].iter().enumerate() {
-            if w {
-                if q == 2 || q == n {
-                    return false;
-                }
-                warm[q] = i;
-                q += 1;
-            }
+        let n = self.n;
+        // The rows of the last optimum in increasing order (`warm`, the rows where `was_active` is true);
+        // more than two, or more than `n`, are left to the iteration.
+        let q = self.n_warm;
+        if q > 2 || q > n {
+            return false;
         }
+        let warm = [
+            if q > 0 { self.warm[0] } else { 0 },
+            if q > 1 { self.warm[1] } else { 0 },
+        ];
         if self.closed_form(a, b, warm, q) {
             for &row in &warm[..q] {
                 self.is_active[row] = true;

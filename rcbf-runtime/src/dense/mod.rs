@@ -107,9 +107,11 @@ macro_rules! fixed_n {
     };
 }
 
+pub(crate) use fixed_n;
+
 /// The number of variables in a method called through `fixed_n!`: the constant `N`, or `n` when `N` is 0.
 #[inline(always)]
-fn dim<const N: usize>(n: usize) -> usize {
+pub(crate) fn dim<const N: usize>(n: usize) -> usize {
     debug_assert!(N == 0 || N == n);
     if N == 0 {
         n
@@ -236,6 +238,9 @@ pub struct DenseQp {
     q: usize,
     is_active: Vec<bool>,
     was_active: Vec<bool>,
+    /// The rows where `was_active` is true (the active set of the last optimum), increasing: `warm[..n_warm]`.
+    warm: Vec<usize>,
+    n_warm: usize,
     /// Rows set aside until the next addition: implied by the active rows (see "Infeasibility claims").
     skip: Vec<bool>,
     skipped: bool,
@@ -280,6 +285,8 @@ impl DenseQp {
             q: 0,
             is_active: vec![false; max_rows],
             was_active: vec![false; max_rows],
+            warm: vec![0; max_vars],
+            n_warm: 0,
             skip: vec![false; max_rows],
             skipped: false,
             lambda: vec![0.0; max_rows],
@@ -300,6 +307,7 @@ impl DenseQp {
     /// the data alone, whatever was solved before (the batch API needs that to be deterministic).
     pub fn forget_warm_start(&mut self) {
         self.was_active.iter_mut().for_each(|a| *a = false);
+        self.n_warm = 0;
     }
 
     /// Sets $G$ (`n x n`, row-major, symmetric positive definite; only the lower triangle is read) and $c$
@@ -391,6 +399,7 @@ impl DenseQp {
         self.g_factored = false;
         if n != self.n {
             self.was_active.iter_mut().for_each(|a| *a = false);
+            self.n_warm = 0;
         }
         self.n = n;
         for i in 0..n {
