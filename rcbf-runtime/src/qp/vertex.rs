@@ -23,7 +23,7 @@
 use super::error::{RowKind, RowRef};
 use super::layout::{InputSet, LForm, LSet, SetForm, Structure};
 use super::rows::{RobustRow, Rows};
-use crate::dense::{DenseError, DenseQp, DenseStatus};
+use crate::dense::{dim, fixed_n, DenseError, DenseQp, DenseStatus};
 
 /// Largest number of variables ($m$ plus $\delta$) of the dense path.
 pub const MAX_VARS: usize = 24;
@@ -154,9 +154,12 @@ impl DensePath {
             return Err(NotDense::TooManyRows);
         }
         let (m, n) = (self.m, self.n);
+        // A comparison rather than `f64::max`: the same value (both skip a NaN), fewer instructions.
         let mut nrm = how.extra.abs();
         for &v in &self.coef {
-            nrm = nrm.max(v.abs());
+            if v.abs() > nrm {
+                nrm = v.abs();
+            }
         }
         let nrm = if nrm > 0.0 { nrm } else { 1.0 };
         let r = self.rows;
@@ -209,7 +212,8 @@ impl DensePath {
     ///
     /// The same rows, in the same order and to the bit, as pushing each vertex's coefficients through
     /// [`DensePath::push`]: the two candidate coefficients of every input are formed once (not once per
-    /// vertex), and each row is written in place with the buffers borrowed once for all of them.
+    /// vertex), and each row is written in place with the buffers borrowed once for all of them, at a
+    /// constant number of inputs up to 4 (`fixed_n!`).
     pub(super) fn mm_rows(
         &mut self,
         s: &[f64],
@@ -217,7 +221,18 @@ impl DensePath {
         sign: f64,
         how: Entry,
     ) -> Result<(), NotDense> {
-        let m = self.m;
+        fixed_n!(self.m, self.mm_rows_m(s, row, sign, how))
+    }
+
+    /// [`DensePath::mm_rows`] with `m` as the constant `M`.
+    fn mm_rows_m<const M: usize>(
+        &mut self,
+        s: &[f64],
+        row: &RobustRow,
+        sign: f64,
+        how: Entry,
+    ) -> Result<(), NotDense> {
+        let m = dim::<M>(self.m);
         let DensePath {
             n,
             a,
@@ -233,11 +248,12 @@ impl DensePath {
         } = self;
         let n = *n;
         let (base, alt, sel) = (&mut coef[..m], &mut alt[..m], &mut sel[..m]);
+        let (g_lo, g_hi, s) = (&row.g_lo[..m], &row.g_hi[..m], &s[..m]);
         // The coefficient of every input at the vertices where it takes its first value (`base`) and its
         // other one (`alt`), and the bit of the vertex number that chooses (0 for an input with one value).
         let mut k = 0usize;
         for j in 0..m {
-            let (lo, hi) = (row.g_lo[j], row.g_hi[j]);
+            let (lo, hi) = (g_lo[j], g_hi[j]);
             (base[j], alt[j]) = if sign > 0.0 {
                 (lo * s[j], hi * s[j])
             } else {
@@ -259,26 +275,34 @@ impl DensePath {
             return Err(NotDense::TooManyRows);
         }
         let (extra, rhs) = (how.extra, sign * row.rhs);
-        for mask in 0..count {
-            let r = first + mask;
-            let out = &mut a[r * n..(r + 1) * n];
-            // Normalised by the largest coefficient (1 if all are 0), as `push` does.
+        let out = a[first * n..(first + count) * n].chunks_exact_mut(n);
+        let b = &mut b[first..first + count];
+        let owner = &mut owner[first..first + count];
+        let nrms = &mut nrms[first..first + count];
+        for (mask, (((out, bi), oi), ni)) in out.zip(b).zip(owner).zip(nrms).enumerate() {
+            // `n` is `m` or `m + 1` (the column of delta or t).
+            let (head, tail) = out.split_at_mut(m);
+            // Normalised by the largest coefficient (1 if all are 0), as `push` does: `f64::max` there, a
+            // comparison here, the same value (no entry is NaN: they are products of finite numbers; and
+            // `f64::max` would skip a NaN as the comparison does).
             let mut d = extra.abs();
             for j in 0..m {
                 let v = if mask & sel[j] != 0 { alt[j] } else { base[j] };
-                out[j] = v;
-                d = d.max(v.abs());
+                head[j] = v;
+                if v.abs() > d {
+                    d = v.abs();
+                }
             }
             let d = if d > 0.0 { d } else { 1.0 };
-            for v in &mut out[..m] {
+            for v in head.iter_mut() {
                 *v /= d;
             }
-            if n > m {
-                out[m] = extra / d;
+            if let Some(t) = tail.first_mut() {
+                *t = extra / d;
             }
-            b[r] = rhs / d + how.margin;
-            owner[r] = how.owner;
-            nrms[r] = d;
+            *bi = rhs / d + how.margin;
+            *oi = how.owner;
+            *ni = d;
         }
         *rows = first + count;
         Ok(())
