@@ -340,8 +340,10 @@ impl DenseQp {
                 });
             }
         }
+        // Whether `z0` is the unconstrained minimiser of the last objective (which `set_objective_n` may keep).
+        let had_objective = self.has_objective;
         self.has_objective = false;
-        fixed_n!(n, self.set_objective_n(g, c))
+        fixed_n!(n, self.set_objective_n(g, c, had_objective))
     }
 
     /// Whether the (checked) `g` is the matrix whose scaled $\tilde G$ is factored, but for diagonal entries
@@ -370,12 +372,18 @@ impl DenseQp {
 
     /// [`DenseQp::set_objective`] after the checks of its arguments, with `n` as the constant `N`
     /// (`fixed_n!`).
-    fn set_objective_n<const N: usize>(&mut self, g: &[f64], c: &[f64]) -> Result<(), DenseError> {
+    fn set_objective_n<const N: usize>(
+        &mut self,
+        g: &[f64],
+        c: &[f64],
+        had_objective: bool,
+    ) -> Result<(), DenseError> {
         let n = dim::<N>(c.len());
         let s = self.cap_n;
         if n == self.n && self.keeps_factor::<N>(g) {
             // The same values as below, without the symmetrisation, the scaled matrix and its comparison
             // with the factored one (`keeps_factor`): only the diagonal, the scaling and the linear term.
+            let mut same_cs = had_objective;
             for i in 0..n {
                 let gii = g[i * n + i];
                 self.g[i * s + i] = gii;
@@ -385,7 +393,9 @@ impl DenseQp {
                 }
                 self.dsc[i] = 1.0 / gii.sqrt();
                 self.c[i] = c[i];
-                self.cs[i] = self.dsc[i] * c[i];
+                let cs = self.dsc[i] * c[i];
+                same_cs &= cs.to_bits() == self.cs[i].to_bits();
+                self.cs[i] = cs;
             }
             if let Some(i) = self.cs[..n].iter().position(|v| !v.is_finite()) {
                 return Err(DenseError::NonFinite {
@@ -393,7 +403,10 @@ impl DenseQp {
                     index: i,
                 });
             }
-            return self.unconstrained_minimiser::<N>();
+            // With the same factor and the same scaled linear term as the last objective, `z0` is already
+            // its minimiser (a controller whose reference does not change: the relaxation's variable, whose
+            // weight changes, has the minimiser 0 whatever the weight).
+            return self.unconstrained_minimiser::<N>(!same_cs);
         }
         // Until the factor below is again the one of `g` (an error on the way leaves none).
         self.g_factored = false;
@@ -463,28 +476,32 @@ impl DenseQp {
             self.coupled[i] = (0..n).any(|k| k != i && self.g[i * s + k] != 0.0);
         }
         self.g_factored = true;
-        self.unconstrained_minimiser::<N>()
+        self.unconstrained_minimiser::<N>(true)
     }
 
-    /// $y_0 = -\tilde G^{-1} \tilde c$ from the factor, the end of [`DenseQp::set_objective`].
-    fn unconstrained_minimiser<const N: usize>(&mut self) -> Result<(), DenseError> {
+    /// $y_0 = -\tilde G^{-1} \tilde c$ from the factor (when `compute`; otherwise `z0` already holds it),
+    /// and its check: the end of [`DenseQp::set_objective`].
+    fn unconstrained_minimiser<const N: usize>(&mut self, compute: bool) -> Result<(), DenseError> {
         let (n, s) = (dim::<N>(self.n), self.cap_n);
         // y0 = -G~^{-1} c~ = -J0 (J0^T c~): two products with the J0 just computed (the pair of triangular solves
         // with L through nalgebra cost about 270 instructions more at n = 2, measured with callgrind).
-        for k in 0..n {
-            let mut v = 0.0;
-            for i in 0..n {
-                v += self.j0[i * s + k] * self.cs[i];
-            }
-            self.d[k] = v;
-        }
-        for i in 0..n {
-            let mut v = 0.0;
+        if compute {
             for k in 0..n {
-                v += self.j0[i * s + k] * self.d[k];
+                let mut v = 0.0;
+                for i in 0..n {
+                    v += self.j0[i * s + k] * self.cs[i];
+                }
+                self.d[k] = v;
             }
-            self.z0[i] = -v;
+            for i in 0..n {
+                let mut v = 0.0;
+                for k in 0..n {
+                    v += self.j0[i * s + k] * self.d[k];
+                }
+                self.z0[i] = -v;
+            }
         }
+        // (Also when `z0` is kept: the scaling `dsc` may have changed.)
         if let Some(i) = (0..n).position(|i| !(self.dsc[i] * self.z0[i]).is_finite()) {
             return Err(DenseError::NonFinite {
                 what: "unconstrained minimiser -G^-1 c (overflow)",
