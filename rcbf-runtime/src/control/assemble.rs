@@ -118,12 +118,9 @@ impl<M: Model> ControlCore<M> {
             } else {
                 ""
             };
-            // An undefined or unbounded bound must not reach the solver: check NaN and infinity explicitly.
-            if let Some(k) = self
-                .lg
-                .iter()
-                .position(|g| !(g.lo.is_finite() && g.hi.is_finite()))
-            {
+            // An undefined or unbounded bound must not reach the solver: check NaN and infinity explicitly
+            // (`first_unbounded`: a sum first, the scan that names the entry only if it is not finite).
+            if let Some(k) = first_unbounded(&self.lg) {
                 let b = self.bounding[i];
                 return Err(self.unbounded(
                     name,
@@ -155,10 +152,7 @@ impl<M: Model> ControlCore<M> {
                 ));
             }
             let row = &mut self.rows.mm_barriers[self.slot[i]];
-            for (k, g) in self.lg.iter().enumerate() {
-                row.g_lo[k] = g.lo;
-                row.g_hi[k] = g.hi;
-            }
+            copy_bounds(&self.lg, &mut row.g_lo, &mut row.g_hi);
             // The row asks L_g h·u ≥ −q.lo, with q.lo a rigorous lower bound of
             // L_f h + α(h) + ∂h/∂θ·θ̇ over Θ × Θ_d.
             row.rhs = -q.lo;
@@ -172,11 +166,7 @@ impl<M: Model> ControlCore<M> {
                 else {
                     return Err(FilterError::NoLyapunov);
                 };
-                if let Some(k) = self
-                    .lg
-                    .iter()
-                    .position(|g| !(g.lo.is_finite() && g.hi.is_finite()))
-                {
+                if let Some(k) = first_unbounded(&self.lg) {
                     return Err(self.unbounded(
                         "lyapunov",
                         format!("L_g V[{}]", self.model.input_names()[k]),
@@ -188,10 +178,7 @@ impl<M: Model> ControlCore<M> {
                     ));
                 }
                 let row = &mut self.rows.mm_clfs[0];
-                for (k, g) in self.lg.iter().enumerate() {
-                    row.g_lo[k] = g.lo;
-                    row.g_hi[k] = g.hi;
-                }
+                copy_bounds(&self.lg, &mut row.g_lo, &mut row.g_hi);
                 let upper = e.lf_v_alpha.hi.min((e.lf_v + e.alpha_v).hi);
                 if !upper.is_finite() {
                     return Err(self.unbounded(
@@ -292,5 +279,27 @@ impl<M: Model> ControlCore<M> {
             responsible,
             at_midpoint_finite,
         }
+    }
+}
+
+/// The first entry of `lg` with a bound that is NaN or infinite, if any. A sum of the bounds first (one
+/// addition per bound, the usual case at every step): it is finite when every bound is (an infinite or NaN
+/// bound makes it infinite or NaN); only when it is not, or overflows, are the entries scanned.
+#[inline]
+fn first_unbounded(lg: &[Interval]) -> Option<usize> {
+    let sum = lg.iter().fold(0.0, |s, g| s + g.lo + g.hi);
+    if sum.is_finite() {
+        return None;
+    }
+    lg.iter()
+        .position(|g| !(g.lo.is_finite() && g.hi.is_finite()))
+}
+
+/// The bounds of `lg` into a row's `g_lo` and `g_hi` (all of length m).
+#[inline]
+fn copy_bounds(lg: &[Interval], g_lo: &mut [f64], g_hi: &mut [f64]) {
+    for ((lo, hi), g) in g_lo.iter_mut().zip(g_hi.iter_mut()).zip(lg) {
+        *lo = g.lo;
+        *hi = g.hi;
     }
 }
