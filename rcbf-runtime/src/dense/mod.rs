@@ -619,6 +619,78 @@ mod tests {
         assert!(st < 1e-14 && pr < 1e-14 && co < 1e-14);
     }
 
+    /// A small deterministic generator for the tests below (uniform in [-1, 1)).
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    }
+
+    /// The shortcuts of `set_objective` (the factor and the minimiser kept when only an uncoupled diagonal
+    /// entry or nothing changed) give the same bits as forming and factoring everything again, and the
+    /// warm start's list is exactly the rows where `was_active` is true, over a sequence of objectives and
+    /// rows like a controller's (a coupled block, a relaxation variable of its own, a changing weight).
+    #[test]
+    fn shortcuts_match_the_full_computation_bit_for_bit() {
+        let mut st = 7u64;
+        let mut qp = DenseQp::new(4, 12);
+        let (n, rows) = (4, 12);
+        let mut base = [0.0; 16];
+        for i in 0..3 {
+            for k in 0..3 {
+                base[i * n + k] = if i == k {
+                    2.0
+                } else {
+                    0.3 * (i + k) as f64 - 0.4
+                };
+            }
+        }
+        base[15] = 1.0;
+        let mut c = [0.0; 4];
+        let a0: Vec<f64> = (0..rows * n).map(|_| lcg(&mut st)).collect();
+        let b0: Vec<f64> = (0..rows).map(|_| 0.4 * lcg(&mut st) - 0.25).collect();
+        for step in 0..400 {
+            let mut g = base;
+            // The relaxation's weight changes at every step; now and then the cost, the coupled block's
+            // diagonal, an off-diagonal entry, or the reference (linear term) changes too.
+            g[15] = 10f64.powf(4.0 * lcg(&mut st));
+            match step % 7 {
+                0 => g[5] = 2.0 + lcg(&mut st).abs(),
+                1 => g[4] = 0.5 * lcg(&mut st),
+                2 => c = [lcg(&mut st), lcg(&mut st), lcg(&mut st), 0.0],
+                3 => c = [0.0; 4],
+                4 => g[12] = 0.1,
+                _ => {}
+            }
+            let r = if step % 50 == 49 { rows - 1 } else { rows };
+            // Rows near fixed ones, so that the active set often stays (the warm start's shortcut).
+            let a: Vec<f64> = (0..r * n).map(|i| a0[i] + 0.05 * lcg(&mut st)).collect();
+            let b: Vec<f64> = (0..r).map(|i| b0[i] + 0.05 * lcg(&mut st)).collect();
+            if step % 60 == 59 {
+                qp.forget_warm_start();
+            }
+            let mut full = qp.clone();
+            full.g_factored = false;
+            full.factored_n = 0;
+            full.has_objective = false;
+            let (x, y) = (qp.set_objective(&g, &c), full.set_objective(&g, &c));
+            assert_eq!(x, y, "step {step}");
+            if x.is_err() {
+                continue;
+            }
+            assert_eq!(qp.dsc, full.dsc, "step {step}");
+            let zb = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(zb(&qp.z0[..n]), zb(&full.z0[..n]), "step {step}");
+            let (x, y) = (qp.solve(&a, &b), full.solve(&a, &b));
+            assert_eq!(x, y, "step {step}");
+            assert_eq!(zb(qp.z()), zb(full.z()), "step {step}");
+            assert_eq!(zb(qp.multipliers()), zb(full.multipliers()), "step {step}");
+            let listed: Vec<usize> = (0..qp.cap_r).filter(|&i| qp.was_active[i]).collect();
+            assert_eq!(listed, qp.warm[..qp.n_warm].to_vec(), "step {step}");
+        }
+    }
+
     #[test]
     fn bad_data_is_an_error() {
         let mut qp = DenseQp::new(2, 2);
