@@ -44,6 +44,21 @@
 //! (if it passes the same checks), so that the answer is the same bits whichever way the set was found: it
 //! does not depend on the previous solve.
 //!
+//! **Objective.** A controller passes the same $G$ at every step but for the relaxation's weight, a
+//! diagonal entry of a variable that no off-diagonal entry couples to another; after Jacobi scaling that
+//! entry is 1 whatever the weight, so $\tilde G$, its factor and $J_0$ do not change. [`DenseQp::set_objective`]
+//! therefore compares the lower triangle of $G$ bitwise with the factored one (a changed diagonal entry is
+//! allowed on an uncoupled variable) and then only recomputes the scaling and $\tilde c$, not $\tilde G$;
+//! when $\tilde c$ too is bitwise the last one (a constant reference) the unconstrained minimiser is kept.
+//! Every value is the one the full computation gives, to the bit (the test
+//! `shortcuts_match_the_full_computation_bit_for_bit` compares both over a controller-like sequence).
+//!
+//! **Small sizes.** The loops over the rows (their scaling, the final check, the closed form of the warm
+//! start) run with the number of variables as a constant up to 4 (`fixed_n!`), so that they are unrolled
+//! without bounds checks; the finiteness of the data is one running sum (infinite or NaN when an entry is),
+//! with the scans that name a bad entry only when it is not finite. The operations and their order are the
+//! same at every size, and so are the results.
+//!
 //! **Tolerances.** A row counts as violated when $a_i^\top y - b_i < -\epsilon_i$ with
 //! $\epsilon_i =$ [`FEAS_TOL`] $\cdot \max(1, |b_i|, \sum_k |a_{ik} y_k|, \sum_k |a_{ik}|\, y^{max}_k)$
 //! ($y^{max}_k$ the largest $|y_k|$ of the unconstrained minimiser and of every iterate so far: the path can
