@@ -12,6 +12,18 @@ use super::{dim, DenseError, DenseQp, DenseStatus, DEP_TOL, FEAS_TOL, FINAL_PASS
 use crate::dimension::DimensionError;
 use crate::linalg::{solve_upper, solve_upper_transposed};
 
+/// What step 1 of the iteration found ([`DenseQp::pick_row`]).
+enum Pick {
+    /// The row to add and its feasibility tolerance.
+    Row(usize, f64),
+    /// No violated row.
+    Nothing,
+    /// A row whose value at the iterate overflows.
+    NonFinite(usize),
+    /// A violated row with no non-zero entry: no point satisfies it.
+    Empty(usize),
+}
+
 impl DenseQp {
     /// Solves for the rows `a` (`rows x n`, row-major) and `b` (length `rows`). An overflow during the solve
     /// (data near the limits of `f64`) is [`DenseError::NonFinite`], never a panic or a non-finite answer.
@@ -41,6 +53,57 @@ impl DenseQp {
             }
         }
         res
+    }
+
+    /// Step 1 of the iteration: the violated row to add among the rows neither active nor set aside, a
+    /// previously active one first, then the most violated by normalised distance, with its feasibility
+    /// tolerance (module documentation, "Tolerances"); `n` as the constant `N` (`fixed_n!`). `loose` is set
+    /// when, for some row, the allowance of the path exceeds the final check's. The rows are visited in order
+    /// and the first overflow or empty row ends the search, as in the loop this was written out of.
+    fn pick_row<const N: usize>(&self, a: &[f64], b: &[f64], loose: &mut bool) -> Pick {
+        let n = dim::<N>(self.n);
+        let (z, ymax) = (&self.z[..n], &self.ymax[..n]);
+        let mut pick: Option<(usize, bool, f64, f64)> = None;
+        for i in 0..b.len() {
+            if self.is_active[i] || self.skip[i] {
+                continue;
+            }
+            let row = &a[i * n..(i + 1) * n];
+            let (mut v, mut mag, mut nrm, mut rz) = (0.0, 0.0, 0.0, 0.0);
+            for k in 0..n {
+                let t = row[k] * z[k];
+                v += t;
+                mag += t.abs();
+                nrm += row[k] * row[k];
+                rz += row[k].abs() * ymax[k];
+            }
+            let slack = v - b[i];
+            let tol = FEAS_TOL * 1f64.max(b[i].abs()).max(mag).max(rz);
+            // The allowance of the path exceeds the final check's for this row.
+            *loose |= rz > 1f64.max(b[i].abs() + mag);
+            if !(slack.is_finite() && nrm.is_finite()) {
+                return Pick::NonFinite(i);
+            }
+            if slack >= -tol || nrm == 0.0 {
+                if slack < -tol {
+                    return Pick::Empty(i);
+                }
+                continue;
+            }
+            let viol = -slack / nrm.sqrt();
+            let warm = self.was_active[i];
+            let better = match pick {
+                None => true,
+                Some((_, w, best, _)) => (warm && !w) || (warm == w && viol > best),
+            };
+            if better {
+                pick = Some((i, warm, viol, tol));
+            }
+        }
+        match pick {
+            Some((p, _, _, tol)) => Pick::Row(p, tol),
+            None => Pick::Nothing,
+        }
     }
 
     /// The rows `a` (`b.len() x n`, `n > 0`) in the scaled variables into `at` (of the same length),
@@ -151,50 +214,23 @@ impl DenseQp {
             loop {
                 let status = 'outer: loop {
                     // Step 1: the violated row to add (a previously active one first, then the most violated).
-                    let mut pick: Option<(usize, bool, f64, f64)> = None;
                     loose = false;
-                    for i in 0..rows {
-                        if self.is_active[i] || self.skip[i] {
-                            continue;
-                        }
-                        let row = &a[i * n..(i + 1) * n];
-                        let (mut v, mut mag, mut nrm, mut rz) = (0.0, 0.0, 0.0, 0.0);
-                        for k in 0..n {
-                            let t = row[k] * self.z[k];
-                            v += t;
-                            mag += t.abs();
-                            nrm += row[k] * row[k];
-                            rz += row[k].abs() * self.ymax[k];
-                        }
-                        let slack = v - b[i];
-                        let tol = FEAS_TOL * 1f64.max(b[i].abs()).max(mag).max(rz);
-                        // The allowance of the path exceeds the final check's for this row.
-                        loose |= rz > 1f64.max(b[i].abs() + mag);
-                        if !(slack.is_finite() && nrm.is_finite()) {
+                    let pick = match fixed_n!(n, self.pick_row(a, b, &mut loose)) {
+                        Pick::Row(p, tol_p) => Some((p, tol_p)),
+                        Pick::Nothing => None,
+                        Pick::NonFinite(i) => {
                             return Err(DenseError::NonFinite {
                                 what: "a row's value at an iterate (overflow)",
                                 index: i,
-                            });
+                            })
                         }
-                        if slack >= -tol || nrm == 0.0 {
-                            if slack < -tol {
-                                // 0 >= b_i > 0: a row that no point satisfies.
-                                self.conflict.push(i);
-                                break 'outer DenseStatus::Infeasible;
-                            }
-                            continue;
+                        Pick::Empty(i) => {
+                            // 0 >= b_i > 0: a row that no point satisfies.
+                            self.conflict.push(i);
+                            break 'outer DenseStatus::Infeasible;
                         }
-                        let viol = -slack / nrm.sqrt();
-                        let warm = self.was_active[i];
-                        let better = match pick {
-                            None => true,
-                            Some((_, w, best, _)) => (warm && !w) || (warm == w && viol > best),
-                        };
-                        if better {
-                            pick = Some((i, warm, viol, tol));
-                        }
-                    }
-                    let Some((p, _, _, tol_p)) = pick else {
+                    };
+                    let Some((p, tol_p)) = pick else {
                         // A row set aside must hold at the end like any other: otherwise its certificate stands (the
                         // active set has not changed since it was set aside) and the rows have no common point.
                         if self.skipped {
