@@ -12,6 +12,17 @@ use super::{dim, DenseError, DenseQp, DenseStatus, DEP_TOL, FEAS_TOL, FINAL_PASS
 use crate::dimension::DimensionError;
 use crate::linalg::{solve_upper, solve_upper_transposed};
 
+/// `f64::max(a, b)` for an `a` that is not NaN (then both give `b` when `b > a` and `a` otherwise, a NaN
+/// `b` included): one comparison, without the NaN handling of `f64::max`, on the row loops of a solve.
+#[inline(always)]
+fn max_nn(a: f64, b: f64) -> f64 {
+    if b > a {
+        b
+    } else {
+        a
+    }
+}
+
 /// What step 1 of the iteration found ([`DenseQp::pick_row`]).
 enum Pick {
     /// The row to add and its feasibility tolerance.
@@ -78,9 +89,9 @@ impl DenseQp {
                 rz += row[k].abs() * ymax[k];
             }
             let slack = v - b[i];
-            let tol = FEAS_TOL * 1f64.max(b[i].abs()).max(mag).max(rz);
+            let tol = FEAS_TOL * max_nn(max_nn(max_nn(1.0, b[i].abs()), mag), rz);
             // The allowance of the path exceeds the final check's for this row.
-            *loose |= rz > 1f64.max(b[i].abs() + mag);
+            *loose |= rz > max_nn(1.0, b[i].abs() + mag);
             if !(slack.is_finite() && nrm.is_finite()) {
                 return Pick::NonFinite(i);
             }
@@ -720,7 +731,7 @@ impl DenseQp {
                 mag += t.abs();
             }
             // (NaN fails.)
-            if v.is_nan() || v < -rel * mag.max(1.0) {
+            if v.is_nan() || v < -rel * max_nn(1.0, mag) {
                 return Some(row);
             }
         }
@@ -763,7 +774,7 @@ impl DenseQp {
                 v -= t;
                 mag += t.abs();
             }
-            worst = worst.max(v.abs() / mag.max(f64::MIN_POSITIVE));
+            worst = max_nn(worst, v.abs() / max_nn(f64::MIN_POSITIVE, mag));
         }
         worst
     }
