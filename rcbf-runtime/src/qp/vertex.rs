@@ -282,9 +282,9 @@ impl DensePath {
         for (mask, (((out, bi), oi), ni)) in out.zip(b).zip(owner).zip(nrms).enumerate() {
             // `n` is `m` or `m + 1` (the column of delta or t).
             let (head, tail) = out.split_at_mut(m);
-            // Normalised by the largest coefficient (1 if all are 0), as `push` does: `f64::max` there, a
-            // comparison here, the same value (no entry is NaN: they are products of finite numbers; and
-            // `f64::max` would skip a NaN as the comparison does).
+            // Normalised by the largest coefficient (1 if all are 0), as `push` does (a comparison gives
+            // the value of `f64::max`: no entry is NaN, they are products of finite numbers, and both
+            // would skip a NaN).
             let mut d = extra.abs();
             for j in 0..m {
                 let v = if mask & sel[j] != 0 { alt[j] } else { base[j] };
