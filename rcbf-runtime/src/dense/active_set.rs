@@ -8,9 +8,32 @@
 //! divides by an underflowed zero below about `1e-162`), where `f64::hypot` does not; the tests of this solver
 //! run data across the whole range of `f64`.
 
-use super::{DenseError, DenseQp, DenseStatus, DEP_TOL, FEAS_TOL, FINAL_PASSES, FINAL_TOL};
+use super::{dim, DenseError, DenseQp, DenseStatus, DEP_TOL, FEAS_TOL, FINAL_PASSES, FINAL_TOL};
 use crate::dimension::DimensionError;
 use crate::linalg::{solve_upper, solve_upper_transposed};
+
+/// `f64::max(a, b)` for an `a` that is not NaN (then both give `b` when `b > a` and `a` otherwise, a NaN
+/// `b` included): one comparison, without the NaN handling of `f64::max`, on the row loops of a solve.
+#[inline(always)]
+fn max_nn(a: f64, b: f64) -> f64 {
+    if b > a {
+        b
+    } else {
+        a
+    }
+}
+
+/// What step 1 of the iteration found ([`DenseQp::pick_row`]).
+enum Pick {
+    /// The row to add and its feasibility tolerance.
+    Row(usize, f64),
+    /// No violated row.
+    Nothing,
+    /// A row whose value at the iterate overflows.
+    NonFinite(usize),
+    /// A violated row with no non-zero entry: no point satisfies it.
+    Empty(usize),
+}
 
 impl DenseQp {
     /// Solves for the rows `a` (`rows x n`, row-major) and `b` (length `rows`). An overflow during the solve
@@ -19,21 +42,14 @@ impl DenseQp {
         // The rows in the scaled variables (the buffer is moved out for the solve, without allocating).
         let mut at = std::mem::take(&mut self.ascaled);
         let n = self.n;
-        // Whether every entry of `a` and of the scaled rows is finite, found in the same pass as the scaling
-        // (then `solve_scaled` does not scan them again; otherwise it finds and reports the first bad entry).
-        let mut finite = false;
-        if self.has_objective && n > 0 && a.len() == b.len() * n && a.len() <= at.len() {
-            // Row by row (an integer division per entry, `i % n`, cost more than the products).
-            let mut all = true;
-            for (row, out) in a.chunks_exact(n).zip(at.chunks_exact_mut(n)) {
-                for ((o, v), d) in out.iter_mut().zip(row).zip(&self.dsc[..n]) {
-                    *o = v * d;
-                    // A non-finite `v` makes `v * d` non-finite or NaN (`d` is finite and positive).
-                    all &= o.is_finite();
-                }
-            }
-            finite = all;
-        }
+        // Whether every entry of `a`, of the scaled rows and of `b` is finite, found in the same pass as the
+        // scaling (then `solve_scaled` does not scan them again; otherwise it finds and reports the first bad
+        // entry).
+        let finite = self.has_objective
+            && n > 0
+            && a.len() == b.len() * n
+            && a.len() <= at.len()
+            && fixed_n!(n, self.scale_rows(a, b, &mut at[..a.len()]));
         let res = self.solve_scaled(a, &at, b, finite);
         self.ascaled = at;
         for i in 0..n {
@@ -50,8 +66,80 @@ impl DenseQp {
         res
     }
 
+    /// Step 1 of the iteration: the violated row to add among the rows neither active nor set aside, a
+    /// previously active one first, then the most violated by normalised distance, with its feasibility
+    /// tolerance (module documentation, "Tolerances"); `n` as the constant `N` (`fixed_n!`). `loose` is set
+    /// when, for some row, the allowance of the path exceeds the final check's. The rows are visited in order
+    /// and the first overflow or empty row ends the search, as in the loop this was written out of.
+    fn pick_row<const N: usize>(&self, a: &[f64], b: &[f64], loose: &mut bool) -> Pick {
+        let n = dim::<N>(self.n);
+        let (z, ymax) = (&self.z[..n], &self.ymax[..n]);
+        let mut pick: Option<(usize, bool, f64, f64)> = None;
+        for i in 0..b.len() {
+            if self.is_active[i] || self.skip[i] {
+                continue;
+            }
+            let row = &a[i * n..(i + 1) * n];
+            let (mut v, mut mag, mut nrm, mut rz) = (0.0, 0.0, 0.0, 0.0);
+            for k in 0..n {
+                let t = row[k] * z[k];
+                v += t;
+                mag += t.abs();
+                nrm += row[k] * row[k];
+                rz += row[k].abs() * ymax[k];
+            }
+            let slack = v - b[i];
+            let tol = FEAS_TOL * max_nn(max_nn(max_nn(1.0, b[i].abs()), mag), rz);
+            // The allowance of the path exceeds the final check's for this row.
+            *loose |= rz > max_nn(1.0, b[i].abs() + mag);
+            if !(slack.is_finite() && nrm.is_finite()) {
+                return Pick::NonFinite(i);
+            }
+            if slack >= -tol || nrm == 0.0 {
+                if slack < -tol {
+                    return Pick::Empty(i);
+                }
+                continue;
+            }
+            let viol = -slack / nrm.sqrt();
+            let warm = self.was_active[i];
+            let better = match pick {
+                None => true,
+                Some((_, w, best, _)) => (warm && !w) || (warm == w && viol > best),
+            };
+            if better {
+                pick = Some((i, warm, viol, tol));
+            }
+        }
+        match pick {
+            Some((p, _, _, tol)) => Pick::Row(p, tol),
+            None => Pick::Nothing,
+        }
+    }
+
+    /// The rows `a` (`b.len() x n`, `n > 0`) in the scaled variables into `at` (of the same length),
+    /// $\tilde a_{ik} = a_{ik} d_k$. `true` when every entry of `a`, `at` and `b` is finite; `false` when one
+    /// is not, and also (rarely: data near the limits of `f64`) when they are but their sum overflows.
+    fn scale_rows<const N: usize>(&self, a: &[f64], b: &[f64], at: &mut [f64]) -> bool {
+        let n = dim::<N>(self.n);
+        let d = &self.dsc[..n];
+        // A non-finite `v` makes `v * d` non-finite or NaN (`d` is finite and positive), and an infinite or
+        // NaN term makes the sum infinite or NaN: one addition per entry instead of a test and a branch. (A
+        // `false` from an overflow of the sum only sends the caller to its scans, which then find nothing.)
+        let mut sum = 0.0;
+        // Row by row (an integer division per entry, `i % n`, cost more than the products).
+        for ((row, out), &br) in a.chunks_exact(n).zip(at.chunks_exact_mut(n)).zip(b) {
+            for k in 0..n {
+                out[k] = row[k] * d[k];
+                sum += out[k];
+            }
+            sum += br;
+        }
+        sum.is_finite()
+    }
+
     /// [`DenseQp::solve`] on the rows `a` (checked) in the scaled variables (`at`); `finite`: every entry of
-    /// `a` and `at` is already known finite.
+    /// `a`, `at` and `b` is already known finite (otherwise they are scanned here).
     fn solve_scaled(
         &mut self,
         a: &[f64],
@@ -79,12 +167,12 @@ impl DenseQp {
                     index: i,
                 });
             }
-        }
-        if let Some(i) = b.iter().position(|v| !v.is_finite()) {
-            return Err(DenseError::NonFinite {
-                what: "right-hand side",
-                index: i,
-            });
+            if let Some(i) = b.iter().position(|v| !v.is_finite()) {
+                return Err(DenseError::NonFinite {
+                    what: "right-hand side",
+                    index: i,
+                });
+            }
         }
         // From here on the rows are those of the scaled variables.
         let a = &at[..rows * n];
@@ -98,6 +186,7 @@ impl DenseQp {
         }
         if rows != self.rows {
             self.was_active.iter_mut().for_each(|a| *a = false);
+            self.n_warm = 0;
         }
         self.rows = rows;
         self.iterations = 0;
@@ -136,50 +225,23 @@ impl DenseQp {
             loop {
                 let status = 'outer: loop {
                     // Step 1: the violated row to add (a previously active one first, then the most violated).
-                    let mut pick: Option<(usize, bool, f64, f64)> = None;
                     loose = false;
-                    for i in 0..rows {
-                        if self.is_active[i] || self.skip[i] {
-                            continue;
-                        }
-                        let row = &a[i * n..(i + 1) * n];
-                        let (mut v, mut mag, mut nrm, mut rz) = (0.0, 0.0, 0.0, 0.0);
-                        for k in 0..n {
-                            let t = row[k] * self.z[k];
-                            v += t;
-                            mag += t.abs();
-                            nrm += row[k] * row[k];
-                            rz += row[k].abs() * self.ymax[k];
-                        }
-                        let slack = v - b[i];
-                        let tol = FEAS_TOL * 1f64.max(b[i].abs()).max(mag).max(rz);
-                        // The allowance of the path exceeds the final check's for this row.
-                        loose |= rz > 1f64.max(b[i].abs() + mag);
-                        if !(slack.is_finite() && nrm.is_finite()) {
+                    let pick = match fixed_n!(n, self.pick_row(a, b, &mut loose)) {
+                        Pick::Row(p, tol_p) => Some((p, tol_p)),
+                        Pick::Nothing => None,
+                        Pick::NonFinite(i) => {
                             return Err(DenseError::NonFinite {
                                 what: "a row's value at an iterate (overflow)",
                                 index: i,
-                            });
+                            })
                         }
-                        if slack >= -tol || nrm == 0.0 {
-                            if slack < -tol {
-                                // 0 >= b_i > 0: a row that no point satisfies.
-                                self.conflict.push(i);
-                                break 'outer DenseStatus::Infeasible;
-                            }
-                            continue;
+                        Pick::Empty(i) => {
+                            // 0 >= b_i > 0: a row that no point satisfies.
+                            self.conflict.push(i);
+                            break 'outer DenseStatus::Infeasible;
                         }
-                        let viol = -slack / nrm.sqrt();
-                        let warm = self.was_active[i];
-                        let better = match pick {
-                            None => true,
-                            Some((_, w, best, _)) => (warm && !w) || (warm == w && viol > best),
-                        };
-                        if better {
-                            pick = Some((i, warm, viol, tol));
-                        }
-                    }
-                    let Some((p, _, _, tol_p)) = pick else {
+                    };
+                    let Some((p, tol_p)) = pick else {
                         // A row set aside must hold at the end like any other: otherwise its certificate stands (the
                         // active set has not changed since it was set aside) and the rows have no common point.
                         if self.skipped {
@@ -393,12 +455,19 @@ impl DenseQp {
         }
         match status {
             DenseStatus::Optimal => {
-                self.was_active[..rows].iter_mut().for_each(|a| *a = false);
+                // `was_active` is true exactly at `warm[..n_warm]`: clear those, not every row.
+                for &i in &self.warm[..self.n_warm] {
+                    self.was_active[i] = false;
+                }
                 for jx in 0..self.q {
                     let i = self.active[jx];
                     self.lambda[i] = self.u[jx].max(0.0);
                     self.was_active[i] = true;
                 }
+                let q = self.q;
+                self.warm[..q].copy_from_slice(&self.active[..q]);
+                self.warm[..q].sort_unstable();
+                self.n_warm = q;
             }
             _ => self.q = self.q.min(n),
         }
@@ -418,18 +487,17 @@ impl DenseQp {
     /// pair, a negative multiplier) `false`, with nothing changed that the iteration reads: it starts from
     /// the unconstrained minimiser as without the shortcut.
     fn warm_optimum(&mut self, a: &[f64], b: &[f64]) -> bool {
-        let (n, rows) = (self.n, self.rows);
-        let mut warm = [0usize; 2];
-        let mut q = 0;
-        for (i, &w) in self.was_active[..rows].iter().enumerate() {
-            if w {
-                if q == 2 || q == n {
-                    return false;
-                }
-                warm[q] = i;
-                q += 1;
-            }
+        let n = self.n;
+        // The rows of the last optimum in increasing order (`warm`, the rows where `was_active` is true);
+        // more than two, or more than `n`, are left to the iteration.
+        let q = self.n_warm;
+        if q > 2 || q > n {
+            return false;
         }
+        let warm = [
+            if q > 0 { self.warm[0] } else { 0 },
+            if q > 1 { self.warm[1] } else { 0 },
+        ];
         if self.closed_form(a, b, warm, q) {
             for &row in &warm[..q] {
                 self.is_active[row] = true;
@@ -446,7 +514,18 @@ impl DenseQp {
     /// [`DenseQp::warm_optimum`]): on success `z`, `active[..q]`, `q` and the multipliers `u[..q]` hold it
     /// and the result is `true`; `false` when it fails a check (then `z`, `active` and `q` are overwritten).
     fn closed_form(&mut self, a: &[f64], b: &[f64], warm: [usize; 2], q: usize) -> bool {
-        let (n, s) = (self.n, self.cap_n);
+        fixed_n!(self.n, self.closed_form_n(a, b, warm, q))
+    }
+
+    /// [`DenseQp::closed_form`] with `n` as the constant `N` (`fixed_n!`).
+    fn closed_form_n<const N: usize>(
+        &mut self,
+        a: &[f64],
+        b: &[f64],
+        warm: [usize; 2],
+        q: usize,
+    ) -> bool {
+        let (n, s) = (dim::<N>(self.n), self.cap_n);
         // W = J0^T N (n x q) and the residual r = b_N - N^T y0.
         let mut lam = [0.0f64; 2];
         if q > 0 {
@@ -518,8 +597,8 @@ impl DenseQp {
         self.active[..q].copy_from_slice(&warm[..q]);
         self.q = q;
         let accepted = self.z[..n].iter().all(|v| v.is_finite()) && {
-            let act = self.active_residual(a, b);
-            act <= 0.25 * FINAL_TOL && self.final_violation_at(a, b, act).is_none()
+            let act = self.active_residual_n::<N>(a, b);
+            act <= 0.25 * FINAL_TOL && self.final_violation_n::<N>(a, b, act).is_none()
         };
         if accepted {
             self.u[..q].copy_from_slice(&lam[..q]);
@@ -632,19 +711,27 @@ impl DenseQp {
 
     /// [`DenseQp::final_violation`] with the active rows' residual `act` (`active_residual`) already known.
     fn final_violation_at(&self, a: &[f64], b: &[f64], act: f64) -> Option<usize> {
-        let n = self.n;
+        fixed_n!(self.n, self.final_violation_n(a, b, act))
+    }
+
+    /// [`DenseQp::final_violation_at`] with `n` as the constant `N` (`fixed_n!`).
+    fn final_violation_n<const N: usize>(&self, a: &[f64], b: &[f64], act: f64) -> Option<usize> {
+        let n = dim::<N>(self.n);
         let rel = FEAS_TOL + (4.0 * act).min(FINAL_TOL);
         // A NaN residual (it cannot be: the data and the iterate are finite) would make every row fail.
         let rel = if rel.is_nan() { 0.0 } else { rel };
+        let z = &self.z[..n];
+        let a = &a[..b.len() * n];
         for (row, &br) in b.iter().enumerate() {
+            let ar = &a[row * n..row * n + n];
             let (mut v, mut mag) = (-br, br.abs());
             for k in 0..n {
-                let t = a[row * n + k] * self.z[k];
+                let t = ar[k] * z[k];
                 v += t;
                 mag += t.abs();
             }
             // (NaN fails.)
-            if v.is_nan() || v < -rel * mag.max(1.0) {
+            if v.is_nan() || v < -rel * max_nn(1.0, mag) {
                 return Some(row);
             }
         }
@@ -671,16 +758,23 @@ impl DenseQp {
 
     /// The largest residual of an active row relative to the size of its terms.
     fn active_residual(&self, a: &[f64], b: &[f64]) -> f64 {
-        let n = self.n;
+        fixed_n!(self.n, self.active_residual_n(a, b))
+    }
+
+    /// [`DenseQp::active_residual`] with `n` as the constant `N` (`fixed_n!`).
+    fn active_residual_n<const N: usize>(&self, a: &[f64], b: &[f64]) -> f64 {
+        let n = dim::<N>(self.n);
+        let z = &self.z[..n];
         let mut worst = 0.0f64;
         for &row in &self.active[..self.q] {
+            let ar = &a[row * n..(row + 1) * n];
             let (mut v, mut mag) = (b[row], b[row].abs());
             for k in 0..n {
-                let t = a[row * n + k] * self.z[k];
+                let t = ar[k] * z[k];
                 v -= t;
                 mag += t.abs();
             }
-            worst = worst.max(v.abs() / mag.max(f64::MIN_POSITIVE));
+            worst = max_nn(worst, v.abs() / max_nn(f64::MIN_POSITIVE, mag));
         }
         worst
     }

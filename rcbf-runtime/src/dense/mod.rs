@@ -44,6 +44,21 @@
 //! (if it passes the same checks), so that the answer is the same bits whichever way the set was found: it
 //! does not depend on the previous solve.
 //!
+//! **Objective.** A controller passes the same $G$ at every step but for the relaxation's weight, a
+//! diagonal entry of a variable that no off-diagonal entry couples to another; after Jacobi scaling that
+//! entry is 1 whatever the weight, so $\tilde G$, its factor and $J_0$ do not change. [`DenseQp::set_objective`]
+//! therefore compares the lower triangle of $G$ bitwise with the factored one (a changed diagonal entry is
+//! allowed on an uncoupled variable) and then only recomputes the scaling and $\tilde c$, not $\tilde G$;
+//! when $\tilde c$ too is bitwise the last one (a constant reference) the unconstrained minimiser is kept.
+//! Every value is the one the full computation gives, to the bit (the test
+//! `shortcuts_match_the_full_computation_bit_for_bit` compares both over a controller-like sequence).
+//!
+//! **Small sizes.** The loops over the rows (their scaling, the final check, the closed form of the warm
+//! start) run with the number of variables as a constant up to 4 (`fixed_n!`), so that they are unrolled
+//! without bounds checks; the finiteness of the data is one running sum (infinite or NaN when an entry is),
+//! with the scans that name a bad entry only when it is not finite. The operations and their order are the
+//! same at every size, and so are the results.
+//!
 //! **Tolerances.** A row counts as violated when $a_i^\top y - b_i < -\epsilon_i$ with
 //! $\epsilon_i =$ [`FEAS_TOL`] $\cdot \max(1, |b_i|, \sum_k |a_{ik} y_k|, \sum_k |a_{ik}|\, y^{max}_k)$
 //! ($y^{max}_k$ the largest $|y_k|$ of the unconstrained minimiser and of every iterate so far: the path can
@@ -89,6 +104,36 @@
 
 // The factor updates index several square buffers by row and column; index loops read more clearly there.
 #![allow(clippy::needless_range_loop)]
+
+/// Calls the method `$f::<N>` of `$s` with the number of variables `$n` as the constant `N` for `n` up to 4
+/// (the QPs of a control step: one to three inputs and the relaxation), and `$f::<0>` (`n` read at run time)
+/// otherwise. The methods' loops then have constant trip counts at the small sizes and are unrolled without
+/// bounds checks; each computes the same operations in the same order whatever `N` is, so the results are the
+/// same bits. (Measured with callgrind: the row loops of a solve took about half the instructions at `n = 4`.)
+macro_rules! fixed_n {
+    ($n:expr, $s:ident . $f:ident ( $($arg:expr),* $(,)? )) => {
+        match $n {
+            1 => $s.$f::<1>($($arg),*),
+            2 => $s.$f::<2>($($arg),*),
+            3 => $s.$f::<3>($($arg),*),
+            4 => $s.$f::<4>($($arg),*),
+            _ => $s.$f::<0>($($arg),*),
+        }
+    };
+}
+
+pub(crate) use fixed_n;
+
+/// The number of variables in a method called through `fixed_n!`: the constant `N`, or `n` when `N` is 0.
+#[inline(always)]
+pub(crate) fn dim<const N: usize>(n: usize) -> usize {
+    debug_assert!(N == 0 || N == n);
+    if N == 0 {
+        n
+    } else {
+        N
+    }
+}
 
 mod active_set;
 
@@ -192,6 +237,11 @@ pub struct DenseQp {
     /// same (the relaxation's diagonal weight, which changes with the step, scales to 1): the factorisation
     /// is reused instead of recomputed, which gives bit for bit the same factor.
     factored_n: usize,
+    /// Whether `g` holds the (symmetrised) matrix whose scaled $\tilde G$ `chol` and `j0` factor, up to the
+    /// diagonal entries of the variables that `coupled` says are not coupled (see `DenseQp::keeps_factor`).
+    g_factored: bool,
+    /// Per variable: whether an off-diagonal entry of its row of `g` is non-zero.
+    coupled: Vec<bool>,
     /// The rows of the current solve in the scaled variables, $\tilde a_i = D a_i$ (`cap_r x cap_n`).
     ascaled: Vec<f64>,
     d: Vec<f64>,
@@ -203,6 +253,9 @@ pub struct DenseQp {
     q: usize,
     is_active: Vec<bool>,
     was_active: Vec<bool>,
+    /// The rows where `was_active` is true (the active set of the last optimum), increasing: `warm[..n_warm]`.
+    warm: Vec<usize>,
+    n_warm: usize,
     /// Rows set aside until the next addition: implied by the active rows (see "Infeasibility claims").
     skip: Vec<bool>,
     skipped: bool,
@@ -236,6 +289,8 @@ impl DenseQp {
             gs: vec![0.0; n2],
             cs: vec![0.0; max_vars],
             factored_n: 0,
+            g_factored: false,
+            coupled: vec![true; max_vars],
             ascaled: vec![0.0; max_vars * max_rows],
             d: vec![0.0; max_vars],
             step: vec![0.0; max_vars],
@@ -245,6 +300,8 @@ impl DenseQp {
             q: 0,
             is_active: vec![false; max_rows],
             was_active: vec![false; max_rows],
+            warm: vec![0; max_vars],
+            n_warm: 0,
             skip: vec![false; max_rows],
             skipped: false,
             lambda: vec![0.0; max_rows],
@@ -265,6 +322,7 @@ impl DenseQp {
     /// the data alone, whatever was solved before (the batch API needs that to be deterministic).
     pub fn forget_warm_start(&mut self) {
         self.was_active.iter_mut().for_each(|a| *a = false);
+        self.n_warm = 0;
     }
 
     /// Sets $G$ (`n x n`, row-major, symmetric positive definite; only the lower triangle is read) and $c$
@@ -281,24 +339,97 @@ impl DenseQp {
             .into());
         }
         DimensionError::check("objective matrix (n * n)", n * n, g.len())?;
-        if let Some(i) = g.iter().position(|v| !v.is_finite()) {
-            return Err(DenseError::NonFinite {
-                what: "objective matrix",
-                index: i,
-            });
+        // (`x * 0.0` is 0 for a finite `x` and NaN otherwise; the scans that name the entry run only then.)
+        let zero = g.iter().chain(c).fold(0.0, |acc, v| acc + v * 0.0);
+        if zero != 0.0 {
+            if let Some(i) = g.iter().position(|v| !v.is_finite()) {
+                return Err(DenseError::NonFinite {
+                    what: "objective matrix",
+                    index: i,
+                });
+            }
+            if let Some(i) = c.iter().position(|v| !v.is_finite()) {
+                return Err(DenseError::NonFinite {
+                    what: "linear term",
+                    index: i,
+                });
+            }
         }
-        if let Some(i) = c.iter().position(|v| !v.is_finite()) {
-            return Err(DenseError::NonFinite {
-                what: "linear term",
-                index: i,
-            });
-        }
+        // Whether `z0` is the unconstrained minimiser of the last objective (which `set_objective_n` may keep).
+        let had_objective = self.has_objective;
         self.has_objective = false;
+        fixed_n!(n, self.set_objective_n(g, c, had_objective))
+    }
+
+    /// Whether the (checked) `g` is the matrix whose scaled $\tilde G$ is factored, but for diagonal entries
+    /// of variables that no off-diagonal entry couples to another: then $\tilde G$ is bitwise the factored
+    /// one (1 on those diagonal entries, and the off-diagonal ones $d_i g_{ik} d_k = \pm 0$ whatever $d_i$ is),
+    /// and [`DenseQp::set_objective`] keeps its factor without forming $\tilde G$ again. This is the case of
+    /// a controller's QP at every step: a constant cost and the relaxation's weight, which changes with the
+    /// step, on a variable of its own.
+    fn keeps_factor<const N: usize>(&self, g: &[f64]) -> bool {
+        let n = dim::<N>(self.n);
+        if !(self.g_factored && self.factored_n == n && g.len() == n * n) {
+            return false;
+        }
+        let s = self.cap_n;
+        let mut same = true;
+        for i in 0..n {
+            let (gi, own) = (&g[i * n..(i + 1) * n], &self.g[i * s..i * s + n]);
+            // The lower triangle is the one read.
+            for k in 0..i {
+                same &= gi[k].to_bits() == own[k].to_bits();
+            }
+            same &= gi[i].to_bits() == own[i].to_bits() || !self.coupled[i];
+        }
+        same
+    }
+
+    /// [`DenseQp::set_objective`] after the checks of its arguments, with `n` as the constant `N`
+    /// (`fixed_n!`).
+    fn set_objective_n<const N: usize>(
+        &mut self,
+        g: &[f64],
+        c: &[f64],
+        had_objective: bool,
+    ) -> Result<(), DenseError> {
+        let n = dim::<N>(c.len());
+        let s = self.cap_n;
+        if n == self.n && self.keeps_factor::<N>(g) {
+            // The same values as below, without the symmetrisation, the scaled matrix and its comparison
+            // with the factored one (`keeps_factor`): only the diagonal, the scaling and the linear term.
+            let mut same_cs = had_objective;
+            for i in 0..n {
+                let gii = g[i * n + i];
+                self.g[i * s + i] = gii;
+                if gii.is_nan() || gii <= 0.0 {
+                    self.g_factored = false;
+                    return Err(DenseError::NotPositiveDefinite { column: i });
+                }
+                self.dsc[i] = 1.0 / gii.sqrt();
+                self.c[i] = c[i];
+                let cs = self.dsc[i] * c[i];
+                same_cs &= cs.to_bits() == self.cs[i].to_bits();
+                self.cs[i] = cs;
+            }
+            if let Some(i) = self.cs[..n].iter().position(|v| !v.is_finite()) {
+                return Err(DenseError::NonFinite {
+                    what: "scaled linear term (overflow)",
+                    index: i,
+                });
+            }
+            // With the same factor and the same scaled linear term as the last objective, `z0` is already
+            // its minimiser (a controller whose reference does not change: the relaxation's variable, whose
+            // weight changes, has the minimiser 0 whatever the weight).
+            return self.unconstrained_minimiser::<N>(!same_cs);
+        }
+        // Until the factor below is again the one of `g` (an error on the way leaves none).
+        self.g_factored = false;
         if n != self.n {
             self.was_active.iter_mut().for_each(|a| *a = false);
+            self.n_warm = 0;
         }
         self.n = n;
-        let s = self.cap_n;
         for i in 0..n {
             for k in 0..n {
                 // Symmetrise from the lower triangle.
@@ -356,22 +487,36 @@ impl DenseQp {
             self.chol.inverse_transpose_into(&mut self.j0, s);
             self.factored_n = n;
         }
+        for i in 0..n {
+            self.coupled[i] = (0..n).any(|k| k != i && self.g[i * s + k] != 0.0);
+        }
+        self.g_factored = true;
+        self.unconstrained_minimiser::<N>(true)
+    }
+
+    /// $y_0 = -\tilde G^{-1} \tilde c$ from the factor (when `compute`; otherwise `z0` already holds it),
+    /// and its check: the end of [`DenseQp::set_objective`].
+    fn unconstrained_minimiser<const N: usize>(&mut self, compute: bool) -> Result<(), DenseError> {
+        let (n, s) = (dim::<N>(self.n), self.cap_n);
         // y0 = -G~^{-1} c~ = -J0 (J0^T c~): two products with the J0 just computed (the pair of triangular solves
         // with L through nalgebra cost about 270 instructions more at n = 2, measured with callgrind).
-        for k in 0..n {
-            let mut v = 0.0;
-            for i in 0..n {
-                v += self.j0[i * s + k] * self.cs[i];
-            }
-            self.d[k] = v;
-        }
-        for i in 0..n {
-            let mut v = 0.0;
+        if compute {
             for k in 0..n {
-                v += self.j0[i * s + k] * self.d[k];
+                let mut v = 0.0;
+                for i in 0..n {
+                    v += self.j0[i * s + k] * self.cs[i];
+                }
+                self.d[k] = v;
             }
-            self.z0[i] = -v;
+            for i in 0..n {
+                let mut v = 0.0;
+                for k in 0..n {
+                    v += self.j0[i * s + k] * self.d[k];
+                }
+                self.z0[i] = -v;
+            }
         }
+        // (Also when `z0` is kept: the scaling `dsc` may have changed.)
         if let Some(i) = (0..n).position(|i| !(self.dsc[i] * self.z0[i]).is_finite()) {
             return Err(DenseError::NonFinite {
                 what: "unconstrained minimiser -G^-1 c (overflow)",
@@ -487,6 +632,78 @@ mod tests {
         );
         let (st, pr, co) = qp.kkt_residual(&a, &b);
         assert!(st < 1e-14 && pr < 1e-14 && co < 1e-14);
+    }
+
+    /// A small deterministic generator for the tests below (uniform in [-1, 1)).
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    }
+
+    /// The shortcuts of `set_objective` (the factor and the minimiser kept when only an uncoupled diagonal
+    /// entry or nothing changed) give the same bits as forming and factoring everything again, and the
+    /// warm start's list is exactly the rows where `was_active` is true, over a sequence of objectives and
+    /// rows like a controller's (a coupled block, a relaxation variable of its own, a changing weight).
+    #[test]
+    fn shortcuts_match_the_full_computation_bit_for_bit() {
+        let mut st = 7u64;
+        let mut qp = DenseQp::new(4, 12);
+        let (n, rows) = (4, 12);
+        let mut base = [0.0; 16];
+        for i in 0..3 {
+            for k in 0..3 {
+                base[i * n + k] = if i == k {
+                    2.0
+                } else {
+                    0.3 * (i + k) as f64 - 0.4
+                };
+            }
+        }
+        base[15] = 1.0;
+        let mut c = [0.0; 4];
+        let a0: Vec<f64> = (0..rows * n).map(|_| lcg(&mut st)).collect();
+        let b0: Vec<f64> = (0..rows).map(|_| 0.4 * lcg(&mut st) - 0.25).collect();
+        for step in 0..400 {
+            let mut g = base;
+            // The relaxation's weight changes at every step; now and then the cost, the coupled block's
+            // diagonal, an off-diagonal entry, or the reference (linear term) changes too.
+            g[15] = 10f64.powf(4.0 * lcg(&mut st));
+            match step % 7 {
+                0 => g[5] = 2.0 + lcg(&mut st).abs(),
+                1 => g[4] = 0.5 * lcg(&mut st),
+                2 => c = [lcg(&mut st), lcg(&mut st), lcg(&mut st), 0.0],
+                3 => c = [0.0; 4],
+                4 => g[12] = 0.1,
+                _ => {}
+            }
+            let r = if step % 50 == 49 { rows - 1 } else { rows };
+            // Rows near fixed ones, so that the active set often stays (the warm start's shortcut).
+            let a: Vec<f64> = (0..r * n).map(|i| a0[i] + 0.05 * lcg(&mut st)).collect();
+            let b: Vec<f64> = (0..r).map(|i| b0[i] + 0.05 * lcg(&mut st)).collect();
+            if step % 60 == 59 {
+                qp.forget_warm_start();
+            }
+            let mut full = qp.clone();
+            full.g_factored = false;
+            full.factored_n = 0;
+            full.has_objective = false;
+            let (x, y) = (qp.set_objective(&g, &c), full.set_objective(&g, &c));
+            assert_eq!(x, y, "step {step}");
+            if x.is_err() {
+                continue;
+            }
+            assert_eq!(qp.dsc, full.dsc, "step {step}");
+            let zb = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(zb(&qp.z0[..n]), zb(&full.z0[..n]), "step {step}");
+            let (x, y) = (qp.solve(&a, &b), full.solve(&a, &b));
+            assert_eq!(x, y, "step {step}");
+            assert_eq!(zb(qp.z()), zb(full.z()), "step {step}");
+            assert_eq!(zb(qp.multipliers()), zb(full.multipliers()), "step {step}");
+            let listed: Vec<usize> = (0..qp.cap_r).filter(|&i| qp.was_active[i]).collect();
+            assert_eq!(listed, qp.warm[..qp.n_warm].to_vec(), "step {step}");
+        }
     }
 
     #[test]

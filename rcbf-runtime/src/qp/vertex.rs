@@ -23,7 +23,7 @@
 use super::error::{RowKind, RowRef};
 use super::layout::{InputSet, LForm, LSet, SetForm, Structure};
 use super::rows::{RobustRow, Rows};
-use crate::dense::{DenseError, DenseQp, DenseStatus};
+use crate::dense::{dim, fixed_n, DenseError, DenseQp, DenseStatus};
 
 /// Largest number of variables ($m$ plus $\delta$) of the dense path.
 pub const MAX_VARS: usize = 24;
@@ -85,7 +85,10 @@ pub(super) struct DensePath {
     g: Vec<f64>,
     c: Vec<f64>,
     pub(super) coef: Vec<f64>,
-    idx: Vec<usize>,
+    /// Work space of [`DensePath::mm_rows`] (`m` each): the other coefficient of every input, and the bit of
+    /// the vertex number that chooses between the two.
+    alt: Vec<f64>,
+    sel: Vec<usize>,
     kset: Vec<usize>,
     theta_v: Vec<f64>,
 }
@@ -120,7 +123,8 @@ impl DensePath {
             g: vec![0.0; n * n],
             c: vec![0.0; n],
             coef: vec![0.0; m],
-            idx: Vec::with_capacity(m),
+            alt: vec![0.0; m],
+            sel: vec![0; m],
             kset: Vec::with_capacity(pmax),
             theta_v: vec![0.0; pmax],
         })
@@ -150,9 +154,12 @@ impl DensePath {
             return Err(NotDense::TooManyRows);
         }
         let (m, n) = (self.m, self.n);
+        // A comparison rather than `f64::max`: the same value (both skip a NaN), fewer instructions.
         let mut nrm = how.extra.abs();
         for &v in &self.coef {
-            nrm = nrm.max(v.abs());
+            if v.abs() > nrm {
+                nrm = v.abs();
+            }
         }
         let nrm = if nrm > 0.0 { nrm } else { 1.0 };
         let r = self.rows;
@@ -202,6 +209,11 @@ impl DensePath {
 
     /// The vertex rows of an MM row in barrier form (`sign = 1`: barrier; `-1`: CLF, i.e.
     /// $\min_{G} (-G) u + \delta \ge -\mathrm{rhs}$).
+    ///
+    /// The same rows, in the same order and to the bit, as pushing each vertex's coefficients through
+    /// [`DensePath::push`]: the two candidate coefficients of every input are formed once (not once per
+    /// vertex), and each row is written in place with the buffers borrowed once for all of them, at a
+    /// constant number of inputs up to 4 (`fixed_n!`).
     pub(super) fn mm_rows(
         &mut self,
         s: &[f64],
@@ -209,36 +221,90 @@ impl DensePath {
         sign: f64,
         how: Entry,
     ) -> Result<(), NotDense> {
-        let m = self.m;
-        self.idx.clear();
+        fixed_n!(self.m, self.mm_rows_m(s, row, sign, how))
+    }
+
+    /// [`DensePath::mm_rows`] with `m` as the constant `M`.
+    fn mm_rows_m<const M: usize>(
+        &mut self,
+        s: &[f64],
+        row: &RobustRow,
+        sign: f64,
+        how: Entry,
+    ) -> Result<(), NotDense> {
+        let m = dim::<M>(self.m);
+        let DensePath {
+            n,
+            a,
+            b,
+            owner,
+            nrm: nrms,
+            rows,
+            limit,
+            coef,
+            alt,
+            sel,
+            ..
+        } = self;
+        let n = *n;
+        let (base, alt, sel) = (&mut coef[..m], &mut alt[..m], &mut sel[..m]);
+        let (g_lo, g_hi, s) = (&row.g_lo[..m], &row.g_hi[..m], &s[..m]);
+        // The coefficient of every input at the vertices where it takes its first value (`base`) and its
+        // other one (`alt`), and the bit of the vertex number that chooses (0 for an input with one value).
+        let mut k = 0usize;
         for j in 0..m {
-            if row.g_lo[j] < row.g_hi[j] {
-                self.idx.push(j);
+            let (lo, hi) = (g_lo[j], g_hi[j]);
+            (base[j], alt[j]) = if sign > 0.0 {
+                (lo * s[j], hi * s[j])
+            } else {
+                (-hi * s[j], -lo * s[j])
+            };
+            sel[j] = 0;
+            if lo < hi {
+                if k < usize::BITS as usize {
+                    sel[j] = 1 << k;
+                }
+                k += 1;
             }
         }
-        let k = self.idx.len();
-        if k >= usize::BITS as usize || (1usize << k) > self.limit {
+        if k >= usize::BITS as usize || (1usize << k) > *limit {
             return Err(NotDense::TooManyRows);
         }
-        for mask in 0..(1usize << k) {
+        let (first, count) = (*rows, 1usize << k);
+        if first + count > *limit {
+            return Err(NotDense::TooManyRows);
+        }
+        let (extra, rhs) = (how.extra, sign * row.rhs);
+        let out = a[first * n..(first + count) * n].chunks_exact_mut(n);
+        let b = &mut b[first..first + count];
+        let owner = &mut owner[first..first + count];
+        let nrms = &mut nrms[first..first + count];
+        for (mask, (((out, bi), oi), ni)) in out.zip(b).zip(owner).zip(nrms).enumerate() {
+            // `n` is `m` or `m + 1` (the column of delta or t).
+            let (head, tail) = out.split_at_mut(m);
+            // Normalised by the largest coefficient (1 if all are 0), as `push` does (a comparison gives
+            // the value of `f64::max`: no entry is NaN, they are products of finite numbers, and both
+            // would skip a NaN).
+            let mut d = extra.abs();
             for j in 0..m {
-                self.coef[j] = if sign > 0.0 {
-                    row.g_lo[j]
-                } else {
-                    -row.g_hi[j]
-                } * s[j];
-            }
-            for (bit, &j) in self.idx.iter().enumerate() {
-                if mask >> bit & 1 == 1 {
-                    self.coef[j] = if sign > 0.0 {
-                        row.g_hi[j]
-                    } else {
-                        -row.g_lo[j]
-                    } * s[j];
+                let v = if mask & sel[j] != 0 { alt[j] } else { base[j] };
+                head[j] = v;
+                if v.abs() > d {
+                    d = v.abs();
                 }
             }
-            self.push(sign * row.rhs, how)?;
+            let d = if d > 0.0 { d } else { 1.0 };
+            for v in head.iter_mut() {
+                *v /= d;
+            }
+            if let Some(t) = tail.first_mut() {
+                *t = extra / d;
+            }
+            *bi = rhs / d + how.margin;
+            *oi = how.owner;
+            *ni = d;
         }
+        *rows = first + count;
         Ok(())
     }
 
