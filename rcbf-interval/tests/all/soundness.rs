@@ -388,7 +388,7 @@ fn above(v: f64, s: f64, e: f64) -> bool {
 #[test]
 fn basic_operations_bound_the_exact_real_endpoint_results() {
     let mut r = Rng(0x0F17_5A1E);
-    let mut operand = |r: &mut Rng| -> Interval {
+    let operand = |r: &mut Rng| -> Interval {
         let a = r.sign() * r.mag(-150, 150);
         match r.int(0, 3) {
             0 => Interval::point(a),
