@@ -3,7 +3,7 @@
 
 use crate::round::{
     add_both, add_dn, add_ok, add_up, div_both, div_dn, div_up, dn_from, finite_nonzero, mul_both,
-    mul_dn, mul_up, sub_dn, sub_up, sum_dn, sum_up, two_sum_err, ulp_dn, ulp_up, up_from,
+    mul_dn, mul_up, sum_dn, sum_up, two_sum_err, ulp_dn, ulp_up, up_from,
 };
 
 /// The low 27 bits of a binary64 significand: zero in both factors means at most 26 significant bits each.
@@ -61,32 +61,11 @@ impl Interval {
         Interval::new(add_dn(self.lo, o.lo), add_up(self.hi, o.hi))
     }
 
-    /// `self - o`, rounded outward (as [`Interval::add`] on `self + (-o)`).
+    /// `self - o`, rounded outward: [`Interval::add`] on `self + (-o)` (negation is exact, so this is the same
+    /// as rounding each endpoint difference).
     #[inline(always)]
     pub fn sub(self, o: Interval) -> Interval {
-        let (a, b, c, d) = (self.lo, self.hi, -o.hi, -o.lo);
-        let (lo, hi) = (a + c, b + d);
-        if a == b && c == d {
-            if add_ok(a, c, lo) {
-                let e = two_sum_err(a, c, lo);
-                return Interval::new(dn_from(lo, e), up_from(lo, e));
-            }
-        } else if lo.abs() < f64::INFINITY && hi.abs() < f64::INFINITY {
-            return Interval::new(sum_dn(a, c, lo), sum_up(b, d, hi));
-        }
-        self.sub_general(o)
-    }
-
-    /// [`Interval::sub`] beyond the inline case.
-    fn sub_general(self, o: Interval) -> Interval {
-        if self.is_nan() || o.is_nan() {
-            return Interval::NAN;
-        }
-        if self.lo == self.hi && o.lo == o.hi {
-            let (lo, hi) = add_both(self.lo, -o.lo);
-            return Interval::new(lo, hi);
-        }
-        Interval::new(sub_dn(self.lo, o.hi), sub_up(self.hi, o.lo))
+        self.add(o.neg())
     }
 
     /// `-self` (exact).

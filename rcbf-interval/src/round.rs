@@ -138,12 +138,6 @@ pub(crate) fn add_up(a: f64, b: f64) -> f64 {
     }
 }
 
-/// `a - b` rounded toward `-inf`.
-#[inline]
-pub(crate) fn sub_dn(a: f64, b: f64) -> f64 {
-    add_dn(a, -b)
-}
-
 /// `a - b` rounded toward `+inf`.
 #[inline]
 pub(crate) fn sub_up(a: f64, b: f64) -> f64 {
