@@ -5,13 +5,13 @@ use crate::round::{
     add_both, add_dn, add_ok, add_up, div_both, div_dn, div_up, dn_from, finite_nonzero, mul_both,
     mul_dn, mul_up, sum_dn, sum_up, two_sum_err, ulp_dn, ulp_up, up_from,
 };
+use crate::scalar::{self, pow_chain};
+use crate::Interval;
 
 /// The low 27 bits of a binary64 significand: zero in both factors means at most 26 significant bits each.
 const SHORT_PRODUCT_MASK: u64 = (1 << 27) - 1;
 /// The 52 stored bits of a binary64 significand.
 const SIGNIFICAND_MASK: u64 = (1 << 52) - 1;
-use crate::scalar::{self, pow_chain};
-use crate::Interval;
 
 #[allow(clippy::should_implement_trait)] // the traits are implemented too, by forwarding to these methods
 impl Interval {
@@ -109,7 +109,7 @@ impl Interval {
             // path). The low 27 bits of both significands zero: at most 26 significant bits each, at most 52
             // in the product, which is then exact.
             let p = a * c;
-            if finite_nonzero(p) && p.abs() >= f64::MIN_POSITIVE {
+            if p.is_normal() {
                 if (a.to_bits() | c.to_bits()) & SHORT_PRODUCT_MASK == 0 {
                     return Interval::point(p);
                 }
@@ -258,7 +258,7 @@ impl Interval {
             // bits are all zero is a power of two (a zero or infinite divisor gives no normal quotient), and
             // the quotient by it is exact.
             let q = a / c;
-            if finite_nonzero(q) && q.abs() >= f64::MIN_POSITIVE {
+            if q.is_normal() {
                 if c.to_bits() & SIGNIFICAND_MASK == 0 {
                     return Interval::point(q);
                 }
@@ -356,10 +356,9 @@ impl Interval {
         let m = n.unsigned_abs();
         let (a, b) = (self.lo, self.hi);
         if m == 2 && a == b && a.is_finite() {
-            // The square of a point (`v^2` of a state in generated code): one product rounded both ways, as
-            // tight as the chain below and without its multiplication by 1 (`scalar::powi` computes `1 * (x * x)`,
-            // which is `x * x`).
-            // Correctly directed (not `*`'s one-ulp fast path), like the chain below: the square of a point
+            // The square of a point (`v^2` of a state in generated code): one product rounded both ways,
+            // without the chain's multiplication by 1 (`scalar::powi` computes `1 * (x * x)`, which is
+            // `x * x`). Correctly directed like the chain, not `*`'s one-ulp fast path: the square of a point
             // must lie inside the square of every interval containing it (inclusion monotonicity).
             let (lo, hi) = mul_both(a, a);
             let p = Interval::new(lo, hi);

@@ -154,22 +154,10 @@ impl DensePath {
             return Err(NotDense::TooManyRows);
         }
         let (m, n) = (self.m, self.n);
-        // A comparison rather than `f64::max`: the same value (both skip a NaN), fewer instructions.
-        let mut nrm = how.extra.abs();
-        for &v in &self.coef {
-            if v.abs() > nrm {
-                nrm = v.abs();
-            }
-        }
-        let nrm = if nrm > 0.0 { nrm } else { 1.0 };
         let r = self.rows;
         let row = &mut self.a[r * n..(r + 1) * n];
-        for j in 0..m {
-            row[j] = self.coef[j] / nrm;
-        }
-        if n > m {
-            row[m] = how.extra / nrm;
-        }
+        row[..m].copy_from_slice(&self.coef[..m]);
+        let nrm = normalise(row, m, how.extra);
         self.b[r] = rhs / nrm + how.margin;
         self.owner[r] = how.owner;
         self.nrm[r] = nrm;
@@ -280,26 +268,10 @@ impl DensePath {
         let owner = &mut owner[first..first + count];
         let nrms = &mut nrms[first..first + count];
         for (mask, (((out, bi), oi), ni)) in out.zip(b).zip(owner).zip(nrms).enumerate() {
-            // `n` is `m` or `m + 1` (the column of delta or t).
-            let (head, tail) = out.split_at_mut(m);
-            // Normalised by the largest coefficient (1 if all are 0), as `push` does (a comparison gives
-            // the value of `f64::max`: no entry is NaN, they are products of finite numbers, and both
-            // would skip a NaN).
-            let mut d = extra.abs();
             for j in 0..m {
-                let v = if mask & sel[j] != 0 { alt[j] } else { base[j] };
-                head[j] = v;
-                if v.abs() > d {
-                    d = v.abs();
-                }
+                out[j] = if mask & sel[j] != 0 { alt[j] } else { base[j] };
             }
-            let d = if d > 0.0 { d } else { 1.0 };
-            for v in head.iter_mut() {
-                *v /= d;
-            }
-            if let Some(t) = tail.first_mut() {
-                *t = extra / d;
-            }
+            let d = normalise(out, m, extra);
             *bi = rhs / d + how.margin;
             *oi = how.owner;
             *ni = d;
@@ -523,4 +495,28 @@ fn row_bound(st: &Structure) -> usize {
         rows = rows.saturating_add(r);
     }
     rows
+}
+
+/// Divides the raw coefficients in `row[..m]` by their largest magnitude, counting `extra` (the coefficient
+/// of column `m`, written divided into `row[m]` when the row has that column: `row` is `m` or `m + 1` long),
+/// or by 1 if all are 0; returns the divisor. The normalisation of every dense row ([`DensePath::push`],
+/// [`DensePath::mm_rows`]). A comparison rather than `f64::max`: the same value (both skip a NaN), fewer
+/// instructions.
+#[inline(always)]
+fn normalise(row: &mut [f64], m: usize, extra: f64) -> f64 {
+    let (head, tail) = row.split_at_mut(m);
+    let mut d = extra.abs();
+    for v in head.iter() {
+        if v.abs() > d {
+            d = v.abs();
+        }
+    }
+    let d = if d > 0.0 { d } else { 1.0 };
+    for v in head.iter_mut() {
+        *v /= d;
+    }
+    if let Some(t) = tail.first_mut() {
+        *t = extra / d;
+    }
+    d
 }
